@@ -1,0 +1,42 @@
+"""dbfc-gym: Dynamic Balance Force Control (Stephens & Atkeson, IROS 2010) as a structured action
+space for humanoid reinforcement learning.
+
+The DBFC layer (this package) turns a physical command (desired COM acceleration, angular-momentum
+rate, virtual-model-control task wrenches) into joint torques for a MuJoCo humanoid.
+"""
+
+from dbfc_gym.command import Command, TaskWrench
+from dbfc_gym.contact import ContactSurface, humanoid_feet
+from dbfc_gym.contact_qp import ContactPath, ContactSolution, ContactWrenchQP
+from dbfc_gym.controller import ControlOutput, DBFCController
+from dbfc_gym.errors import (
+    ConfigurationError,
+    DBFCError,
+    InvalidCommandError,
+    SimulationDivergedError,
+    UnknownFrameError,
+)
+from dbfc_gym.plant import Plant, center_of_pressure
+from dbfc_gym.robot import HUMANOID_XML, RobotModel
+
+__all__ = [
+    "HUMANOID_XML",
+    "Command",
+    "ConfigurationError",
+    "ContactPath",
+    "ContactSolution",
+    "ContactSurface",
+    "ContactWrenchQP",
+    "ControlOutput",
+    "DBFCController",
+    "DBFCError",
+    "InvalidCommandError",
+    "Plant",
+    "RobotModel",
+    "SimulationDivergedError",
+    "TaskWrench",
+    "UnknownFrameError",
+    "center_of_pressure",
+    "humanoid_feet",
+]
+__version__ = "0.1.0"

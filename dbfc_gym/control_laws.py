@@ -1,0 +1,59 @@
+"""The paper's feedback laws that generate DBFC commands.
+
+- :func:`com_pd`: COM PD, eq (24), with the feed-forward/trajectory terms of eq (34);
+- :func:`angular_momentum_damping`: L̇_des = -K L (Section VI);
+- :func:`joint_feedback`: joint PD τ_fb, eq (25).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def com_pd(
+    com: np.ndarray,
+    com_velocity: np.ndarray,
+    com_target: np.ndarray,
+    kp: float | np.ndarray,
+    kd: float | np.ndarray,
+    velocity_target: np.ndarray | None = None,
+    acceleration_target: np.ndarray | None = None,
+) -> np.ndarray:
+    """C̈_des = C̈(t) + K_p (C(t) - C) + K_d (Ċ(t) - Ċ), eq (34); eq (24) with Ċ(t) = C̈(t) = 0.
+
+    Eq (24) is printed as -K_p (C_des - C); the sign that makes it a stable PD is used here.
+
+    Args:
+        com, com_velocity: C [m], Ċ [m/s].
+        com_target: C_des or C(t) [m].
+        kp, kd: K_p [1/s²], K_d [1/s], scalars or per axis (3,).
+        velocity_target: Ċ(t) [m/s]; zero by default.
+        acceleration_target: C̈(t) [m/s²]; zero by default.
+
+    Returns:
+        C̈_des [m/s²].
+    """
+    acc = kp * (np.asarray(com_target) - com) - kd * np.asarray(com_velocity)
+    if velocity_target is not None:
+        acc = acc + kd * np.asarray(velocity_target)
+    if acceleration_target is not None:
+        acc = acc + np.asarray(acceleration_target)
+    return acc
+
+
+def angular_momentum_damping(angular_momentum: np.ndarray, gain: float | np.ndarray) -> np.ndarray:
+    """L̇_des = -K L [N·m] (Section VI): dissipates centroidal angular momentum L [N·m·s], K [1/s]."""
+    return -np.asarray(gain) * np.asarray(angular_momentum)
+
+
+def joint_feedback(
+    q: np.ndarray,
+    qd: np.ndarray,
+    q_target: np.ndarray,
+    qd_target: np.ndarray | None,
+    kp: float | np.ndarray,
+    kd: float | np.ndarray,
+) -> np.ndarray:
+    """τ_fb = K_p (q_des - q) + K_d (q̇_des - q̇) [N·m], eq (25); K_p [N·m/rad], K_d [N·m·s/rad]."""
+    qd_err = -np.asarray(qd) if qd_target is None else np.asarray(qd_target) - qd
+    return kp * (np.asarray(q_target) - q) + kd * qd_err

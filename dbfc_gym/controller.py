@@ -1,0 +1,233 @@
+"""The DBFC layer's one entry point: MuJoCo state + :class:`Command` -> joint torques + diagnostics.
+
+One control step (Fig. 1 of the paper):
+
+    state -> RobotModel (M, N, J, J̇q̇, C, L)
+          -> centroidal model K F = u with task offsets              eq (1)-(5), (21)
+          -> contact wrenches F̂ (QP, direct or least squares)        eq (6)-(15)
+          -> z = [q̈, τ_ff] by the weighted pseudo-inverse            eq (19)-(20), (22), (35)
+             (or q̈, τ, F together: the constrained QP of eq (18))
+          -> τ = τ_ff + τ_fb, clipped to the actuator limits          eq (25)
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from dbfc_gym.centroidal import centroidal_matrix, centroidal_target
+from dbfc_gym.command import Command
+from dbfc_gym.contact import ContactSurface, humanoid_feet
+from dbfc_gym.contact_qp import ContactSolution, ContactWrenchQP
+from dbfc_gym.control_laws import joint_feedback
+from dbfc_gym.errors import ConfigurationError, DBFCError, InvalidCommandError, UnknownFrameError
+from dbfc_gym.inverse_dynamics import DBFCInverseDynamics, InverseDynamicsSolution
+from dbfc_gym.robot import RobotModel
+from dbfc_gym.whole_body_qp import WholeBodyQP
+
+METHODS = ("two_stage", "full_qp")
+"""``two_stage``: contact QP then eq (20) (the paper's DBFC); ``full_qp``: eq (18)."""
+FRICTION_MODELS = ("pyramid", "cone")
+"""``pyramid``: eq (12)-(13); ``cone``: the exact cone (11) as a second-order cone."""
+
+
+@dataclass(frozen=True)
+class ControlOutput:
+    """Torques for the plant and what the DBFC layer computed on the way.
+
+    Attributes:
+        ctrl: torques in MuJoCo actuator order (nu,) [N·m], clipped: write to ``data.ctrl``.
+        tau: the same in joint order (na,) [N·m].
+        tau_ff: DBFC feed-forward torques of eq (20) or (18), before clipping [N·m].
+        tau_fb: joint feedback of eq (25) [N·m].
+        clipped: joints whose τ_ff + τ_fb exceeded the actuator limit (na,) bool.
+        contact: the contact-wrench solution (F̂, path, status, residual).
+        contact_names: the supporting contacts, in the row order of ``contact.wrenches``.
+        dynamics: q̈ and the residual of G z = f.
+        centroidal_target: u of eq (5)/(21) [N, N·m].
+    """
+
+    ctrl: np.ndarray
+    tau: np.ndarray
+    tau_ff: np.ndarray
+    tau_fb: np.ndarray
+    clipped: np.ndarray
+    contact: ContactSolution
+    contact_names: tuple[str, ...]
+    dynamics: InverseDynamicsSolution
+    centroidal_target: np.ndarray
+
+    @property
+    def desired_wrenches(self) -> dict[str, np.ndarray]:
+        """F̂ per supporting contact: name -> [F; M] (6,) world axes, moment about the sole."""
+        return dict(zip(self.contact_names, self.contact.wrenches, strict=True))
+
+    @property
+    def n_clipped(self) -> int:
+        """How many joint torques were clipped to their limits."""
+        return int(np.count_nonzero(self.clipped))
+
+
+class DBFCController:
+    """Dynamic Balance Force Control with virtual model control tasks (DBFC-VMC).
+
+    Args:
+        robot: the controller's Pinocchio model; the bundled humanoid by default.
+        contacts: contact surfaces by name; the humanoid's two feet (:func:`humanoid_feet`) by
+            default. Hands or other surfaces may be added.
+        solver: QP back-end of the contact QP (``"daqp"``, ``"clarabel"``). With
+            ``method="full_qp"`` the joint QP uses it too (clarabel if this is daqp and the friction
+            model is the cone).
+        method: ``"two_stage"`` or ``"full_qp"`` (:data:`METHODS`).
+        friction: ``"pyramid"`` or ``"cone"`` (:data:`FRICTION_MODELS`); the cone needs clarabel.
+        joint_kp, joint_kd: gains of eq (25) [N·m/rad], [N·m·s/rad], scalar or (na,).
+        default_posture: q_des [rad] of eq (25) when the command gives none; the MJCF's ``stand``
+            keyframe by default.
+        contact_weights: diagonal of W per contact in eq (6)/(14).
+        qdd_weight, tau_weight: regularisation W of eq (20).
+    """
+
+    def __init__(
+        self,
+        robot: RobotModel | None = None,
+        contacts: Mapping[str, ContactSurface] | None = None,
+        solver: str = "daqp",
+        method: str = "two_stage",
+        friction: str = "pyramid",
+        joint_kp: float | np.ndarray = 20.0,
+        joint_kd: float | np.ndarray = 2.0,
+        default_posture: np.ndarray | None = None,
+        contact_weights: Sequence[float] = (1e-4, 1e-4, 1e-4, 1e-3, 1e-3, 1e-3),
+        qdd_weight: float = 1e-4,
+        tau_weight: float = 1e-6,
+    ) -> None:
+        if method not in METHODS:
+            raise ConfigurationError(f"unknown method {method!r}; choose one of {METHODS}")
+        if friction not in FRICTION_MODELS:
+            raise ConfigurationError(f"unknown friction model {friction!r}; choose one of {FRICTION_MODELS}")
+        self.robot = robot if robot is not None else RobotModel()
+        self.contacts: dict[str, ContactSurface] = dict(contacts if contacts is not None else humanoid_feet())
+        self._contact_frames = {name: self.robot.frame_id(s.frame) for name, s in self.contacts.items()}
+        self.method = method
+        self.friction_cone = friction == "cone"
+        self.contact_qp = ContactWrenchQP(solver, contact_weights)
+        if self.friction_cone and not self.contact_qp.solver.supports_cones:
+            raise ConfigurationError(f"friction='cone' needs a conic solver, not {solver!r}: use 'clarabel'")
+        self.inverse_dynamics = DBFCInverseDynamics(self.robot.nv, qdd_weight, tau_weight)
+        full_solver = solver if not (self.friction_cone and solver == "daqp") else "clarabel"
+        self.whole_body_qp = WholeBodyQP(self.contact_qp, self.robot.torque_limit, full_solver)
+        na = self.robot.na
+        self.joint_kp = np.broadcast_to(np.asarray(joint_kp, dtype=float), (na,)).copy()
+        self.joint_kd = np.broadcast_to(np.asarray(joint_kd, dtype=float), (na,)).copy()
+        if default_posture is None:
+            default_posture = self.robot.keyframes["stand"][7:]
+        self.default_posture = np.asarray(default_posture, dtype=float)
+        self._task_frames: dict[str, int] = {}
+
+    def compute(self, qpos: np.ndarray, qvel: np.ndarray, command: Command) -> ControlOutput:
+        """Joint torques that realise ``command`` at the MuJoCo state (qpos, qvel).
+
+        Raises:
+            InvalidCommandError: NaN/inf or wrongly shaped state or command entries.
+            UnknownFrameError: a task frame or contact name the model does not have.
+        """
+        robot = self.robot
+        robot.update_from_mujoco(qpos, qvel)
+        names = tuple(self.contacts) if command.contacts is None else command.contacts
+        for name in (*names, *command.swing_accelerations):
+            if name not in self.contacts:
+                raise UnknownFrameError(f"unknown contact {name!r}; the controller has {sorted(self.contacts)}")
+        if not names:
+            raise InvalidCommandError("at least one supporting contact is needed")
+
+        com = robot.com
+        points, jacobians, drifts, accelerations, B_rows, c_rows, cones = [], [], [], [], [], [], []
+        nf = 6 * len(names)
+        for i, name in enumerate(names):
+            frame = self._contact_frames[name]
+            surface = self.contacts[name]
+            rotation = robot.frame_rotation(frame)
+            points.append(robot.frame_position(frame))
+            jacobians.append(robot.frame_jacobian(frame))
+            drifts.append(robot.frame_bias_acceleration(frame))
+            accelerations.append(np.zeros(6))
+            B_i, c_i = surface.inequalities(rotation, self.friction_cone)
+            B = np.zeros((len(c_i), nf))
+            B[:, 6 * i : 6 * i + 6] = B_i
+            B_rows.append(B)
+            c_rows.append(c_i)
+            if self.friction_cone:
+                cone = np.zeros((3, nf))
+                cone[:, 6 * i : 6 * i + 6] = surface.cone_rows(rotation)
+                cones.append(cone)
+        J_contact = np.vstack(jacobians)
+        for name, acc in command.swing_accelerations.items():
+            frame = self._contact_frames[name]
+            jacobians.append(robot.frame_jacobian(frame))
+            drifts.append(robot.frame_bias_acceleration(frame))
+            accelerations.append(acc)
+
+        task_points, task_wrenches = [], []
+        task_force = np.zeros(robot.nv)
+        for task in command.tasks:
+            frame = self._task_frame(task.frame)
+            point = robot.frame_position(frame) if task.point is None else task.point
+            wrench = task.wrench
+            task_points.append(point)
+            task_wrenches.append(wrench)
+            task_force += robot.point_jacobian(frame, point).T @ wrench
+
+        K = centroidal_matrix(points, com)
+        u = centroidal_target(
+            robot.mass,
+            robot.gravity,
+            com,
+            command.com_acceleration,
+            command.angular_momentum_rate,
+            task_points,
+            task_wrenches,
+        )
+        B, c = np.vstack(B_rows), np.concatenate(c_rows)
+        J, drift, foot_acc = np.vstack(jacobians), np.concatenate(drifts), np.concatenate(accelerations)
+        if self.method == "two_stage":
+            contact = self.contact_qp.solve(K, u, B, c, cones)
+            external = J_contact.T @ contact.wrenches.ravel() - task_force
+            dynamics = self.inverse_dynamics.solve(robot.M, robot.N, J, drift, foot_acc, external)
+        else:
+            contact, dynamics = self.whole_body_qp.solve(
+                robot.M, robot.N, J_contact, J, drift, foot_acc, task_force, K, u, B, c, cones
+            )
+
+        q_des = self.default_posture if command.joint_targets is None else command.joint_targets
+        if q_des.shape != (robot.na,):
+            raise InvalidCommandError(f"joint_targets must have shape ({robot.na},), got {q_des.shape}")
+        qd_des = command.joint_velocity_targets
+        if qd_des is not None and qd_des.shape != (robot.na,):
+            raise InvalidCommandError(f"joint_velocity_targets must have shape ({robot.na},), got {qd_des.shape}")
+        tau_fb = joint_feedback(
+            robot.joint_positions, robot.joint_velocities, q_des, qd_des, self.joint_kp, self.joint_kd
+        )
+        tau_raw = dynamics.tau + tau_fb
+        if not np.all(np.isfinite(tau_raw)):
+            raise DBFCError("non-finite torques from finite inputs: please report this state")
+        limit = robot.torque_limit
+        tau = np.clip(tau_raw, -limit, limit)
+        return ControlOutput(
+            ctrl=tau[robot.actuator_dofs],
+            tau=tau,
+            tau_ff=dynamics.tau,
+            tau_fb=tau_fb,
+            clipped=np.abs(tau_raw) > limit,
+            contact=contact,
+            contact_names=names,
+            dynamics=dynamics,
+            centroidal_target=u,
+        )
+
+    def _task_frame(self, name: str) -> int:
+        frame = self._task_frames.get(name)
+        if frame is None:
+            frame = self._task_frames[name] = self.robot.frame_id(name)
+        return frame

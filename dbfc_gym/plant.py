@@ -1,0 +1,133 @@
+"""The MuJoCo side: the simulated humanoid, its measured foot wrenches, falls and divergence.
+
+The controller never reads anything here except qpos/qvel; this module is what a force/torque
+sensor under each foot and a fall detector would tell on the real robot.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+from dbfc_gym.errors import SimulationDivergedError
+from dbfc_gym.robot import HUMANOID_XML
+
+DIVERGENCE_WARNINGS = (
+    mujoco.mjtWarning.mjWARN_BADQACC,
+    mujoco.mjtWarning.mjWARN_BADQPOS,
+    mujoco.mjtWarning.mjWARN_BADQVEL,
+)
+"""MuJoCo warnings after which it has reset the state by itself: a divergence, never a success."""
+
+
+class Plant:
+    """A MuJoCo model and data of the humanoid with contact sensing.
+
+    Args:
+        xml_path: the MJCF (the bundled humanoid by default), or pass ``model`` directly.
+        sole_sites: sites under which foot wrenches are measured.
+        floor: name of the floor geom.
+        model: an already compiled MjModel (e.g. with plant-only model error).
+    """
+
+    def __init__(
+        self,
+        xml_path: str | Path = HUMANOID_XML,
+        sole_sites: Sequence[str] = ("l_sole", "r_sole"),
+        floor: str = "floor",
+        model: mujoco.MjModel | None = None,
+    ) -> None:
+        self.model = model if model is not None else mujoco.MjModel.from_xml_path(str(xml_path))
+        self.data = mujoco.MjData(self.model)
+        self.sole_sites = tuple(sole_sites)
+        self._site_ids = [self.model.site(s).id for s in self.sole_sites]
+        self._foot_bodies = [int(self.model.site_bodyid[i]) for i in self._site_ids]
+        self.floor_geom = self.model.geom(floor).id
+        self._robot_root = self.model.body("pelvis").id
+        self._f6 = np.zeros(6)
+
+    def reset(self, keyframe: str = "stand") -> None:
+        """Reset to a named keyframe, clear applied forces and warnings, and run mj_forward."""
+        mujoco.mj_resetDataKeyframe(self.model, self.data, self.model.key(keyframe).id)
+        mujoco.mj_forward(self.model, self.data)
+
+    def step(self, ctrl: np.ndarray | None = None, n: int = 1) -> None:
+        """Set ``ctrl`` and advance ``n`` physics steps.
+
+        Raises:
+            SimulationDivergedError: MuJoCo flagged bad accelerations/positions/velocities (it
+                would have silently reset the state, which must never pass for survival).
+        """
+        if ctrl is not None:
+            self.data.ctrl[:] = ctrl
+        for _ in range(n):
+            mujoco.mj_step(self.model, self.data)
+        self.check_divergence()
+
+    def check_divergence(self) -> None:
+        """Raise SimulationDivergedError if MuJoCo recorded a divergence warning since reset."""
+        for w in DIVERGENCE_WARNINGS:
+            info = self.data.warning[w]
+            if info.number > 0:
+                raise SimulationDivergedError(
+                    f"MuJoCo {mujoco.mjtWarning(w).name} at t={self.data.time:.4f} s (index {info.lastinfo})"
+                )
+
+    def foot_wrenches(self) -> np.ndarray:
+        """Measured contact wrench under each sole site, (n_feet, 6) [N, N·m].
+
+        Sums mj_contactForce over every contact of the foot's body with the floor: force on the
+        robot in world axes and moment about the sole site, in the layout of the QP's F̂.
+        """
+        m, d = self.model, self.data
+        out = np.zeros((len(self._site_ids), 6))
+        for i in range(d.ncon):
+            con = d.contact[i]
+            if self.floor_geom not in (con.geom1, con.geom2):
+                continue
+            other = con.geom2 if con.geom1 == self.floor_geom else con.geom1
+            body = int(m.geom_bodyid[other])
+            if body not in self._foot_bodies:
+                continue
+            k = self._foot_bodies.index(body)
+            mujoco.mj_contactForce(m, d, i, self._f6)
+            frame = con.frame.reshape(3, 3)
+            # mj_contactForce gives the force of geom1 on geom2 in the contact frame.
+            sign = 1.0 if con.geom2 == other else -1.0
+            force = sign * frame.T @ self._f6[0:3]
+            torque = sign * frame.T @ self._f6[3:6]
+            r = con.pos - d.site_xpos[self._site_ids[k]]
+            out[k, 0:3] += force
+            out[k, 3:6] += np.cross(r, force) + torque
+        return out
+
+    def sole_positions(self) -> np.ndarray:
+        """World positions of the sole sites (n_feet, 3) [m]."""
+        return self.data.site_xpos[self._site_ids].copy()
+
+    def has_fallen(self) -> bool:
+        """True once any robot geom other than a foot touches the floor."""
+        m, d = self.model, self.data
+        for i in range(d.ncon):
+            con = d.contact[i]
+            if self.floor_geom not in (con.geom1, con.geom2):
+                continue
+            other = con.geom2 if con.geom1 == self.floor_geom else con.geom1
+            body = int(m.geom_bodyid[other])
+            if body not in self._foot_bodies and m.body_rootid[body] == self._robot_root:
+                return True
+        return False
+
+
+def center_of_pressure(wrench: np.ndarray, origin: np.ndarray, min_force: float = 1.0) -> np.ndarray:
+    """COP of a wrench [F; M] taken about ``origin`` on flat ground, eq (9)-(10) [m], world.
+
+    p = origin + (-M_y/F_z, M_x/F_z, 0); NaN where F_z < ``min_force`` [N] (no contact).
+    """
+    fz = wrench[2]
+    if fz < min_force:
+        return np.full(3, np.nan)
+    return np.asarray(origin) + np.array([-wrench[4] / fz, wrench[3] / fz, 0.0])

@@ -1,0 +1,25 @@
+"""Input checks shared by the command, controller and environments."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from dbfc_gym.errors import ConfigurationError, InvalidCommandError
+
+
+def finite_vector(value: object, size: int, name: str) -> np.ndarray:
+    """Return ``value`` as a float vector of length ``size``; raise on NaN/inf or wrong shape."""
+    arr = np.asarray(value, dtype=float)
+    if arr.shape != (size,):
+        raise InvalidCommandError(f"{name} must have shape ({size},), got {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise InvalidCommandError(f"{name} must be finite, got {arr}")
+    return arr
+
+
+def positive(value: float, name: str) -> float:
+    """Return ``value`` as a float; raise ConfigurationError unless it is finite and > 0."""
+    value = float(value)
+    if not np.isfinite(value) or value <= 0.0:
+        raise ConfigurationError(f"{name} must be a finite positive number, got {value}")
+    return value
