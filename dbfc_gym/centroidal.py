@@ -13,22 +13,34 @@ carried by the contacts (+m·9.81 along z for gravity along -z).
 from __future__ import annotations
 
 from collections.abc import Sequence
+from functools import lru_cache
 
 import numpy as np
-
-from dbfc_gym.spatial import skew
 
 
 def centroidal_matrix(contact_points: Sequence[np.ndarray], com: np.ndarray) -> np.ndarray:
     """K = [D_1; D_2] of eq (1)-(3), 6 x 6n for n contacts at world points ``contact_points`` [m]."""
     n = len(contact_points)
-    K = np.zeros((6, 6 * n))
-    eye = np.eye(3)
-    for i, p in enumerate(contact_points):
-        K[0:3, 6 * i : 6 * i + 3] = eye
-        K[3:6, 6 * i : 6 * i + 3] = skew(np.asarray(p) - com)
-        K[3:6, 6 * i + 3 : 6 * i + 6] = eye
+    K, rows, cols, signs, components = _centroidal_pattern(n)
+    K = K.copy()
+    r = np.asarray(contact_points) - com
+    K[rows, cols] = signs * r[:, components].ravel()
     return K
+
+
+@lru_cache(maxsize=8)
+def _centroidal_pattern(n: int) -> tuple[np.ndarray, ...]:
+    """The constant identity blocks of K for n contacts and where the (P_i - C)× entries go."""
+    K = np.zeros((6, 6 * n))
+    for i in range(n):
+        K[0:3, 6 * i : 6 * i + 3] = np.eye(3)
+        K[3:6, 6 * i + 3 : 6 * i + 6] = np.eye(3)
+    # r× = [[0, -r_z, r_y], [r_z, 0, -r_x], [-r_y, r_x, 0]] in rows 3-5, columns 6i..6i+2.
+    rows = np.tile([3, 3, 4, 4, 5, 5], n)
+    cols = (6 * np.arange(n)[:, None] + np.array([1, 2, 0, 2, 0, 1])).ravel()
+    signs = np.tile([-1.0, 1.0, 1.0, -1.0, -1.0, 1.0], n)
+    components = np.array([2, 1, 2, 0, 1, 0])
+    return K, rows, cols, signs, components
 
 
 def centroidal_target(

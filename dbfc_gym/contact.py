@@ -99,11 +99,7 @@ class ContactSurface:
     def inequalities(self, rotation: np.ndarray, friction_cone: bool = False) -> tuple[np.ndarray, np.ndarray]:
         """(B, c) of eq (8) on the world-axes wrench, for a surface frame with world ``rotation``."""
         B_local, c = self.local_inequalities(friction_cone)
-        Rt = np.asarray(rotation).T
-        B = np.empty_like(B_local)
-        B[:, 0:3] = B_local[:, 0:3] @ Rt
-        B[:, 3:6] = B_local[:, 3:6] @ Rt
-        return B, c
+        return rotate_rows(B_local, rotation), c
 
     def cone_rows(self, rotation: np.ndarray) -> np.ndarray:
         """A (3 x 6) with A F = (μ F_z, F_x, F_y) in the surface frame: the exact friction cone (11)
@@ -114,6 +110,15 @@ class ContactSurface:
         A[1, 0:3] = Rt[0]
         A[2, 0:3] = Rt[1]
         return A
+
+
+def rotate_rows(B_local: np.ndarray, rotation: np.ndarray) -> np.ndarray:
+    """Rows on a local wrench [F; M] as rows on the world wrench: f_local = blkdiag(Rᵀ, Rᵀ) f_world."""
+    Rt = np.asarray(rotation).T
+    B = np.empty_like(B_local)
+    B[:, 0:3] = B_local[:, 0:3] @ Rt
+    B[:, 3:6] = B_local[:, 3:6] @ Rt
+    return B
 
 
 FOOT_LENGTH = 0.24

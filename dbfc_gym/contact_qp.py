@@ -78,6 +78,8 @@ class ContactWrenchQP:
         self.weights = np.asarray(weights, dtype=float)
         self.residual_weights = np.asarray(residual_weights, dtype=float)
         self.tolerance = float(tolerance)
+        self._weights_by_size: dict[int, np.ndarray] = {}
+        self._hessians: dict[int, np.ndarray] = {}
 
     def solve(
         self,
@@ -96,15 +98,17 @@ class ContactWrenchQP:
             cones: (3 x 6n) matrices of the exact friction cone (11), empty for the pyramid.
         """
         n = K.shape[1]
-        W = np.tile(self.weights, n // 6)
+        W = self.weight_diagonal(n)
         if n == 6:
             F = np.linalg.solve(K, u)
             if np.max(B @ F - c) <= self.tolerance and _in_cones(cones, F, self.tolerance):
                 return contact_solution(F, ContactPath.DIRECT, "direct", K, u, B, c)
         else:
-            result = self.solver.solve(2.0 * np.diag(W), np.zeros(n), K, u, B, c, cones)
-            if result.ok and np.linalg.norm(K @ result.x - u) <= self.tolerance * max(1.0, np.linalg.norm(u)):
-                return contact_solution(result.x, ContactPath.QP, result.status, K, u, B, c)
+            result = self.solver.solve(self._hessians[n], np.zeros(n), K, u, B, c, cones)
+            if result.ok:
+                solution = contact_solution(result.x, ContactPath.QP, result.status, K, u, B, c)
+                if solution.residual <= self.tolerance * max(1.0, np.sqrt(u @ u)):
+                    return solution
         KtQ = K.T * self.residual_weights
         H = 2.0 * (KtQ @ K + np.diag(W))
         result = self.solver.solve(H, -2.0 * KtQ @ u, np.zeros((0, n)), np.zeros(0), B, c, cones)
@@ -112,13 +116,21 @@ class ContactWrenchQP:
             return contact_solution(result.x, ContactPath.LEAST_SQUARES, result.status, K, u, B, c)
         return contact_solution(equal_load_share(u, n // 6), ContactPath.FAILED, result.status, K, u, B, c)
 
+    def weight_diagonal(self, n: int) -> np.ndarray:
+        """diag(W) for n wrench components (n/6 contacts); caches the Hessian 2W of eq (6)."""
+        if n not in self._weights_by_size:
+            self._weights_by_size[n] = np.tile(self.weights, n // 6)
+            self._hessians[n] = 2.0 * np.diag(self._weights_by_size[n])
+        return self._weights_by_size[n]
+
 
 def contact_solution(
     F: np.ndarray, path: ContactPath, status: str, K: np.ndarray, u: np.ndarray, B: np.ndarray, c: np.ndarray
 ) -> ContactSolution:
     """Package F̂ (6n,) with its residual ||K F̂ - u|| and constraint violation."""
-    violation = float(max(np.max(B @ F - c), 0.0)) if len(c) else 0.0
-    return ContactSolution(F.reshape(-1, 6), path, status, float(np.linalg.norm(K @ F - u)), violation)
+    violation = max(float(np.max(B @ F - c)), 0.0) if len(c) else 0.0
+    r = K @ F - u
+    return ContactSolution(F.reshape(-1, 6), path, status, float(np.sqrt(r @ r)), violation)
 
 
 def equal_load_share(u: np.ndarray, n_contacts: int) -> np.ndarray:

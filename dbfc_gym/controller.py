@@ -19,7 +19,7 @@ import numpy as np
 
 from dbfc_gym.centroidal import centroidal_matrix, centroidal_target
 from dbfc_gym.command import Command
-from dbfc_gym.contact import ContactSurface, humanoid_feet
+from dbfc_gym.contact import ContactSurface, humanoid_feet, rotate_rows
 from dbfc_gym.contact_qp import ContactSolution, ContactWrenchQP
 from dbfc_gym.control_laws import joint_feedback
 from dbfc_gym.errors import ConfigurationError, DBFCError, InvalidCommandError, UnknownFrameError
@@ -100,8 +100,8 @@ class DBFCController:
         joint_kd: float | np.ndarray = 2.0,
         default_posture: np.ndarray | None = None,
         contact_weights: Sequence[float] = (1e-4, 1e-4, 1e-4, 1e-3, 1e-3, 1e-3),
-        qdd_weight: float = 1e-4,
-        tau_weight: float = 1e-6,
+        qdd_weight: float = 1e-6,
+        tau_weight: float = 1e-8,
     ) -> None:
         if method not in METHODS:
             raise ConfigurationError(f"unknown method {method!r}; choose one of {METHODS}")
@@ -125,16 +125,28 @@ class DBFCController:
             default_posture = self.robot.keyframes["stand"][7:]
         self.default_posture = np.asarray(default_posture, dtype=float)
         self._task_frames: dict[str, int] = {}
+        self._local_rows = {name: s.local_inequalities(self.friction_cone) for name, s in self.contacts.items()}
 
     def compute(self, qpos: np.ndarray, qvel: np.ndarray, command: Command) -> ControlOutput:
         """Joint torques that realise ``command`` at the MuJoCo state (qpos, qvel).
+
+        Equivalent to :meth:`update` then :meth:`solve`; call those two separately when the
+        command itself depends on the model terms (COM, L) of this state.
 
         Raises:
             InvalidCommandError: NaN/inf or wrongly shaped state or command entries.
             UnknownFrameError: a task frame or contact name the model does not have.
         """
+        self.update(qpos, qvel)
+        return self.solve(command)
+
+    def update(self, qpos: np.ndarray, qvel: np.ndarray) -> None:
+        """Compute the model terms at the MuJoCo state (qpos, qvel); read them from ``self.robot``."""
+        self.robot.update_from_mujoco(qpos, qvel)
+
+    def solve(self, command: Command) -> ControlOutput:
+        """Joint torques for ``command`` at the state of the last :meth:`update`."""
         robot = self.robot
-        robot.update_from_mujoco(qpos, qvel)
         names = tuple(self.contacts) if command.contacts is None else command.contacts
         for name in (*names, *command.swing_accelerations):
             if name not in self.contacts:
@@ -143,31 +155,33 @@ class DBFCController:
             raise InvalidCommandError("at least one supporting contact is needed")
 
         com = robot.com
-        points, jacobians, drifts, accelerations, B_rows, c_rows, cones = [], [], [], [], [], [], []
-        nf = 6 * len(names)
+        nc = len(names)
+        rows = [self._local_rows[name] for name in names]
+        n_rows = [len(c) for _, c in rows]
+        B = np.zeros((sum(n_rows), 6 * nc))
+        c = np.concatenate([c for _, c in rows])
+        cones = []
+        points, jacobians, drifts = [], [], []
+        start = 0
         for i, name in enumerate(names):
             frame = self._contact_frames[name]
-            surface = self.contacts[name]
             rotation = robot.frame_rotation(frame)
             points.append(robot.frame_position(frame))
             jacobians.append(robot.frame_jacobian(frame))
             drifts.append(robot.frame_bias_acceleration(frame))
-            accelerations.append(np.zeros(6))
-            B_i, c_i = surface.inequalities(rotation, self.friction_cone)
-            B = np.zeros((len(c_i), nf))
-            B[:, 6 * i : 6 * i + 6] = B_i
-            B_rows.append(B)
-            c_rows.append(c_i)
+            B[start : start + n_rows[i], 6 * i : 6 * i + 6] = rotate_rows(rows[i][0], rotation)
+            start += n_rows[i]
             if self.friction_cone:
-                cone = np.zeros((3, nf))
-                cone[:, 6 * i : 6 * i + 6] = surface.cone_rows(rotation)
+                cone = np.zeros((3, 6 * nc))
+                cone[:, 6 * i : 6 * i + 6] = self.contacts[name].cone_rows(rotation)
                 cones.append(cone)
         J_contact = np.vstack(jacobians)
+        foot_acc = [np.zeros(6 * nc)]
         for name, acc in command.swing_accelerations.items():
             frame = self._contact_frames[name]
             jacobians.append(robot.frame_jacobian(frame))
             drifts.append(robot.frame_bias_acceleration(frame))
-            accelerations.append(acc)
+            foot_acc.append(acc)
 
         task_points, task_wrenches = [], []
         task_force = np.zeros(robot.nv)
@@ -189,8 +203,8 @@ class DBFCController:
             task_points,
             task_wrenches,
         )
-        B, c = np.vstack(B_rows), np.concatenate(c_rows)
-        J, drift, foot_acc = np.vstack(jacobians), np.concatenate(drifts), np.concatenate(accelerations)
+        J = J_contact if len(jacobians) == nc else np.vstack(jacobians)
+        drift, foot_acc = np.concatenate(drifts), np.concatenate(foot_acc)
         if self.method == "two_stage":
             contact = self.contact_qp.solve(K, u, B, c, cones)
             external = J_contact.T @ contact.wrenches.ravel() - task_force
@@ -210,7 +224,7 @@ class DBFCController:
             robot.joint_positions, robot.joint_velocities, q_des, qd_des, self.joint_kp, self.joint_kd
         )
         tau_raw = dynamics.tau + tau_fb
-        if not np.all(np.isfinite(tau_raw)):
+        if not np.isfinite(tau_raw @ tau_raw):
             raise DBFCError("non-finite torques from finite inputs: please report this state")
         limit = robot.torque_limit
         tau = np.clip(tau_raw, -limit, limit)
@@ -219,7 +233,8 @@ class DBFCController:
             tau=tau,
             tau_ff=dynamics.tau,
             tau_fb=tau_fb,
-            clipped=np.abs(tau_raw) > limit,
+            # 1 µN·m of slack: an interior-point QP that holds τ at its limit lands a hair past it.
+            clipped=np.abs(tau_raw) > limit + 1e-6,
             contact=contact,
             contact_names=names,
             dynamics=dynamics,

@@ -9,6 +9,15 @@ by the weighted pseudo-inverse z = (GᵀG + W)⁻¹ Gᵀ f (20). J stacks the Ja
 constrained foot: supporting contacts (P̈_des = 0) and, in single support, the swing foot with its
 trajectory's acceleration (35).
 
+Solving (20) as written means a (nv + na)-square system (52 x 52 here). With W = diag(w_q I, w_τ I)
+the τ block of the normal equations is diagonal, -M_j q̈ + (1 + w_τ) τ = -f_j (M_j = M[6:, :],
+f_j the joint rows of f), so τ is eliminated exactly and q̈ solves the nv x nv Schur complement
+
+    (M_bᵀ M_b + γ M_jᵀ M_j + Jᵀ J + w_q I) q̈ = M_bᵀ f_b + γ M_jᵀ f_j + Jᵀ f_c,   γ = w_τ/(1 + w_τ)
+    τ = (M_j q̈ - f_j) / (1 + w_τ)
+
+(M_b = M[:6, :], f_b the base rows, f_c the foot rows): the same z as (20), about 4x cheaper.
+
 Sign of the task term: W_task is the wrench the robot exerts at the task point (see
 :class:`~dbfc_gym.command.TaskWrench`); the ground supplies it through eq (21), and its reaction
 -W_task acts on the robot, hence the minus. (The paper prints a plus, which contradicts eq (21):
@@ -21,7 +30,7 @@ from __future__ import annotations
 from typing import NamedTuple
 
 import numpy as np
-from scipy.linalg import cho_factor, cho_solve
+from scipy.linalg import lapack
 
 
 class InverseDynamicsSolution(NamedTuple):
@@ -47,7 +56,7 @@ class DBFCInverseDynamics:
         tau_weight: diagonal of W on τ.
     """
 
-    def __init__(self, nv: int, qdd_weight: float = 1e-4, tau_weight: float = 1e-6) -> None:
+    def __init__(self, nv: int, qdd_weight: float = 1e-6, tau_weight: float = 1e-8) -> None:
         self.nv = nv
         self.na = nv - 6
         self.regularization = np.concatenate([np.full(nv, qdd_weight), np.full(self.na, tau_weight)])
@@ -71,15 +80,44 @@ class DBFCInverseDynamics:
             foot_acceleration: P̈_des (k,): zero for supports, the swing trajectory's for eq (35).
             contact_force: J_cᵀ F̂ - Σ J_taskᵀ W_task (nv,), the generalised external forces.
         """
+        nv = self.nv
+        tau_weight = self.regularization[-1]
+        gamma = tau_weight / (1.0 + tau_weight)
+        # X = [M_b; √γ M_j; J] and y = [f_b; √γ f_j; f_c] give A = XᵀX + w_q I, rhs = Xᵀy.
+        sqrt_gamma = np.sqrt(gamma)
+        X = np.empty((nv + J.shape[0], nv))
+        X[:6] = M[:6]
+        np.multiply(M[6:], sqrt_gamma, out=X[6:nv])
+        X[nv:] = J
+        f_joint = contact_force[6:] - N[6:]
+        y = np.concatenate([contact_force[:6] - N[:6], sqrt_gamma * f_joint, foot_acceleration - drift])
+        A = X.T @ X
+        A.ravel()[:: nv + 1] += self.regularization[:nv]
+        _, qdd, info = lapack.dposv(A, X.T @ y)  # Cholesky: A is SPD by construction (w_q > 0)
+        if info != 0:
+            raise np.linalg.LinAlgError(f"eq (20) system is not positive definite (LAPACK info {info})")
+        joint_rows = M[6:] @ qdd - f_joint
+        tau = joint_rows / (1.0 + tau_weight)
+        # G z - f: base and foot rows are rows of X q̈ - y; joint rows are γ (M_j q̈ - f_j).
+        r = X @ qdd - y
+        r[6:nv] = gamma * joint_rows
+        return InverseDynamicsSolution(qdd, tau, float(np.sqrt(r @ r)))
+
+    def solve_dense(
+        self,
+        M: np.ndarray,
+        N: np.ndarray,
+        J: np.ndarray,
+        drift: np.ndarray,
+        foot_acceleration: np.ndarray,
+        contact_force: np.ndarray,
+    ) -> InverseDynamicsSolution:
+        """Eq (20) exactly as printed, z = (GᵀG + W)⁻¹ Gᵀ f: the reference for :meth:`solve`."""
         nv, k = self.nv, J.shape[0]
         G = np.zeros((nv + k, nv + self.na))
         G[:nv, :nv] = M
         G[6:nv, nv:] = -np.eye(self.na)
         G[nv:, :nv] = J
-        f = np.empty(nv + k)
-        f[:nv] = contact_force - N
-        f[nv:] = foot_acceleration - drift
-        A = G.T @ G
-        A[np.diag_indices_from(A)] += self.regularization
-        z = cho_solve(cho_factor(A, check_finite=False), G.T @ f, check_finite=False)
+        f = np.concatenate([contact_force - N, foot_acceleration - drift])
+        z = np.linalg.solve(G.T @ G + np.diag(self.regularization), G.T @ f)
         return InverseDynamicsSolution(z[:nv], z[nv:], float(np.linalg.norm(G @ z - f)))

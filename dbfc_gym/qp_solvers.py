@@ -12,6 +12,7 @@ Every solver answers
 from __future__ import annotations
 
 from collections.abc import Sequence
+from functools import lru_cache
 from typing import NamedTuple, Protocol
 
 import clarabel
@@ -66,17 +67,26 @@ class DaqpSolver:
     name = "daqp"
     supports_cones = False
 
-    def solve(self, H, g, A_eq, b_eq, A_in, b_in, cones=()) -> QPResult:  # noqa: D102
+    def solve(self, H, g, A_eq, b_eq, A_in, b_in, cones=()) -> QPResult:
         if len(cones):
             raise ConfigurationError("daqp handles linear constraints only: use solver='clarabel' for cones")
         n_eq = len(b_eq)
-        A = np.vstack([A_eq, A_in]) if n_eq else A_in
+        A = np.concatenate([A_eq, A_in]) if n_eq else A_in
         upper = np.concatenate([b_eq, b_in])
-        lower = np.concatenate([b_eq, np.full(len(b_in), -1e30)])
-        sense = np.zeros(len(upper), dtype=np.int32)
-        sense[:n_eq] = 5
+        lower, sense = _daqp_pattern(n_eq, len(b_in))
+        lower = lower.copy()
+        lower[:n_eq] = b_eq
         x, _, flag, _ = daqp.solve(H, g, A, upper, lower, sense)
         return QPResult(np.asarray(x), flag in (1, 2), _DAQP_STATUS.get(flag, f"flag_{flag}"))
+
+
+@lru_cache(maxsize=16)
+def _daqp_pattern(n_eq: int, n_in: int) -> tuple[np.ndarray, np.ndarray]:
+    """Lower bounds (-inf on inequalities) and sense flags (5 = equality) for DAQP."""
+    lower = np.full(n_eq + n_in, -1e30)
+    sense = np.zeros(n_eq + n_in, dtype=np.int32)
+    sense[:n_eq] = 5
+    return lower, sense
 
 
 class ClarabelSolver:
@@ -89,8 +99,12 @@ class ClarabelSolver:
         self.settings = clarabel.DefaultSettings()
         self.settings.verbose = False
         self.settings.presolve_enable = False
+        # The least-squares fallback (14) is flat along the null space of K (curvature ~ W):
+        # default tolerances stop up to a newton away from DAQP's optimum there.
+        for tol in ("tol_gap_abs", "tol_gap_rel", "tol_feas", "tol_ktratio"):
+            setattr(self.settings, tol, 1e-11)
 
-    def solve(self, H, g, A_eq, b_eq, A_in, b_in, cones=()) -> QPResult:  # noqa: D102
+    def solve(self, H, g, A_eq, b_eq, A_in, b_in, cones=()) -> QPResult:
         blocks = [A_eq, A_in, *[-c for c in cones]]
         A = sparse.csc_matrix(np.vstack([b for b in blocks if len(b)]))
         b = np.concatenate([b_eq, b_in, np.zeros(3 * len(cones))])

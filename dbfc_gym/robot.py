@@ -114,19 +114,20 @@ class RobotModel:
     # ----------------------------------------------------------------------------------- state
     def update(self, q: np.ndarray, v: np.ndarray) -> None:
         """Compute every term at Pinocchio state (q, v): M, N, COM, L, Jacobians, J̇q̇."""
-        q = finite_vector(q, self.nq, "q")
-        v = finite_vector(v, self.nv, "v")
-        self.q, self.v = q, v
-        pin.computeAllTerms(self.model, self.data, q, v)
-        # Classical accelerations with q̈ = 0 are the drift terms J̇q̇ of eq (17).
-        pin.forwardKinematics(self.model, self.data, q, v, self._zero_v)
-        pin.updateFramePlacements(self.model, self.data)
+        self._compute(finite_vector(q, self.nq, "q"), finite_vector(v, self.nv, "v"))
 
     def update_from_mujoco(self, qpos: np.ndarray, qvel: np.ndarray) -> None:
         """Convert a MuJoCo state (see :func:`mujoco_to_pinocchio`) and :meth:`update`."""
         qpos = finite_vector(qpos, self.nq, "qpos")
         qvel = finite_vector(qvel, self.nv, "qvel")
-        self.update(*mujoco_to_pinocchio(qpos, qvel))
+        self._compute(*mujoco_to_pinocchio(qpos, qvel))
+
+    def _compute(self, q: np.ndarray, v: np.ndarray) -> None:
+        self.q, self.v = q, v
+        pin.computeAllTerms(self.model, self.data, q, v)
+        # Classical accelerations with q̈ = 0 are the drift terms J̇q̇ of eq (17).
+        pin.forwardKinematics(self.model, self.data, q, v, self._zero_v)
+        pin.updateFramePlacements(self.model, self.data)
 
     @property
     def M(self) -> np.ndarray:
@@ -204,4 +205,3 @@ class RobotModel:
         omega = pin.getFrameVelocity(self.model, self.data, frame, _LWA).angular
         acc[0:3] += np.cross(acc[3:6], r) + np.cross(omega, np.cross(omega, r))
         return acc
-

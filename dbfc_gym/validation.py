@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from dbfc_gym.errors import ConfigurationError, InvalidCommandError
@@ -12,7 +14,9 @@ def finite_vector(value: object, size: int, name: str) -> np.ndarray:
     arr = np.asarray(value, dtype=float)
     if arr.shape != (size,):
         raise InvalidCommandError(f"{name} must have shape ({size},), got {arr.shape}")
-    if not np.all(np.isfinite(arr)):
+    # One dot product is NaN/inf iff an entry is (or it overflows, hence the exact re-check):
+    # this runs several times per control step, where np.isfinite(...).all() costs 3x more.
+    if not math.isfinite(arr @ arr) and not np.isfinite(arr).all():
         raise InvalidCommandError(f"{name} must be finite, got {arr}")
     return arr
 

@@ -100,7 +100,7 @@ class WholeBodyQP:
             cone_rows.append(row)
 
         diag = np.concatenate(
-            [np.full(nv, self.qdd_weight), np.full(na, self.tau_weight), np.tile(self.contact_qp.weights, nf // 6)]
+            [np.full(nv, self.qdd_weight), np.full(na, self.tau_weight), self.contact_qp.weight_diagonal(nf)]
         )
         H = 2.0 * np.diag(diag)
         result = self.solver.solve(

@@ -1,0 +1,38 @@
+"""Shared fixtures: the robot model, a plant, and random MuJoCo states of the humanoid."""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+import pytest
+
+from dbfc_gym import DBFCController, Plant, RobotModel
+
+
+@pytest.fixture(scope="session")
+def robot() -> RobotModel:
+    return RobotModel()
+
+
+@pytest.fixture(scope="session")
+def controller(robot: RobotModel) -> DBFCController:
+    return DBFCController(robot)
+
+
+@pytest.fixture
+def plant() -> Plant:
+    plant = Plant()
+    plant.reset()
+    return plant
+
+
+def random_state(model: mujoco.MjModel, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+    """A random MuJoCo (qpos, qvel): any base pose and orientation, joints within their limits."""
+    qpos = np.zeros(model.nq)
+    qpos[0:3] = rng.uniform(-1.0, 1.0, 3)
+    quat = rng.normal(size=4)
+    qpos[3:7] = quat / np.linalg.norm(quat)
+    lo, hi = model.jnt_range[1:, 0], model.jnt_range[1:, 1]
+    qpos[7:] = rng.uniform(lo, hi)
+    qvel = rng.normal(scale=1.5, size=model.nv)
+    return qpos, qvel

@@ -1,0 +1,72 @@
+"""Standing balance in real MuJoCo physics: accuracy, force tracking, pushes, falls, divergence."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from dbfc_gym import DBFCController, Plant, SimulationDivergedError, center_of_pressure
+from dbfc_gym.balance import BalanceController
+
+
+def _simulate(plant: Plant, balance: BalanceController, seconds: float, push=None, record_from=None):
+    """Run the balance controller; push = (force (3,), start [s], duration [s]) on the torso.
+
+    Returns (fell, desired, measured): per-step desired and measured foot wrenches after
+    ``record_from`` seconds.
+    """
+    torso = plant.model.body("torso").id
+    desired, measured = [], []
+    for _ in range(round(seconds / plant.model.opt.timestep)):
+        out = balance.step(plant.data.qpos, plant.data.qvel)
+        t = plant.data.time
+        active = push is not None and push[1] <= t < push[1] + push[2]
+        plant.data.xfrc_applied[torso, 0:3] = push[0] if active else 0.0
+        plant.step(out.ctrl)
+        if plant.has_fallen():
+            return True, desired, measured
+        if record_from is not None and t >= record_from:
+            desired.append(out.contact.wrenches.copy())
+            measured.append(plant.foot_wrenches())
+    return False, np.array(desired), np.array(measured)
+
+
+@pytest.fixture
+def balance(plant: Plant, controller: DBFCController) -> BalanceController:
+    return BalanceController.over_feet(controller, plant.data.qpos, plant.data.qvel)
+
+
+def test_stands_10_s_and_measured_wrenches_match_desired(plant: Plant, balance: BalanceController) -> None:
+    fell, desired, measured = _simulate(plant, balance, 10.0, record_from=9.0)
+    assert not fell
+    balance.dbfc.update(plant.data.qpos, plant.data.qvel)
+    assert np.linalg.norm(balance.dbfc.robot.com - balance.com_target) < 0.005
+    soles = plant.sole_positions()
+    d, m = desired.mean(axis=0), measured.mean(axis=0)
+    for foot in range(2):
+        assert m[foot, 2] == pytest.approx(d[foot, 2], rel=0.05)
+        cop_d = center_of_pressure(d[foot], soles[foot])
+        cop_m = center_of_pressure(m[foot], soles[foot])
+        assert np.linalg.norm(cop_d - cop_m) < 0.01
+    assert m[:, 2].sum() == pytest.approx(balance.dbfc.robot.mass * 9.81, rel=0.01)
+
+
+def test_survives_200_N_push_from_behind(plant: Plant, balance: BalanceController) -> None:
+    fell, _, _ = _simulate(plant, balance, 5.0, push=(np.array([200.0, 0.0, 0.0]), 1.0, 0.1))
+    assert not fell
+    balance.dbfc.update(plant.data.qpos, plant.data.qvel)
+    assert np.linalg.norm(balance.dbfc.robot.com - balance.com_target) < 0.01
+
+
+def test_toppling_push_is_detected_as_a_fall(plant: Plant, balance: BalanceController) -> None:
+    try:
+        fell, _, _ = _simulate(plant, balance, 4.0, push=(np.array([1200.0, 0.0, 0.0]), 0.5, 0.1))
+    except SimulationDivergedError:
+        fell = True
+    assert fell
+
+
+def test_divergence_is_raised_not_silently_reset(plant: Plant) -> None:
+    plant.data.qvel[:] = 1e12
+    with pytest.raises(SimulationDivergedError, match="mjWARN_BAD"):
+        plant.step(np.zeros(plant.model.nu))

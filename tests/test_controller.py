@@ -1,0 +1,173 @@
+"""DBFC inverse dynamics (19)-(23), (35), the joint QP (18), and the controller's input checks."""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+import pytest
+
+from dbfc_gym import Command, DBFCController, RobotModel, TaskWrench
+from dbfc_gym.contact_qp import ContactPath
+from dbfc_gym.errors import ConfigurationError, InvalidCommandError, UnknownFrameError
+from dbfc_gym.inverse_dynamics import DBFCInverseDynamics
+from dbfc_gym.robot import quat_wxyz_to_matrix, velocity_map
+
+
+def _standing_state(robot: RobotModel, rng: np.random.Generator, speed: float = 0.2):
+    qpos = robot.keyframes["stand"].copy()
+    qpos[7:] += rng.normal(scale=0.05, size=robot.na)
+    qvel = rng.normal(scale=speed, size=robot.nv)
+    return qpos, qvel
+
+
+LIFT = (
+    TaskWrench("l_hand", force=np.array([0.0, 0.0, 40.0])),
+    TaskWrench("r_hand", force=np.array([0.0, 0.0, 40.0])),
+)
+
+
+def test_schur_solution_equals_printed_pseudo_inverse() -> None:
+    rng = np.random.default_rng(1)
+    nv = 29
+    A = rng.normal(size=(nv, nv))
+    M = A @ A.T + np.eye(nv)
+    args = (M, rng.normal(size=nv), rng.normal(size=(12, nv)), rng.normal(size=12), np.zeros(12), rng.normal(size=nv))
+    solver = DBFCInverseDynamics(nv)
+    fast, dense = solver.solve(*args), solver.solve_dense(*args)
+    # The dense normal equations have cond ~1e10 at the default W: agreement to ~1e-7 relative.
+    np.testing.assert_allclose(fast.qdd, dense.qdd, rtol=1e-5, atol=1e-6)
+    np.testing.assert_allclose(fast.tau, dense.tau, rtol=1e-5, atol=1e-6)
+    assert fast.residual <= dense.residual * (1 + 1e-3) + 1e-9
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_torques_and_wrenches_satisfy_mujoco_inverse_dynamics(controller: DBFCController, seed: int) -> None:
+    """M q̈ + N = S τ + J_cᵀ F̂ - J_taskᵀ W, checked with MuJoCo's own mj_inverse (contacts off)."""
+    robot = controller.robot
+    rng = np.random.default_rng(seed)
+    qpos, qvel = _standing_state(robot, rng)
+    command = Command(rng.normal(scale=0.5, size=3), rng.normal(scale=2.0, size=3), tasks=LIFT)
+    out = controller.compute(qpos, qvel, command)
+    assert out.contact.path is ContactPath.QP
+
+    model = mujoco.MjModel.from_xml_path(str(robot.xml_path))
+    model.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_CONTACT
+    data = mujoco.MjData(model)
+    data.qpos[:], data.qvel[:] = qpos, qvel
+    v = robot.v
+    T = velocity_map(qpos, robot.nv)
+    tdot_v = np.zeros(robot.nv)
+    tdot_v[0:3] = quat_wxyz_to_matrix(qpos[3:7]) @ np.cross(v[3:6], v[0:3])
+    data.qacc[:] = T @ out.dynamics.qdd + tdot_v
+    mujoco.mj_inverse(model, data)
+    generalized = T.T @ data.qfrc_inverse
+
+    external = np.zeros(robot.nv)
+    for name, wrench in out.desired_wrenches.items():
+        external += robot.frame_jacobian(controller._contact_frames[name]).T @ wrench
+    for task in command.tasks:
+        external -= robot.frame_jacobian(robot.frame_id(task.frame)).T @ task.wrench
+    expected = external.copy()
+    expected[6:] += out.tau_ff
+    np.testing.assert_allclose(generalized, expected, atol=5e-3 * np.abs(expected).max())
+    # Supporting feet do not accelerate: J q̈ + J̇ q̇ = 0.
+    for name in out.contact_names:
+        frame = controller._contact_frames[name]
+        acc = robot.frame_jacobian(frame) @ out.dynamics.qdd + robot.frame_bias_acceleration(frame)
+        np.testing.assert_allclose(acc, 0.0, atol=1e-3)
+
+
+def test_vmc_task_wrench_offsets_contacts_by_eq_21(controller: DBFCController) -> None:
+    robot = controller.robot
+    qpos, qvel = robot.keyframes["stand"], np.zeros(robot.nv)
+    plain = controller.compute(qpos, qvel, Command())
+    lift = controller.compute(qpos, qvel, Command(tasks=LIFT))
+    total = lambda out: sum(out.desired_wrenches.values())  # noqa: E731
+    np.testing.assert_allclose(total(plain)[0:3], [0.0, 0.0, robot.mass * 9.81], atol=1e-6)
+    np.testing.assert_allclose(total(lift)[0:3] - total(plain)[0:3], [0.0, 0.0, 80.0], atol=1e-6)
+    # The joints realise the lift force by the Jacobian transpose: at rest the elbow/shoulder
+    # torques change by J_armᵀ F (the arms' own inertia barely couples at zero velocity).
+    frame = robot.frame_id("l_hand")
+    arm = slice(3, 7)  # l_shoulder_pitch ... l_elbow in joint order
+    expected = (robot.frame_jacobian(frame).T @ LIFT[0].wrench)[6:][arm]
+    np.testing.assert_allclose((lift.tau_ff - plain.tau_ff)[arm], expected, atol=0.05 * np.abs(expected).max())
+
+
+def test_swing_foot_follows_desired_acceleration_eq_35(controller: DBFCController) -> None:
+    robot = controller.robot
+    qpos, qvel = _standing_state(robot, np.random.default_rng(3), speed=0.1)
+    swing = np.array([0.5, 0.0, 2.0, 0.0, 0.0, 0.0])
+    out = controller.compute(qpos, qvel, Command(contacts=("left",), swing_accelerations={"right": swing}))
+    assert out.contact_names == ("left",)
+    frame = controller._contact_frames["right"]
+    acc = robot.frame_jacobian(frame) @ out.dynamics.qdd + robot.frame_bias_acceleration(frame)
+    np.testing.assert_allclose(acc, swing, atol=1e-3)
+
+
+def test_full_qp_agrees_with_two_stage_when_no_limit_binds(controller: DBFCController) -> None:
+    robot = controller.robot
+    full = DBFCController(robot, method="full_qp")
+    rng = np.random.default_rng(5)
+    for _ in range(3):
+        qpos, qvel = _standing_state(robot, rng)
+        command = Command(rng.normal(scale=0.3, size=3), rng.normal(scale=1.0, size=3), tasks=LIFT)
+        a, b = controller.compute(qpos, qvel, command), full.compute(qpos, qvel, command)
+        assert a.contact.path is b.contact.path is ContactPath.QP
+        np.testing.assert_allclose(a.contact.wrenches, b.contact.wrenches, atol=0.5)
+        np.testing.assert_allclose(a.tau_ff, b.tau_ff, atol=0.5)
+        assert b.dynamics.residual < 1e-5
+
+
+def test_full_qp_respects_torque_limits_that_two_stage_clips() -> None:
+    robot = RobotModel()
+    robot.torque_limit = robot.torque_limit * 0.12
+    heavy = (TaskWrench("l_hand", force=[0.0, 0.0, 120.0]), TaskWrench("r_hand", force=[0.0, 0.0, 120.0]))
+    command = Command(np.array([0.0, 0.0, 1.0]), tasks=heavy)
+    qpos, qvel = robot.keyframes["stand"], np.zeros(robot.nv)
+    two = DBFCController(robot, joint_kp=0.0, joint_kd=0.0).compute(qpos, qvel, command)
+    full = DBFCController(robot, method="full_qp", joint_kp=0.0, joint_kd=0.0).compute(qpos, qvel, command)
+    assert two.n_clipped > 0
+    assert full.n_clipped == 0
+    assert np.all(np.abs(full.tau_ff) <= robot.torque_limit + 1e-6)
+    assert full.dynamics.residual < 1e-4
+
+
+@pytest.mark.parametrize("friction", ["pyramid", "cone"])
+def test_clarabel_controller_matches_daqp(controller: DBFCController, friction: str) -> None:
+    robot = controller.robot
+    qpos, qvel = _standing_state(robot, np.random.default_rng(9))
+    command = Command(np.array([0.3, 0.1, 0.0]), np.array([0.5, 1.0, 0.0]))
+    other = DBFCController(robot, solver="clarabel", friction=friction)
+    a, b = controller.compute(qpos, qvel, command), other.compute(qpos, qvel, command)
+    # A small horizontal demand leaves friction inactive: cone and pyramid give the same optimum.
+    np.testing.assert_allclose(a.contact.wrenches, b.contact.wrenches, atol=1e-3)
+
+
+def test_bad_input_raises_clear_value_errors(controller: DBFCController) -> None:
+    robot = controller.robot
+    qpos, qvel = robot.keyframes["stand"], np.zeros(robot.nv)
+    with pytest.raises(InvalidCommandError, match="com_acceleration"):
+        Command(com_acceleration=[np.nan, 0.0, 0.0])
+    with pytest.raises(InvalidCommandError, match="angular_momentum_rate"):
+        Command(angular_momentum_rate=[np.inf, 0.0, 0.0])
+    with pytest.raises(InvalidCommandError, match="shape"):
+        Command(com_acceleration=[0.0, 0.0])
+    with pytest.raises(InvalidCommandError, match="force"):
+        TaskWrench("l_hand", force=[0.0, np.nan, 0.0])
+    with pytest.raises(InvalidCommandError, match="swing"):
+        Command(swing_accelerations={"right": np.zeros(3)})
+    with pytest.raises(UnknownFrameError):
+        controller.compute(qpos, qvel, Command(tasks=(TaskWrench("tail"),)))
+    with pytest.raises(UnknownFrameError):
+        controller.compute(qpos, qvel, Command(contacts=("left", "middle")))
+    with pytest.raises(InvalidCommandError, match="joint_targets"):
+        controller.compute(qpos, qvel, Command(joint_targets=np.zeros(3)))
+    bad = qvel.copy()
+    bad[7] = np.inf
+    with pytest.raises(InvalidCommandError, match="qvel"):
+        controller.compute(qpos, bad, Command())
+    for kwargs in ({"solver": "gurobi"}, {"method": "magic"}, {"friction": "viscous"}, {"friction": "cone"}):
+        with pytest.raises(ConfigurationError):
+            DBFCController(robot, **kwargs)
+    for error in (InvalidCommandError, UnknownFrameError, ConfigurationError):
+        assert issubclass(error, ValueError)
