@@ -20,27 +20,28 @@ import numpy as np
 
 def centroidal_matrix(contact_points: Sequence[np.ndarray], com: np.ndarray) -> np.ndarray:
     """K = [D_1; D_2] of eq (1)-(3), 6 x 6n for n contacts at world points ``contact_points`` [m]."""
-    n = len(contact_points)
-    K, rows, cols, signs, components = _centroidal_pattern(n)
-    K = K.copy()
     r = np.asarray(contact_points) - com
-    K[rows, cols] = signs * r[:, components].ravel()
+    n = len(r)
+    K = _identity_blocks(n).copy()
+    # (P_i - C)× = [[0, -r_z, r_y], [r_z, 0, -r_x], [-r_y, r_x, 0]] in rows 3-5, columns 6i..6i+2.
+    blocks = K.reshape(6, n, 6)
+    blocks[3, :, 1] = -r[:, 2]
+    blocks[3, :, 2] = r[:, 1]
+    blocks[4, :, 0] = r[:, 2]
+    blocks[4, :, 2] = -r[:, 0]
+    blocks[5, :, 0] = -r[:, 1]
+    blocks[5, :, 1] = r[:, 0]
     return K
 
 
 @lru_cache(maxsize=8)
-def _centroidal_pattern(n: int) -> tuple[np.ndarray, ...]:
-    """The constant identity blocks of K for n contacts and where the (P_i - C)× entries go."""
+def _identity_blocks(n: int) -> np.ndarray:
+    """The constant part of K for n contacts: the identity blocks of D_1 and D_2."""
     K = np.zeros((6, 6 * n))
     for i in range(n):
         K[0:3, 6 * i : 6 * i + 3] = np.eye(3)
         K[3:6, 6 * i + 3 : 6 * i + 6] = np.eye(3)
-    # r× = [[0, -r_z, r_y], [r_z, 0, -r_x], [-r_y, r_x, 0]] in rows 3-5, columns 6i..6i+2.
-    rows = np.tile([3, 3, 4, 4, 5, 5], n)
-    cols = (6 * np.arange(n)[:, None] + np.array([1, 2, 0, 2, 0, 1])).ravel()
-    signs = np.tile([-1.0, 1.0, 1.0, -1.0, -1.0, 1.0], n)
-    components = np.array([2, 1, 2, 0, 1, 0])
-    return K, rows, cols, signs, components
+    return K
 
 
 def centroidal_target(

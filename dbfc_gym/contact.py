@@ -115,10 +115,10 @@ class ContactSurface:
 def rotate_rows(B_local: np.ndarray, rotation: np.ndarray) -> np.ndarray:
     """Rows on a local wrench [F; M] as rows on the world wrench: f_local = blkdiag(Rᵀ, Rᵀ) f_world."""
     Rt = np.asarray(rotation).T
-    B = np.empty_like(B_local)
-    B[:, 0:3] = B_local[:, 0:3] @ Rt
-    B[:, 3:6] = B_local[:, 3:6] @ Rt
-    return B
+    rows = len(B_local)
+    # Both halves in one matmul: stack [B_F; B_M] (2 rows x 3) and split the product back.
+    stacked = np.concatenate([B_local[:, 0:3], B_local[:, 3:6]]) @ Rt
+    return np.concatenate([stacked[:rows], stacked[rows:]], axis=1)
 
 
 FOOT_LENGTH = 0.24

@@ -101,7 +101,7 @@ class ContactWrenchQP:
         W = self.weight_diagonal(n)
         if n == 6:
             F = np.linalg.solve(K, u)
-            if np.max(B @ F - c) <= self.tolerance and _in_cones(cones, F, self.tolerance):
+            if (B @ F - c).max() <= self.tolerance and _in_cones(cones, F, self.tolerance):
                 return contact_solution(F, ContactPath.DIRECT, "direct", K, u, B, c)
         else:
             result = self.solver.solve(self._hessians[n], np.zeros(n), K, u, B, c, cones)
@@ -128,7 +128,7 @@ def contact_solution(
     F: np.ndarray, path: ContactPath, status: str, K: np.ndarray, u: np.ndarray, B: np.ndarray, c: np.ndarray
 ) -> ContactSolution:
     """Package F̂ (6n,) with its residual ||K F̂ - u|| and constraint violation."""
-    violation = max(float(np.max(B @ F - c)), 0.0) if len(c) else 0.0
+    violation = max(float((B @ F - c).max()), 0.0) if len(c) else 0.0
     r = K @ F - u
     return ContactSolution(F.reshape(-1, 6), path, status, float(np.sqrt(r @ r)), violation)
 

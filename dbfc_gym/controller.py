@@ -14,6 +14,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -31,6 +32,31 @@ METHODS = ("two_stage", "full_qp")
 """``two_stage``: contact QP then eq (20) (the paper's DBFC); ``full_qp``: eq (18)."""
 FRICTION_MODELS = ("pyramid", "cone")
 """``pyramid``: eq (12)-(13); ``cone``: the exact cone (11) as a second-order cone."""
+
+
+class DBFCProblem(NamedTuple):
+    """Everything the contact QP and the inverse dynamics need at one state (stage 1's output).
+
+    Attributes:
+        names: supporting contacts, in the order of F's blocks.
+        K, u: eq (5) with the task offsets (21).
+        B, c: eq (8); cones: (3 x 6n) rows of the exact friction cone (11), or empty.
+        J_contact: Jacobians of the supports (6n x nv), F̂'s generalised-force map J_cᵀ.
+        J, drift, foot_acceleration: every constrained foot of eq (19)/(35): J, J̇q̇, P̈_des.
+        task_force: Σ J_taskᵀ W_task (nv,).
+    """
+
+    names: tuple[str, ...]
+    K: np.ndarray
+    u: np.ndarray
+    B: np.ndarray
+    c: np.ndarray
+    cones: list[np.ndarray]
+    J_contact: np.ndarray
+    J: np.ndarray
+    drift: np.ndarray
+    foot_acceleration: np.ndarray
+    task_force: np.ndarray
 
 
 @dataclass(frozen=True)
@@ -146,6 +172,21 @@ class DBFCController:
 
     def solve(self, command: Command) -> ControlOutput:
         """Joint torques for ``command`` at the state of the last :meth:`update`."""
+        problem = self.formulate(command)
+        if self.method == "two_stage":
+            contact = self.contact_qp.solve(problem.K, problem.u, problem.B, problem.c, problem.cones)
+            dynamics = self.inverse_dynamics_for(problem, contact)
+        else:
+            robot = self.robot
+            contact, dynamics = self.whole_body_qp.solve(
+                robot.M, robot.N, problem.J_contact, problem.J, problem.drift, problem.foot_acceleration,
+                problem.task_force, problem.K, problem.u, problem.B, problem.c, problem.cones,
+            )  # fmt: skip
+        return self.finish(command, problem, contact, dynamics)
+
+    def formulate(self, command: Command) -> DBFCProblem:
+        """Stage 1: the centroidal model (1)-(5), (21), contact constraints (8)-(13), foot and task
+        Jacobians, for ``command`` at the last :meth:`update`."""
         robot = self.robot
         names = tuple(self.contacts) if command.contacts is None else command.contacts
         for name in (*names, *command.swing_accelerations):
@@ -154,7 +195,6 @@ class DBFCController:
         if not names:
             raise InvalidCommandError("at least one supporting contact is needed")
 
-        com = robot.com
         nc = len(names)
         rows = [self._local_rows[name] for name in names]
         n_rows = [len(c) for _, c in rows]
@@ -175,7 +215,7 @@ class DBFCController:
                 cone = np.zeros((3, 6 * nc))
                 cone[:, 6 * i : 6 * i + 6] = self.contacts[name].cone_rows(rotation)
                 cones.append(cone)
-        J_contact = np.vstack(jacobians)
+        J_contact = np.concatenate(jacobians)
         foot_acc = [np.zeros(6 * nc)]
         for name, acc in command.swing_accelerations.items():
             frame = self._contact_frames[name]
@@ -193,7 +233,7 @@ class DBFCController:
             task_wrenches.append(wrench)
             task_force += robot.point_jacobian(frame, point).T @ wrench
 
-        K = centroidal_matrix(points, com)
+        com = robot.com
         u = centroidal_target(
             robot.mass,
             robot.gravity,
@@ -203,17 +243,33 @@ class DBFCController:
             task_points,
             task_wrenches,
         )
-        J = J_contact if len(jacobians) == nc else np.vstack(jacobians)
-        drift, foot_acc = np.concatenate(drifts), np.concatenate(foot_acc)
-        if self.method == "two_stage":
-            contact = self.contact_qp.solve(K, u, B, c, cones)
-            external = J_contact.T @ contact.wrenches.ravel() - task_force
-            dynamics = self.inverse_dynamics.solve(robot.M, robot.N, J, drift, foot_acc, external)
-        else:
-            contact, dynamics = self.whole_body_qp.solve(
-                robot.M, robot.N, J_contact, J, drift, foot_acc, task_force, K, u, B, c, cones
-            )
+        return DBFCProblem(
+            names=names,
+            K=centroidal_matrix(points, com),
+            u=u,
+            B=B,
+            c=c,
+            cones=cones,
+            J_contact=J_contact,
+            J=J_contact if len(jacobians) == nc else np.concatenate(jacobians),
+            drift=np.concatenate(drifts),
+            foot_acceleration=np.concatenate(foot_acc),
+            task_force=task_force,
+        )
 
+    def inverse_dynamics_for(self, problem: DBFCProblem, contact: ContactSolution) -> InverseDynamicsSolution:
+        """Stage 3 of the two-stage method: eq (20) with F̂ from the contact QP."""
+        robot = self.robot
+        external = problem.J_contact.T @ contact.wrenches.ravel() - problem.task_force
+        return self.inverse_dynamics.solve(
+            robot.M, robot.N, problem.J, problem.drift, problem.foot_acceleration, external
+        )
+
+    def finish(
+        self, command: Command, problem: DBFCProblem, contact: ContactSolution, dynamics: InverseDynamicsSolution
+    ) -> ControlOutput:
+        """Stage 4: add the joint feedback (25), clip to the actuator limits, package diagnostics."""
+        robot = self.robot
         q_des = self.default_posture if command.joint_targets is None else command.joint_targets
         if q_des.shape != (robot.na,):
             raise InvalidCommandError(f"joint_targets must have shape ({robot.na},), got {q_des.shape}")
@@ -227,7 +283,7 @@ class DBFCController:
         if not np.isfinite(tau_raw @ tau_raw):
             raise DBFCError("non-finite torques from finite inputs: please report this state")
         limit = robot.torque_limit
-        tau = np.clip(tau_raw, -limit, limit)
+        tau = np.minimum(np.maximum(tau_raw, -limit), limit)  # np.clip costs 3x more here
         return ControlOutput(
             ctrl=tau[robot.actuator_dofs],
             tau=tau,
@@ -236,9 +292,9 @@ class DBFCController:
             # 1 µN·m of slack: an interior-point QP that holds τ at its limit lands a hair past it.
             clipped=np.abs(tau_raw) > limit + 1e-6,
             contact=contact,
-            contact_names=names,
+            contact_names=problem.names,
             dynamics=dynamics,
-            centroidal_target=u,
+            centroidal_target=problem.u,
         )
 
     def _task_frame(self, name: str) -> int:

@@ -176,3 +176,25 @@ def test_cop_rows_are_tight_at_the_foot_edge() -> None:
     assert slack.max() == pytest.approx(0.0, abs=1e-9)
     wrench[4] *= 1.01
     assert (B @ wrench - c).max() > 0
+
+
+def test_centroidal_matrix_sums_forces_and_moments_about_the_com() -> None:
+    """K F of eq (1)-(3) equals (Σ F_i, Σ (P_i - C) × F_i + M_i) for any contacts and wrenches."""
+    rng = np.random.default_rng(4)
+    for n in (1, 2, 3):
+        points = list(rng.normal(size=(n, 3)))
+        com = rng.normal(size=3)
+        F = rng.normal(size=(n, 6))
+        total = np.concatenate(
+            [F[:, 0:3].sum(axis=0), sum(np.cross(p - com, f[0:3]) + f[3:6] for p, f in zip(points, F, strict=True))]
+        )
+        np.testing.assert_allclose(centroidal_matrix(points, com) @ F.ravel(), total, atol=1e-12)
+
+
+def test_centroidal_target_adds_task_wrenches_eq_21() -> None:
+    com = np.array([0.0, 0.0, 0.9])
+    hand = np.array([0.4, 0.0, 1.0])
+    lift = np.array([0.0, 0.0, 50.0, 0.0, 0.0, 1.0])
+    u = centroidal_target(MASS, GRAVITY, com, np.array([0.1, 0.0, 0.0]), np.array([0.0, 2.0, 0.0]), [hand], [lift])
+    np.testing.assert_allclose(u[0:3], [MASS * 0.1, 0.0, MASS * 9.81 + 50.0])
+    np.testing.assert_allclose(u[3:6], [0.0, 2.0 - 0.4 * 50.0, 1.0])
