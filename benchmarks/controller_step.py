@@ -86,7 +86,8 @@ def main() -> None:
         print(f"{name:<26}{med[name]:>10.1f}")
     print(f"{'controller (daqp) total':<26}{controller:>10.1f}")
     print(f"ratio controller / mj_step: {controller / med['mj_step']:.2f}  (target <= 2)")
-    print(f"ratio with clarabel contact QP: {(controller - med['contact QP daqp'] + med['contact QP clarabel']) / med['mj_step']:.2f}")
+    with_clarabel = controller - med["contact QP daqp"] + med["contact QP clarabel"]
+    print(f"ratio with clarabel contact QP: {with_clarabel / med['mj_step']:.2f}")
     print(f"ratio joint QP (18) / mj_step: {(controller + med['joint QP (18) clarabel']) / med['mj_step']:.2f}")
 
 
