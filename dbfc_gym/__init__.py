@@ -40,3 +40,9 @@ __all__ = [
     "humanoid_feet",
 ]
 __version__ = "0.1.0"
+
+# Environments live in the top-level ``envs`` package; string entry points keep this package free of
+# any import of it (dbfc_gym must not depend on envs).
+from dbfc_gym._registration import register_envs
+
+register_envs()

@@ -2,12 +2,14 @@
 
 - :func:`com_pd`: COM PD, eq (24), with the feed-forward/trajectory terms of eq (34);
 - :func:`angular_momentum_damping`: L̇_des = -K L (Section VI);
-- :func:`joint_feedback`: joint PD τ_fb, eq (25).
+- :func:`joint_feedback`: joint PD τ_fb, eq (25);
+- :func:`torso_posture_pd`: the virtual torso torque of eq (26).
 """
 
 from __future__ import annotations
 
 import numpy as np
+import pinocchio as pin
 
 
 def com_pd(
@@ -57,3 +59,20 @@ def joint_feedback(
     """τ_fb = K_p (q_des - q) + K_d (q̇_des - q̇) [N·m], eq (25); K_p [N·m/rad], K_d [N·m·s/rad]."""
     qd_err = -np.asarray(qd) if qd_target is None else np.asarray(qd_target) - qd
     return kp * (np.asarray(q_target) - q) + kd * qd_err
+
+
+def torso_posture_pd(
+    rotation: np.ndarray,
+    angular_velocity: np.ndarray,
+    rotation_target: np.ndarray,
+    kp: float | np.ndarray,
+    kd: float | np.ndarray,
+) -> np.ndarray:
+    """M_torso = K_p (θ_des - θ) - K_d θ̇ [N·m], eq (26), world axes.
+
+    The orientation error θ_des - θ is the rotation vector log(R_des Rᵀ) [rad] (exact for any
+    size, equal to the angle difference for a single axis); θ̇ is the torso's angular velocity
+    [rad/s]. K_p [N·m/rad], K_d [N·m·s/rad] (the paper used 150 and 150).
+    """
+    error = pin.log3(np.asarray(rotation_target) @ np.asarray(rotation).T)
+    return kp * error - kd * np.asarray(angular_velocity)

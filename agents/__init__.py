@@ -1,0 +1,1 @@
+"""Policies for the dbfc-gym environments: the paper's scripted controllers, evaluation, SB3 helpers."""

@@ -1,0 +1,21 @@
+"""Gymnasium registration of the dbfc-gym environments (``import dbfc_gym`` runs it)."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+
+ENV_IDS = {
+    "dbfc_gym/Balance-v0": "envs.balance:BalanceEnv",
+    "dbfc_gym/Posture-v0": "envs.posture:PostureEnv",
+    "dbfc_gym/Lift-v0": "envs.lift:LiftEnv",
+}
+"""Env id -> entry point. Episodes are truncated after 500 policy steps (10 s at 50 Hz)."""
+
+MAX_EPISODE_STEPS = 500
+
+
+def register_envs() -> None:
+    """Register every id in :data:`ENV_IDS` (idempotent)."""
+    for env_id, entry_point in ENV_IDS.items():
+        if env_id not in gym.registry:
+            gym.register(id=env_id, entry_point=entry_point, max_episode_steps=MAX_EPISODE_STEPS)
