@@ -145,7 +145,7 @@ class DBFCEnv(gym.Env):
         self.reset_noise_scale = float(reset_noise_scale)
         self.tilt_limit = float(tilt_limit)
         self.render_mode = render_mode
-        self.metadata = {**self.metadata, "render_fps": int(round(control_frequency))}
+        self.metadata = {**self.metadata, "render_fps": round(control_frequency)}
 
         spec = mujoco.MjSpec.from_file(str(HUMANOID_XML))
         self._edit_spec(spec)
@@ -516,9 +516,9 @@ class DBFCEnv(gym.Env):
             return self._renderer.render()
         if self.render_mode == "human":
             if self._viewer is None:
-                import mujoco.viewer
+                from mujoco import viewer  # needs a display: imported only for render_mode="human"
 
-                self._viewer = mujoco.viewer.launch_passive(self.model, self.data)
+                self._viewer = viewer.launch_passive(self.model, self.data)
             self._viewer.sync()
         return None
 
