@@ -433,9 +433,14 @@ class DBFCEnv(gym.Env):
         return float(np.arccos(np.clip(z[2], -1.0, 1.0)))
 
     def measured_cops(self, wrenches: np.ndarray) -> np.ndarray:
-        """Measured COP per foot in world coordinates [m] (NaN without contact)."""
+        """COP per foot in world coordinates [m]; a foot without contact (F_z < 1 N) reports its sole
+        centre, so that info stays NaN-free (comparable for determinism checks)."""
+        return self._cops(wrenches)
+
+    def _cops(self, wrenches: np.ndarray) -> np.ndarray:
         soles = self.plant.sole_positions()
-        return np.array([center_of_pressure(w, p) for w, p in zip(wrenches, soles, strict=True)])
+        cops = np.array([center_of_pressure(w, p) for w, p in zip(wrenches, soles, strict=True)])
+        return np.where(np.isnan(cops), soles, cops)
 
     def _observation(self) -> np.ndarray:
         robot, data = self.robot, self.data
@@ -472,13 +477,13 @@ class DBFCEnv(gym.Env):
     def _info(self, push_force: np.ndarray, diverged: bool, fallen: bool) -> dict[str, Any]:
         measured = self.plant.foot_wrenches()
         out = self._last_output
-        desired = out.contact.wrenches.copy() if out is not None else np.full_like(measured, np.nan)
-        soles = self.plant.sole_positions()
+        desired = out.contact.wrenches.copy() if out is not None else np.zeros_like(measured)
         return {
             "desired_wrenches": desired,
             "measured_wrenches": measured,
-            "desired_cops": np.array([center_of_pressure(w, p) for w, p in zip(desired, soles, strict=True)]),
-            "measured_cops": self.measured_cops(measured),
+            "foot_contact": measured[:, 2] > 1.0,
+            "desired_cops": self._cops(desired),
+            "measured_cops": self._cops(measured),
             "qp_path": out.contact.path.value if out is not None else "none",
             "qp_status": out.contact.status if out is not None else "none",
             "qp_residual": out.contact.residual if out is not None else 0.0,

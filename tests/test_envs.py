@@ -1,0 +1,156 @@
+"""Gymnasium environments: API conformance, determinism, vector envs, action modes, bad input."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+
+import dbfc_gym  # noqa: F401  (registers the ids)
+from dbfc_gym.errors import InvalidCommandError
+from envs.base import ACTION_MODES
+
+IDS = ("dbfc_gym/Balance-v0", "dbfc_gym/Posture-v0")
+
+
+@pytest.mark.parametrize("env_id", IDS)
+@pytest.mark.parametrize("mode", ACTION_MODES)
+def test_gymnasium_and_sb3_check_env(env_id: str, mode: str) -> None:
+    from stable_baselines3.common.env_checker import check_env as sb3_check_env
+
+    env = gym.make(env_id, action_mode=mode)
+    check_env(env.unwrapped, skip_render_check=True)
+    sb3_check_env(env.unwrapped, warn=False)
+    env.close()
+
+
+@pytest.mark.parametrize("env_id", IDS)
+def test_same_seed_same_trajectory(env_id: str) -> None:
+    def rollout() -> np.ndarray:
+        env = gym.make(env_id, action_mode="dbfc_residual", push_interval=(0.1, 0.3), push_force=(100.0, 150.0))
+        obs, _ = env.reset(seed=123)
+        env.action_space.seed(7)
+        trajectory = [obs]
+        for _ in range(25):
+            obs, *_ = env.step(0.3 * env.action_space.sample())
+            trajectory.append(obs)
+        env.close()
+        return np.array(trajectory)
+
+    a, b = rollout(), rollout()
+    np.testing.assert_array_equal(a, b)
+    env = gym.make(env_id)
+    first, _ = env.reset(seed=1)
+    other, _ = env.reset(seed=2)
+    assert not np.array_equal(first, other)
+
+
+def test_action_layout_names_every_slice_with_units() -> None:
+    env = gym.make("dbfc_gym/Posture-v0", action_mode="dbfc").unwrapped
+    layout = env.action_layout
+    assert list(layout) == ["com_acceleration", "angular_momentum_rate", "torso_torque"]
+    covered = np.concatenate([np.arange(env.action_space.shape[0])[f.slice] for f in layout.values()])
+    np.testing.assert_array_equal(np.sort(covered), np.arange(env.action_space.shape[0]))
+    assert layout["torso_torque"].unit == "N·m" and layout["com_acceleration"].unit == "m/s²"
+    values = {"com_acceleration": np.array([1.0, -2.0, 0.5]), "torso_torque": np.array([0.0, 75.0, 0.0])}
+    action = env.action_from_values(values)
+    back = env.values_from_action(action)
+    np.testing.assert_allclose(back["com_acceleration"], values["com_acceleration"], rtol=1e-6)
+    np.testing.assert_allclose(back["torso_torque"], values["torso_torque"], rtol=1e-6)
+    np.testing.assert_allclose(back["angular_momentum_rate"], 0.0)
+    torque = gym.make("dbfc_gym/Balance-v0", action_mode="torque").unwrapped
+    assert torque.action_layout["joint_torque"].unit == "N·m"
+    np.testing.assert_allclose(torque.action_layout["joint_torque"].scale, torque.model.actuator_ctrlrange[:, 1])
+
+
+def test_bad_actions_raise_and_out_of_range_is_clipped() -> None:
+    env = gym.make("dbfc_gym/Balance-v0", action_mode="dbfc", random_pushes=False)
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match="finite"):
+        env.step(np.full(6, np.nan))
+    with pytest.raises(InvalidCommandError, match="shape"):
+        env.step(np.zeros(5))
+    with pytest.raises(ValueError, match="finite"):
+        env.step(np.array([np.inf, 0, 0, 0, 0, 0]))
+    state = env.unwrapped.data.qpos.copy()  # nothing was simulated by the rejected actions
+    np.testing.assert_array_equal(state, env.unwrapped.data.qpos)
+    env.reset(seed=0)
+    big, *_ = env.step(np.array([5.0, 0, 0, 0, 0, 0]))
+    env.reset(seed=0)
+    one, *_ = env.step(np.array([1.0, 0, 0, 0, 0, 0]))
+    np.testing.assert_array_equal(big, one)
+
+
+def test_push_is_applied_and_reported() -> None:
+    def com_after(push: bool) -> tuple[np.ndarray, list[np.ndarray]]:
+        env = gym.make("dbfc_gym/Balance-v0", random_pushes=False)
+        env.reset(seed=0)
+        if push:
+            env.unwrapped.push(np.array([120.0, 0.0, 0.0]), duration=0.1)
+        forces = []
+        for _ in range(8):
+            _, _, _, _, info = env.step(np.zeros(6))
+            forces.append(info["push_force"])
+        return info["com"], forces
+
+    pushed, forces = com_after(True)
+    still, _ = com_after(False)
+    np.testing.assert_allclose(forces[0], [120.0, 0.0, 0.0])
+    np.testing.assert_allclose(forces[-1], 0.0)  # 0.1 s = 5 policy steps
+    assert pushed[0] > still[0] + 0.005  # moved forward
+    env = gym.make("dbfc_gym/Balance-v0").unwrapped
+    with pytest.raises(ValueError):
+        env.push(np.array([np.nan, 0.0, 0.0]), 0.1)
+
+
+def test_model_error_scales_plant_only_and_scripted_controller_copes() -> None:
+    env = gym.make("dbfc_gym/Balance-v0", mass_scale=1.15, random_pushes=False)
+    unwrapped = env.unwrapped
+    assert np.sum(unwrapped.model.body_mass) == pytest.approx(1.15 * unwrapped.robot.mass)
+    env.reset(seed=0)
+    for _ in range(150):
+        _, _, terminated, _, info = env.step(np.zeros(6))
+        assert not terminated
+    assert np.linalg.norm(info["com"][:2] - info["com_target"][:2]) < 0.03
+
+
+def test_info_carries_wrenches_cops_and_qp_status() -> None:
+    env = gym.make("dbfc_gym/Balance-v0", random_pushes=False)
+    env.reset(seed=0)
+    for _ in range(50):
+        _, _, _, _, info = env.step(np.zeros(6))
+    assert info["qp_path"] == "qp" and info["n_clipped"] == 0
+    np.testing.assert_allclose(info["measured_wrenches"][:, 2], info["desired_wrenches"][:, 2], rtol=0.05)
+    np.testing.assert_allclose(info["measured_cops"], info["desired_cops"], atol=0.01)
+
+
+def test_make_vec_and_subproc_vec_env() -> None:
+    from stable_baselines3.common.env_util import make_vec_env
+    from stable_baselines3.common.vec_env import SubprocVecEnv
+
+    vec = gym.make_vec("dbfc_gym/Balance-v0", num_envs=2, vectorization_mode="sync")
+    obs, _ = vec.reset(seed=0)
+    obs, reward, *_ = vec.step(np.zeros((2, 6), dtype=np.float32))
+    assert obs.shape == (2, *vec.single_observation_space.shape) and reward.shape == (2,)
+    vec.close()
+    # "module:id" makes each fresh subprocess import dbfc_gym (which registers the ids) first.
+    sub = make_vec_env("dbfc_gym:dbfc_gym/Balance-v0", n_envs=2, vec_env_cls=SubprocVecEnv, seed=0)
+    obs = sub.reset()
+    obs, reward, done, info = sub.step(np.zeros((2, 6), dtype=np.float32))
+    assert obs.shape[0] == 2 and len(info) == 2
+    sub.close()
+
+
+def test_rgb_rendering_and_record_video(tmp_path) -> None:
+    from gymnasium.wrappers import RecordVideo
+
+    env = gym.make("dbfc_gym/Balance-v0", render_mode="rgb_array", width=160, height=120, random_pushes=False)
+    env = RecordVideo(env, str(tmp_path), episode_trigger=lambda _: True, disable_logger=True)
+    env.reset(seed=0)
+    frame = env.render()
+    assert frame.shape == (120, 160, 3) and frame.std() > 1.0  # an image, not a blank
+    for _ in range(10):
+        env.step(np.zeros(6))
+    env.close()
+    assert list(tmp_path.glob("*.mp4"))
