@@ -137,8 +137,8 @@ def test_make_vec_and_subproc_vec_env() -> None:
     # "module:id" makes each fresh subprocess import dbfc_gym (which registers the ids) first.
     sub = make_vec_env("dbfc_gym:dbfc_gym/Balance-v0", n_envs=2, vec_env_cls=SubprocVecEnv, seed=0)
     obs = sub.reset()
-    obs, reward, done, info = sub.step(np.zeros((2, 6), dtype=np.float32))
-    assert obs.shape[0] == 2 and len(info) == 2
+    obs, reward, _, info = sub.step(np.zeros((2, 6), dtype=np.float32))
+    assert obs.shape[0] == 2 and reward.shape == (2,) and len(info) == 2
     sub.close()
 
 
