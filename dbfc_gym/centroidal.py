@@ -17,6 +17,8 @@ from functools import lru_cache
 
 import numpy as np
 
+from dbfc_gym.spatial import cross
+
 
 def centroidal_matrix(contact_points: Sequence[np.ndarray], com: np.ndarray) -> np.ndarray:
     """K = [D_1; D_2] of eq (1)-(3), 6 x 6n for n contacts at world points ``contact_points`` [m]."""
@@ -72,5 +74,5 @@ def centroidal_target(
     u[3:6] = angular_momentum_rate
     for p, w in zip(task_points, task_wrenches, strict=True):
         u[0:3] += w[0:3]
-        u[3:6] += np.cross(np.asarray(p) - com, w[0:3]) + w[3:6]
+        u[3:6] += cross(np.asarray(p) - com, w[0:3]) + w[3:6]
     return u

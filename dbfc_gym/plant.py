@@ -14,6 +14,7 @@ import numpy as np
 
 from dbfc_gym.errors import SimulationDivergedError
 from dbfc_gym.robot import HUMANOID_XML
+from dbfc_gym.spatial import cross
 
 DIVERGENCE_WARNINGS = (
     mujoco.mjtWarning.mjWARN_BADQACC,
@@ -101,7 +102,7 @@ class Plant:
             torque = sign * frame.T @ self._f6[3:6]
             r = con.pos - d.site_xpos[self._site_ids[k]]
             out[k, 0:3] += force
-            out[k, 3:6] += np.cross(r, force) + torque
+            out[k, 3:6] += cross(r, force) + torque
         return out
 
     def sole_positions(self) -> np.ndarray:

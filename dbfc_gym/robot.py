@@ -27,7 +27,7 @@ import numpy as np
 import pinocchio as pin
 
 from dbfc_gym.errors import UnknownFrameError
-from dbfc_gym.spatial import skew
+from dbfc_gym.spatial import cross, skew
 from dbfc_gym.validation import finite_vector
 
 HUMANOID_XML = Path(__file__).resolve().parent / "assets" / "humanoid.xml"
@@ -203,5 +203,5 @@ class RobotModel:
         acc = self.frame_bias_acceleration(frame).copy()
         r = np.asarray(point, dtype=float) - self.frame_position(frame)
         omega = pin.getFrameVelocity(self.model, self.data, frame, _LWA).angular
-        acc[0:3] += np.cross(acc[3:6], r) + np.cross(omega, np.cross(omega, r))
+        acc[0:3] += cross(acc[3:6], r) + cross(omega, cross(omega, r))
         return acc

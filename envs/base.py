@@ -181,6 +181,7 @@ class DBFCEnv(gym.Env):
         self._width, self._height = width, height
         self._last_output: ControlOutput | None = None
         self._last_ctrl = np.zeros(self.plant.model.nu)
+        self._measured = np.zeros((len(self._sole_frames), 6))
 
     # ----------------------------------------------------------------------- Gymnasium-style access
     @property
@@ -361,6 +362,7 @@ class DBFCEnv(gym.Env):
         self._reset_task()
         mujoco.mj_forward(self.model, self.data)
         self.robot.update_from_mujoco(*self.robot_state())
+        self._measured = self.plant.foot_wrenches()
         self._last_output = None
         self._last_ctrl[:] = 0.0
         info = self._info(np.zeros(3), diverged=False, fallen=False)
@@ -391,6 +393,7 @@ class DBFCEnv(gym.Env):
                 fallen = True
                 break
         self.robot.update_from_mujoco(*self.robot_state())
+        self._measured = self.plant.foot_wrenches()
         tilt = self.torso_tilt()
         terminated = diverged or fallen or tilt > self.tilt_limit
         info = self._info(push_force, diverged=diverged, fallen=fallen or tilt > self.tilt_limit)
@@ -425,7 +428,11 @@ class DBFCEnv(gym.Env):
 
     # --------------------------------------------------------------------------- observation
     def _support_center(self) -> np.ndarray:
-        return np.mean([self.robot.frame_position(f) for f in self._sole_frames], axis=0)
+        """Centre of the sole sites [m] (controller model state)."""
+        total = np.zeros(3)
+        for frame in self._sole_frames:
+            total += self.robot.frame_position(frame)
+        return total / len(self._sole_frames)
 
     def torso_tilt(self) -> float:
         """Angle between the torso's z axis and the world vertical [rad]."""
@@ -447,7 +454,7 @@ class DBFCEnv(gym.Env):
         R_torso = data.xmat[self._torso].reshape(3, 3)
         torso_omega = np.zeros(6)
         mujoco.mj_objectVelocity(self.model, data, mujoco.mjtObj.mjOBJ_BODY, self._torso, torso_omega, 1)
-        wrenches = self.plant.foot_wrenches()
+        wrenches = self._measured
         weight = robot.mass * 9.81
         cops = []
         for wrench, frame in zip(wrenches, self._sole_frames, strict=True):
@@ -475,7 +482,7 @@ class DBFCEnv(gym.Env):
         return obs
 
     def _info(self, push_force: np.ndarray, diverged: bool, fallen: bool) -> dict[str, Any]:
-        measured = self.plant.foot_wrenches()
+        measured = self._measured
         out = self._last_output
         desired = out.contact.wrenches.copy() if out is not None else np.zeros_like(measured)
         return {
