@@ -44,7 +44,8 @@ def main() -> None:
                     env.reset()
             rates[mode].append(args.steps / (time.perf_counter() - start))
     dt = envs["dbfc"].unwrapped.dt
-    print(f"{args.env}: policy at {1 / dt:.0f} Hz, physics at {envs['dbfc'].unwrapped.n_substeps / dt:.0f} Hz, one core")
+    physics_hz = envs["dbfc"].unwrapped.n_substeps / dt
+    print(f"{args.env}: policy at {1 / dt:.0f} Hz, physics at {physics_hz:.0f} Hz, one core")
     print(f"{'action mode':<15}{'steps/s':>10}{'sim x realtime':>16}")
     median = {mode: float(np.median(r)) for mode, r in rates.items()}
     for mode, rate in median.items():
