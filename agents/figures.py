@@ -1,0 +1,124 @@
+"""Regenerate the paper's figures as PNGs from real rollouts.
+
+    python -m agents.figures [--out figures] [--only fig3 fig5 ...]
+
+- fig3: push from behind on the torso: desired vs measured total F_x and M_y, COM after the push.
+- fig5: torso angle with and without posture control (eq 26) for several push sizes.
+- fig9: lifting (eq 29) with a range of K_p: bucket height and lift force after a 4.5 kg drop.
+- fig10: COP feedback (eq 32) with a range of K_i: COP and COM.
+- fig11: several weights added one at a time, with and without feedback.
+"""
+
+from __future__ import annotations
+
+import argparse
+from collections.abc import Callable
+from pathlib import Path
+
+import gymnasium as gym
+import matplotlib.pyplot as plt  # picks the non-interactive Agg backend on a headless machine
+import numpy as np
+from tqdm import tqdm
+
+import dbfc_gym  # noqa: F401
+from dbfc_gym.balance import BalanceController
+from dbfc_gym.controller import DBFCController
+from dbfc_gym.plant import Plant
+from dbfc_gym.spatial import cross
+
+
+def total_wrench(wrenches: np.ndarray, soles: np.ndarray, point: np.ndarray) -> np.ndarray:
+    """Sum of per-foot wrenches [F; M about each sole] as one wrench about ``point`` [N, N·m]."""
+    total = np.zeros(6)
+    for w, p in zip(wrenches, soles, strict=True):
+        total[0:3] += w[0:3]
+        total[3:6] += w[3:6] + cross(p - point, w[0:3])
+    return total
+
+
+def fig3(out: Path, push: float = 200.0, duration: float = 0.1) -> Path:
+    """Fig. 3: a push from behind: total desired vs measured F_x, M_y (about the feet centre), COM."""
+    plant = Plant()
+    plant.reset()
+    dbfc = DBFCController()
+    balance = BalanceController.over_feet(dbfc, plant.data.qpos, plant.data.qvel)
+    torso = plant.model.body("torso").id
+    t, desired, measured, com = [], [], [], []
+    centre = plant.sole_positions().mean(axis=0)
+    for _ in tqdm(range(int(3.0 / plant.model.opt.timestep)), desc="fig3", leave=False):
+        control = balance.step(plant.data.qpos, plant.data.qvel)
+        plant.data.xfrc_applied[torso, 0] = push if 0.5 <= plant.data.time < 0.5 + duration else 0.0
+        plant.step(control.ctrl)
+        soles = plant.sole_positions()
+        t.append(plant.data.time)
+        desired.append(total_wrench(control.contact.wrenches, soles, centre))
+        measured.append(total_wrench(plant.foot_wrenches(), soles, centre))
+        com.append(dbfc.robot.com - balance.com_target)
+    t, desired, measured, com = map(np.array, (t, desired, measured, com))
+    fig, axes = plt.subplots(3, 1, figsize=(7, 7), sharex=True)
+    for ax, k, label in ((axes[0], 0, "F_x [N]"), (axes[1], 4, "M_y [N·m]")):
+        ax.plot(t, desired[:, k], "--", label="desired (QP)")
+        ax.plot(t, measured[:, k], label="measured (MuJoCo contacts)")
+        ax.axvspan(0.5, 0.5 + duration, color="0.9")
+        ax.set_ylabel(label)
+        ax.legend(loc="upper right")
+    axes[2].plot(t, 100 * com[:, 0], label="x")
+    axes[2].plot(t, 100 * com[:, 2], label="z")
+    axes[2].axvspan(0.5, 0.5 + duration, color="0.9")
+    axes[2].set_ylabel("COM - C_des [cm]")
+    axes[2].set_xlabel("time [s]")
+    axes[2].legend(loc="upper right")
+    fig.suptitle(f"Fig. 3: DBFC push recovery, {push:.0f} N x {duration} s from behind")
+    return _save(fig, out / "fig3_push_recovery.png")
+
+
+def fig5(out: Path, pushes: tuple[float, ...] = (100.0, 150.0, 200.0, 250.0)) -> Path:
+    """Fig. 5: torso pitch after mid-torso pushes, without and with posture control (K_p = K_d = 150)."""
+    fig, axes = plt.subplots(1, 2, figsize=(10, 4), sharey=True)
+    for ax, gains, title in ((axes[0], (0.0, 0.0), "no posture control"), (axes[1], (150.0, 150.0), "posture control")):
+        for force in tqdm(pushes, desc=f"fig5 {title}", leave=False):
+            env = gym.make("dbfc_gym/Posture-v0", random_pushes=False, posture_gains=gains)
+            env.reset(seed=0)
+            unwrapped = env.unwrapped
+            t, pitch = [], []
+            for k in range(150):
+                if k == 10:
+                    unwrapped.push(np.array([force, 0.0, 0.0]), 0.1)
+                _, _, terminated, _, info = env.step(np.zeros(env.action_space.shape))
+                t.append(info["time"])
+                pitch.append(-unwrapped.orientation_error()[1])  # torso pitch, forward positive
+                if terminated:
+                    break
+            ax.plot(t, np.degrees(pitch), label=f"{force:.0f} N x 0.1 s" + (" (fell)" if terminated else ""))
+            env.close()
+        ax.set_title(title)
+        ax.set_xlabel("time [s]")
+        ax.legend()
+    axes[0].set_ylabel("torso pitch [deg]")
+    fig.suptitle("Fig. 5: torso angle after a push at mid-torso")
+    return _save(fig, out / "fig5_posture.png")
+
+
+def _save(fig: plt.Figure, path: Path) -> Path:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+FIGURES: dict[str, Callable[[Path], Path]] = {"fig3": fig3, "fig5": fig5}
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--out", type=Path, default=Path("figures"))
+    parser.add_argument("--only", nargs="*", choices=sorted(FIGURES), default=None)
+    args = parser.parse_args(argv)
+    for name in args.only or FIGURES:
+        print(f"{name}: {FIGURES[name](args.out)}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
