@@ -1,0 +1,17 @@
+# SAC hyperparameters per environment (rl-baselines3-zoo style); see ppo.yml for the extra keys.
+dbfc_gym/Balance-v0: &default
+  n_timesteps: 50000
+  n_envs: 1
+  normalize: true
+  policy: MlpPolicy
+  learning_rate: 3.0e-4
+  buffer_size: 300000
+  batch_size: 256
+  learning_starts: 2000
+  gamma: 0.99
+  tau: 0.005
+  train_freq: 1
+  gradient_steps: 1
+  policy_kwargs: "dict(net_arch=[256, 256], log_std_init=-2.0)"
+dbfc_gym/Posture-v0: *default
+dbfc_gym/Lift-v0: *default

@@ -1,0 +1,114 @@
+"""train.py end to end on a tiny budget: train, save, reload, evaluate, resume, interrupt."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+pytest.importorskip("stable_baselines3")
+
+from stable_baselines3.common.callbacks import BaseCallback  # noqa: E402
+
+import train  # noqa: E402
+from agents.evaluate import evaluate, policy_factory, summarize  # noqa: E402
+from agents.sb3 import TrainedPolicy, vecnormalize_path  # noqa: E402
+
+ROOT = Path(__file__).resolve().parent.parent
+TINY = {
+    "n_timesteps": 512,
+    "n_envs": 1,
+    "normalize": True,
+    "policy": "MlpPolicy",
+    "n_steps": 128,
+    "batch_size": 64,
+    "n_epochs": 2,
+    "policy_kwargs": "dict(net_arch=[32, 32])",
+    "env_kwargs": {"max_episode_steps": 60},
+}
+
+
+@pytest.fixture
+def config(tmp_path: Path) -> Path:
+    path = tmp_path / "ppo.yml"
+    path.write_text(yaml.safe_dump({"dbfc_gym/Balance-v0": TINY}))
+    return path
+
+
+def _args(config: Path, out: Path, *extra: str):
+    return train.parse_args(
+        ["--config", str(config), "--out", str(out), "--checkpoint-every", "256", "--eval-episodes", "1",
+         "--no-video", "--no-progress", *extra]
+    )  # fmt: skip
+
+
+def test_train_save_reload_evaluate_resume(config: Path, tmp_path: Path) -> None:
+    run = train.train(_args(config, tmp_path / "run"))
+    final = run / "final_model.zip"
+    assert final.exists() and vecnormalize_path(final).exists()
+    report = json.loads((run / "eval" / "report.json").read_text())
+    assert report["summary"]["episodes"] == 1 and (run / "eval" / "evaluation.png").exists()
+    assert json.loads((run / "run.json").read_text())["action_mode"] == "dbfc_residual"
+    assert any((run / "tb").rglob("events.out.tfevents*"))
+
+    policy = TrainedPolicy(final)
+    assert policy.obs_rms is not None
+    obs = np.zeros(policy.model.observation_space.shape, dtype=np.float32)
+    a1, _ = policy.predict(obs)
+    a2, _ = TrainedPolicy(final).predict(obs)
+    np.testing.assert_array_equal(a1, a2)  # the reloaded model acts identically (deterministic)
+    results = evaluate(
+        "dbfc_gym/Balance-v0", policy_factory(str(final)), 2, 5, {"max_episode_steps": 30}, progress=False
+    )
+    assert summarize(results)["episodes"] == 2
+
+    checkpoint = run / "checkpoints" / "model_256_steps.zip"
+    assert checkpoint.exists() and vecnormalize_path(checkpoint).exists()
+    resumed = train.train(_args(config, tmp_path / "ignored", "--resume", str(checkpoint), "--timesteps", "768"))
+    assert resumed == run
+    assert TrainedPolicy(run / "final_model.zip").model.num_timesteps >= 768
+
+
+class _InterruptAt(BaseCallback):
+    def __init__(self, step: int) -> None:
+        super().__init__()
+        self.step = step
+
+    def _on_step(self) -> bool:
+        if self.num_timesteps >= self.step:
+            raise KeyboardInterrupt
+        return True
+
+
+def test_interrupt_leaves_a_resumable_checkpoint(config: Path, tmp_path: Path) -> None:
+    with pytest.raises(KeyboardInterrupt):
+        train.train(_args(config, tmp_path / "run"), callbacks=(_InterruptAt(200),))
+    interrupted = tmp_path / "run" / "checkpoints" / "interrupted.zip"
+    assert interrupted.exists() and vecnormalize_path(interrupted).exists()
+    assert not (tmp_path / "run" / "final_model.zip").exists()
+    model = TrainedPolicy(interrupted).model
+    assert 200 <= model.num_timesteps < 512
+    run = train.train(_args(config, tmp_path / "ignored", "--resume", str(interrupted), "--timesteps", "512"))
+    assert TrainedPolicy(run / "final_model.zip").model.num_timesteps >= 512
+
+
+def test_sigint_on_the_cli_saves_a_checkpoint(config: Path, tmp_path: Path) -> None:
+    """A real Ctrl-C (SIGINT) to `python train.py` mid-training: exit 130 and a loadable checkpoint."""
+    out = tmp_path / "run"
+    cmd = [sys.executable, str(ROOT / "train.py"), "--config", str(config), "--out", str(out), "--timesteps", "100000",
+           "--checkpoint-every", "128", "--no-video", "--no-progress"]  # fmt: skip
+    proc = subprocess.Popen(cmd, cwd=ROOT, env={**os.environ, "PYTHONUNBUFFERED": "1"})
+    deadline = time.time() + 120
+    while not list((out / "checkpoints").glob("model_*_steps.zip")) and time.time() < deadline:
+        time.sleep(0.5)
+    proc.send_signal(signal.SIGINT)
+    assert proc.wait(timeout=60) == 130
+    assert TrainedPolicy(out / "checkpoints" / "interrupted.zip").model.num_timesteps >= 128
