@@ -34,12 +34,12 @@ from typing import Any
 
 os.environ.setdefault("MUJOCO_GL", "egl")  # the final video renders headless
 
-from stable_baselines3.common.callbacks import BaseCallback, CheckpointCallback  # noqa: E402
-from stable_baselines3.common.vec_env import VecNormalize  # noqa: E402
+from stable_baselines3.common.callbacks import BaseCallback, CheckpointCallback
+from stable_baselines3.common.vec_env import VecNormalize
 
-from agents.evaluate import evaluate, plot_results, policy_factory, record_video, summarize  # noqa: E402
-from agents.sb3 import ALGOS, build_model, load_hyperparams, make_venv, vecnormalize_path  # noqa: E402
-from envs.base import ACTION_MODES  # noqa: E402
+from agents.evaluate import evaluate, plot_results, policy_factory, record_video, summarize
+from agents.sb3 import ALGOS, build_model, load_hyperparams, make_venv, vecnormalize_path
+from envs.base import ACTION_MODES
 
 
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
@@ -78,8 +78,8 @@ def train(args: argparse.Namespace, callbacks: tuple[BaseCallback, ...] = ()) ->
     env_kwargs = {**hyperparams.get("env_kwargs", {}), **args.env_kwargs, "action_mode": args.action_mode}
     run_dir.mkdir(parents=True, exist_ok=True)
     checkpoints = run_dir / "checkpoints"
-    config = {"env": args.env, "algo": args.algo, "action_mode": args.action_mode, "seed": args.seed,
-              "timesteps": timesteps, "n_envs": n_envs, "env_kwargs": env_kwargs, "hyperparams": hyperparams}  # fmt: skip
+    config = dict(env=args.env, algo=args.algo, action_mode=args.action_mode, seed=args.seed, timesteps=timesteps,
+                  n_envs=n_envs, env_kwargs=env_kwargs, hyperparams=hyperparams)  # fmt: skip
     (run_dir / "run.json").write_text(json.dumps(config, indent=2, default=str))
 
     venv = make_venv(args.env, n_envs, args.seed, env_kwargs)
@@ -149,7 +149,7 @@ def report_final(run_dir: Path, args: argparse.Namespace, env_kwargs: dict[str, 
         try:
             video = record_video(args.env, make_policy, run_dir / "video.mp4", 1000, env_kwargs)
             print(f"video: {video}")
-        except Exception as err:  # noqa: BLE001 - no GL on this machine must not lose the trained run
+        except Exception as err:
             print(f"no video ({type(err).__name__}: {err}); set MUJOCO_GL=egl or osmesa")
     print(f"run folder: {run_dir}")
 

@@ -123,7 +123,7 @@ def _guess_algo(path: Path) -> str:
         try:
             cls.load(path, device="cpu")
             return name
-        except Exception:  # noqa: BLE001 - a zip of another algorithm fails to load in many ways
+        except Exception:
             continue
     raise ValueError(f"{path} is not a PPO, SAC or TD3 model")
 

@@ -16,11 +16,11 @@ import yaml
 
 pytest.importorskip("stable_baselines3")
 
-from stable_baselines3.common.callbacks import BaseCallback  # noqa: E402
+from stable_baselines3.common.callbacks import BaseCallback
 
-import train  # noqa: E402
-from agents.evaluate import evaluate, policy_factory, summarize  # noqa: E402
-from agents.sb3 import TrainedPolicy, vecnormalize_path  # noqa: E402
+import train
+from agents.evaluate import evaluate, policy_factory, summarize
+from agents.sb3 import TrainedPolicy, vecnormalize_path
 
 ROOT = Path(__file__).resolve().parent.parent
 TINY = {
