@@ -159,6 +159,7 @@ class DBFCEnv(gym.Env):
         self._torso = self.plant.model.body("torso").id
         self._pelvis = self.plant.model.body("pelvis").id
         self._sole_frames = [self.robot.frame_id(s.frame) for s in self.dbfc.contacts.values()]
+        self._bind_plant()
         limit = self.robot.torque_limit
         self._pd_kp = pd_gain * limit
         self._pd_kd = pd_damping * self._pd_kp
@@ -201,6 +202,9 @@ class DBFCEnv(gym.Env):
     # -------------------------------------------------------------------------------- task hooks
     def _edit_spec(self, spec: mujoco.MjSpec) -> None:
         """Add task objects to the plant's MJCF before compiling (the controller never sees them)."""
+
+    def _bind_plant(self) -> None:
+        """Look up the task objects' ids in the compiled plant (before the layouts are built)."""
 
     def _after_physics_step(self) -> None:
         """Advance task state (e.g. the COP integrator of eq 32) after every physics step."""

@@ -202,5 +202,12 @@
                             0 0 0
                             0 0.15 0 -0.3   0 -0.15 0 -0.3
                             0 0 -0.3 0.6 -0.3 0   0 0 -0.3 0.6 -0.3 0"/>
+    <!-- "stand" with the arms forward to hold a bucket (Lift-v0): shoulders pitched -0.36 rad,
+         elbows -0.76 rad put the hand sites 0.35 m in front of the pelvis, 0.40 m apart, 1.00 m
+         above the floor. Legs and pelvis as "stand", so the soles are on the floor. -->
+    <key name="hold" qpos="0 0 0.92427 1 0 0 0
+                           0 0 0
+                           -0.36 0 0 -0.76   -0.36 0 0 -0.76
+                           0 0 -0.3 0.6 -0.3 0   0 0 -0.3 0.6 -0.3 0"/>
   </keyframe>
 </mujoco>
