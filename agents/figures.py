@@ -99,6 +99,88 @@ def fig5(out: Path, pushes: tuple[float, ...] = (100.0, 150.0, 200.0, 250.0)) ->
     return _save(fig, out / "fig5_posture.png")
 
 
+def lift_rollout(seconds: float, **kwargs) -> dict[str, np.ndarray]:
+    """A scripted Lift-v0 rollout (dbfc_residual, zero action): time series from ``info``."""
+    env = gym.make("dbfc_gym/Lift-v0", max_episode_steps=10**6, **kwargs)
+    env.reset(seed=0)
+    keys = ("time", "bucket_height", "lift_force", "cop", "com", "torso_tilt")
+    series: dict[str, list] = {k: [] for k in keys}
+    fell = False
+    for _ in range(round(seconds / env.unwrapped.dt)):
+        _, _, terminated, _, info = env.step(np.zeros(env.action_space.shape))
+        for k in keys:
+            series[k].append(info[k])
+        if terminated:
+            fell = True
+            break
+    env.close()
+    out = {k: np.array(v) for k, v in series.items()}
+    out["fell"] = np.array(fell)
+    out["bucket_height_target"] = np.array(info["bucket_height_target"])
+    out["centre_x"] = np.array(env.unwrapped._support_centre_plant()[0])
+    return out
+
+
+def fig9(out: Path, gains: tuple[float, ...] = (0.0, 250.0, 500.0, 1000.0, 2000.0)) -> Path:
+    """Fig. 9: a 4.5 kg drop at t = 1 s with a range of lift gains K_p (eq 29), no COP feedback."""
+    fig, axes = plt.subplots(2, 1, figsize=(7, 6), sharex=True)
+    for kp in tqdm(gains, desc="fig9", leave=False):
+        ff = None if kp > 0 else 0.0  # K_p = 0: no lift VMC at all (not even the bucket's weight)
+        run = lift_rollout(5.0, lift_kp=kp, lift_feedforward_mass=ff, cop_ki=0.0, drop_times=[1.0])
+        label = f"K_p = {kp:.0f}" + (" (fell)" if run["fell"] else "")
+        axes[0].plot(run["time"], 100 * (run["bucket_height"] - run["bucket_height_target"]), label=label)
+        axes[1].plot(run["time"], run["lift_force"], label=label)
+    axes[0].set_ylabel("bucket height error [cm]")
+    axes[1].set_ylabel("F_lift [N]")
+    axes[1].set_xlabel("time [s]")
+    axes[0].legend(fontsize=8)
+    fig.suptitle("Fig. 9: lifting a 4.5 kg drop with a range of K_p")
+    return _save(fig, out / "fig9_lift_gains.png")
+
+
+def fig10(out: Path, gains: tuple[float, ...] = (0.0, 350.0, 700.0, 1400.0)) -> Path:
+    """Fig. 10: COP force feedback (eq 32) with a range of K_i; K_p = 1000, T_0 = 700."""
+    fig, axes = plt.subplots(2, 1, figsize=(7, 6), sharex=True)
+    for ki in tqdm(gains, desc="fig10", leave=False):
+        run = lift_rollout(6.0, lift_kp=1000.0, cop_ki=ki, cop_t0=700.0, drop_times=[1.0])
+        label = f"K_i = {ki:.0f}" + (" (fell)" if run["fell"] else "")
+        axes[0].plot(run["time"], 100 * (run["cop"][:, 0] - run["centre_x"]), label=label)
+        axes[1].plot(run["time"], 100 * (run["com"][:, 0] - run["centre_x"]), label=label)
+    axes[0].set_ylabel("COP x - foot centre [cm]")
+    axes[1].set_ylabel("COM x - foot centre [cm]")
+    axes[1].set_xlabel("time [s]")
+    axes[0].legend(fontsize=8)
+    fig.suptitle("Fig. 10: COP feedback after a 4.5 kg drop (K_p = 1000, T_0 = 700)")
+    return _save(fig, out / "fig10_cop_feedback.png")
+
+
+def fig11(out: Path) -> Path:
+    """Fig. 11: three 4.5 kg weights added one at a time, with and without lift VMC / COP feedback."""
+    cases = (
+        ("K_p = 0, K_i = 0", 0.0, 0.0),
+        ("K_p = 2000, K_i = 0", 2000.0, 0.0),
+        ("K_p = 2000, K_i = 700", 2000.0, 700.0),
+    )
+    fig, axes = plt.subplots(3, 1, figsize=(7, 8), sharex=True)
+    for label, kp, ki in tqdm(cases, desc="fig11", leave=False):
+        ff = None if kp > 0 else 0.0
+        run = lift_rollout(8.0, lift_kp=kp, lift_feedforward_mass=ff, cop_ki=ki, n_masses=3, drop_times=[1.0, 3.0, 5.0])
+        label += " (fell)" if run["fell"] else ""
+        axes[0].plot(run["time"], 100 * (run["bucket_height"] - run["bucket_height_target"]), label=label)
+        axes[1].plot(run["time"], 100 * (run["cop"][:, 0] - run["centre_x"]), label=label)
+        axes[2].plot(run["time"], 100 * (run["com"][:, 0] - run["centre_x"]), label=label)
+    for ax, name in zip(
+        axes, ("bucket height error [cm]", "COP x - foot centre [cm]", "COM x - foot centre [cm]"), strict=True
+    ):
+        ax.set_ylabel(name)
+        for t in (1.0, 3.0, 5.0):
+            ax.axvline(t, color="0.8", lw=0.8)
+    axes[2].set_xlabel("time [s]")
+    axes[0].legend(fontsize=8)
+    fig.suptitle("Fig. 11: three 4.5 kg weights added one at a time")
+    return _save(fig, out / "fig11_multiple_weights.png")
+
+
 def _save(fig: plt.Figure, path: Path) -> Path:
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.tight_layout()
@@ -107,7 +189,7 @@ def _save(fig: plt.Figure, path: Path) -> Path:
     return path
 
 
-FIGURES: dict[str, Callable[[Path], Path]] = {"fig3": fig3, "fig5": fig5}
+FIGURES: dict[str, Callable[[Path], Path]] = {"fig3": fig3, "fig5": fig5, "fig9": fig9, "fig10": fig10, "fig11": fig11}
 
 
 def main(argv: list[str] | None = None) -> int:
