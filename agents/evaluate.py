@@ -159,7 +159,7 @@ def policy_factory(policy: str) -> Callable[[gym.Env], Any]:
         return scripted_policy
     from agents.sb3 import TrainedPolicy
 
-    trained = TrainedPolicy(policy)
+    trained = TrainedPolicy.load(policy)
     return lambda env: trained
 
 

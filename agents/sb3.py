@@ -88,34 +88,39 @@ def vecnormalize_path(model_path: Path) -> Path:
 
 
 class TrainedPolicy:
-    """A saved SB3 model with its observation normalisation, usable on a plain (non-vector) env.
+    """An SB3 model with its observation normalisation, usable on a plain (non-vector) env.
 
-    ``predict(obs, deterministic=True) -> (action, state)`` like the SB3 model itself.
+    ``predict(obs, deterministic=True) -> (action, state)`` like the SB3 model itself. Build it
+    from a live model and its VecNormalize (``TrainedPolicy(model, vecnormalize)``) or from a saved
+    run (:meth:`load`).
     """
 
-    def __init__(self, model_path: str | Path, env: gym.Env | None = None) -> None:
-        self.model_path = Path(model_path)
-        meta_path = self.model_path.parent / "run.json"
-        meta = json.loads(meta_path.read_text()) if meta_path.exists() else {}
-        algo = meta.get("algo") or _guess_algo(self.model_path)
-        self.model = ALGOS[algo].load(self.model_path, device="cpu")
-        self.obs_rms = None
-        self.clip_obs = 10.0
-        stats = vecnormalize_path(self.model_path)
-        if stats.exists():
-            dummy = DummyVecEnv([lambda: _SpaceOnlyEnv(self.model.observation_space, self.model.action_space)])
-            vecnorm = VecNormalize.load(str(stats), dummy)
-            self.obs_rms, self.clip_obs, self.epsilon = vecnorm.obs_rms, vecnorm.clip_obs, vecnorm.epsilon
+    def __init__(self, model: BaseAlgorithm, vecnormalize: VecNormalize | None = None) -> None:
+        self.model = model
+        self.vecnormalize = vecnormalize
 
-    def normalize(self, obs: np.ndarray) -> np.ndarray:
-        if self.obs_rms is None:
-            return obs
-        scaled = (obs - self.obs_rms.mean) / np.sqrt(self.obs_rms.var + self.epsilon)
-        return np.clip(scaled, -self.clip_obs, self.clip_obs).astype(np.float32)
+    @classmethod
+    def load(cls, model_path: str | Path) -> TrainedPolicy:
+        """A saved model (.zip) and, if present beside it, its VecNormalize statistics."""
+        model_path = Path(model_path)
+        meta_path = model_path.parent / "run.json"
+        if not meta_path.exists():  # a checkpoint: run.json is one folder up
+            meta_path = model_path.parent.parent / "run.json"
+        meta = json.loads(meta_path.read_text()) if meta_path.exists() else {}
+        algo = meta.get("algo") or _guess_algo(model_path)
+        model = ALGOS[algo].load(model_path, device="cpu")
+        stats = vecnormalize_path(model_path)
+        vecnormalize = None
+        if stats.exists():
+            dummy = DummyVecEnv([lambda: _SpaceOnlyEnv(model.observation_space, model.action_space)])
+            vecnormalize = VecNormalize.load(str(stats), dummy)
+            vecnormalize.training = False
+        return cls(model, vecnormalize)
 
     def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
-        action, state = self.model.predict(self.normalize(observation), state, episode_start, deterministic)
-        return action, state
+        if self.vecnormalize is not None:
+            observation = self.vecnormalize.normalize_obs(observation)
+        return self.model.predict(observation, state, episode_start, deterministic)
 
 
 def _guess_algo(path: Path) -> str:

@@ -59,11 +59,11 @@ def test_train_save_reload_evaluate_resume(config: Path, tmp_path: Path) -> None
     assert json.loads((run / "run.json").read_text())["action_mode"] == "dbfc_residual"
     assert any((run / "tb").rglob("events.out.tfevents*"))
 
-    policy = TrainedPolicy(final)
-    assert policy.obs_rms is not None
+    policy = TrainedPolicy.load(final)
+    assert policy.vecnormalize is not None
     obs = np.zeros(policy.model.observation_space.shape, dtype=np.float32)
     a1, _ = policy.predict(obs)
-    a2, _ = TrainedPolicy(final).predict(obs)
+    a2, _ = TrainedPolicy.load(final).predict(obs)
     np.testing.assert_array_equal(a1, a2)  # the reloaded model acts identically (deterministic)
     results = evaluate(
         "dbfc_gym/Balance-v0", policy_factory(str(final)), 2, 5, {"max_episode_steps": 30}, progress=False
@@ -74,7 +74,7 @@ def test_train_save_reload_evaluate_resume(config: Path, tmp_path: Path) -> None
     assert checkpoint.exists() and vecnormalize_path(checkpoint).exists()
     resumed = train.train(_args(config, tmp_path / "ignored", "--resume", str(checkpoint), "--timesteps", "768"))
     assert resumed == run
-    assert TrainedPolicy(run / "final_model.zip").model.num_timesteps >= 768
+    assert TrainedPolicy.load(run / "final_model.zip").model.num_timesteps >= 768
 
 
 class _InterruptAt(BaseCallback):
@@ -94,10 +94,10 @@ def test_interrupt_leaves_a_resumable_checkpoint(config: Path, tmp_path: Path) -
     interrupted = tmp_path / "run" / "checkpoints" / "interrupted.zip"
     assert interrupted.exists() and vecnormalize_path(interrupted).exists()
     assert not (tmp_path / "run" / "final_model.zip").exists()
-    model = TrainedPolicy(interrupted).model
+    model = TrainedPolicy.load(interrupted).model
     assert 200 <= model.num_timesteps < 512
     run = train.train(_args(config, tmp_path / "ignored", "--resume", str(interrupted), "--timesteps", "512"))
-    assert TrainedPolicy(run / "final_model.zip").model.num_timesteps >= 512
+    assert TrainedPolicy.load(run / "final_model.zip").model.num_timesteps >= 512
 
 
 def test_sigint_on_the_cli_saves_a_checkpoint(config: Path, tmp_path: Path) -> None:
@@ -111,4 +111,4 @@ def test_sigint_on_the_cli_saves_a_checkpoint(config: Path, tmp_path: Path) -> N
         time.sleep(0.5)
     proc.send_signal(signal.SIGINT)
     assert proc.wait(timeout=60) == 130
-    assert TrainedPolicy(out / "checkpoints" / "interrupted.zip").model.num_timesteps >= 128
+    assert TrainedPolicy.load(out / "checkpoints" / "interrupted.zip").model.num_timesteps >= 128
