@@ -1,0 +1,324 @@
+"""Whole-body inverse kinematics: desired joint angles q_des and velocities q̇_des from COM, foot and
+torso targets, for the joint PD feedback of eq (25), τ_fb = K_p (q_des - q) + K_d (q̇_des - q̇), in
+walking (section V-E: "Joint trajectories are calculated using inverse kinematics [14], determining
+both desired joint angles and joint velocities, and tracked using low gain PD control").
+
+Damped, weighted least squares (differential IK). With the task Jacobians J_i (LOCAL_WORLD_ALIGNED
+rows [linear; angular], world axes) and errors e_i, each iteration solves
+
+    Δq = argmin Σ_i w_i ||J_i Δq - e_i||² + w_p ||Δq_j - (q_nom - q)_j||² + λ² ||Δq||²
+       = (Σ w_i J_iᵀ J_i + w_p SSᵀ + λ² I)⁻¹ (Σ w_i J_iᵀ e_i + w_p S (q_nom - q)_j)
+
+and q ← integrate(q, Δq) (Pinocchio's Lie-group integration for the free-flyer), clipped to the
+joint limits, until the task errors fall below the tolerance. Tasks: both feet 6D (sole position
+[m] and orientation log(R_des Rᵀ) [rad]), the COM 3D [m], the torso orientation 3D [rad]; the
+posture term pulls the joints (S selects q[7:] / v[6:]) gently toward a nominal pose and fixes the
+redundant directions. Velocities use the same weighted problem on task velocities ẋ_i:
+
+    v_des = (Σ w_i J_iᵀ J_i + w_p SSᵀ + λ² I)⁻¹ Σ w_i J_iᵀ ẋ_i   at q_des.
+
+Pinocchio conventions throughout: q = [p, quaternion (x, y, z, w), joints], v = [pelvis linear and
+angular velocity in pelvis axes, joints] (see :mod:`dbfc_gym.robot`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import NamedTuple
+
+import numpy as np
+import pinocchio as pin
+
+from dbfc_gym.errors import ConfigurationError, InvalidCommandError
+from dbfc_gym.robot import RobotModel, mujoco_to_pinocchio
+from dbfc_gym.validation import finite_vector, positive
+
+_LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+
+
+def yaw_rotation(yaw: float) -> np.ndarray:
+    """3 x 3 rotation by ``yaw`` [rad] about the world z axis."""
+    c, s = math.cos(yaw), math.sin(yaw)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+@dataclass(frozen=True)
+class IKWeights:
+    """Task weights w_i (on squared errors in m² or rad²) and regularisation of the IK.
+
+    Attributes:
+        foot: weight of each foot's 6D pose task (high: the feet must be where the plan says).
+        com: weight of the COM position task.
+        torso: weight of the torso orientation task.
+        posture: w_p, weight pulling the joints toward the nominal pose [1/rad²]; small, so the
+            tasks win: the bias it leaves on them is ~1 µm (1e-4 leaves ~60 µm on the COM). It
+            still settles the redundant directions since it dominates the damping λ².
+        damping: λ², Levenberg-Marquardt damping on every degree of freedom.
+    """
+
+    foot: float = 100.0
+    com: float = 10.0
+    torso: float = 1.0
+    posture: float = 1e-6
+    damping: float = 1e-8
+
+    def __post_init__(self) -> None:
+        for name in ("foot", "com", "torso"):
+            positive(getattr(self, name), f"IK weight {name}")
+        for name in ("posture", "damping"):
+            value = float(getattr(self, name))
+            if not math.isfinite(value) or value < 0.0:
+                raise ConfigurationError(f"IK {name} must be a finite number >= 0, got {value}")
+
+
+def _zeros3() -> np.ndarray:
+    return np.zeros(3)
+
+
+def _zeros6() -> np.ndarray:
+    return np.zeros(6)
+
+
+@dataclass(frozen=True, eq=False)
+class IKTargets:
+    """Desired task positions and velocities, world axes.
+
+    Attributes:
+        com: COM position C(t) [m].
+        left_foot_position, right_foot_position: sole site positions [m].
+        left_foot_rotation, right_foot_rotation: sole orientations (3 x 3) [-].
+        torso_rotation: torso body orientation (3 x 3) [-].
+        com_velocity: Ċ(t) [m/s].
+        left_foot_velocity, right_foot_velocity: sole [linear (m/s); angular (rad/s)] velocities.
+        torso_angular_velocity: [rad/s].
+    """
+
+    com: np.ndarray
+    left_foot_position: np.ndarray
+    left_foot_rotation: np.ndarray
+    right_foot_position: np.ndarray
+    right_foot_rotation: np.ndarray
+    torso_rotation: np.ndarray = field(default_factory=lambda: np.eye(3))
+    com_velocity: np.ndarray = field(default_factory=_zeros3)
+    left_foot_velocity: np.ndarray = field(default_factory=_zeros6)
+    right_foot_velocity: np.ndarray = field(default_factory=_zeros6)
+    torso_angular_velocity: np.ndarray = field(default_factory=_zeros3)
+
+    def __post_init__(self) -> None:
+        sizes = {
+            "com": 3,
+            "left_foot_position": 3,
+            "right_foot_position": 3,
+            "com_velocity": 3,
+            "left_foot_velocity": 6,
+            "right_foot_velocity": 6,
+            "torso_angular_velocity": 3,
+        }
+        for name, size in sizes.items():
+            object.__setattr__(self, name, finite_vector(getattr(self, name), size, name).copy())
+        for name in ("left_foot_rotation", "right_foot_rotation", "torso_rotation"):
+            object.__setattr__(self, name, _rotation(getattr(self, name), name))
+
+
+class IKSolution(NamedTuple):
+    """The IK result.
+
+    Attributes:
+        q: q_des, Pinocchio configuration (nq,) [m, -, rad].
+        v: v_des, Pinocchio velocity (nv,) [m/s, rad/s].
+        joint_positions: q_des[7:], the actuated joints of eq (25) [rad].
+        joint_velocities: v_des[6:] [rad/s].
+        converged: every task error below the tolerance.
+        iterations: Gauss-Newton iterations taken.
+        foot_position_error: max over the feet of ||p_des - p|| [m].
+        foot_orientation_error: max over the feet of ||log(R_des Rᵀ)|| [rad].
+        com_error: ||C_des - C|| [m].
+        torso_orientation_error: ||log(R_des Rᵀ)|| of the torso [rad].
+    """
+
+    q: np.ndarray
+    v: np.ndarray
+    joint_positions: np.ndarray
+    joint_velocities: np.ndarray
+    converged: bool
+    iterations: int
+    foot_position_error: float
+    foot_orientation_error: float
+    com_error: float
+    torso_orientation_error: float
+
+
+class WholeBodyIK:
+    """Damped weighted least-squares IK of the humanoid (see the module docstring).
+
+    Uses its own ``pin.Data``, so it never disturbs the state cached in ``robot``.
+
+    Args:
+        robot: the controller's model.
+        nominal: nominal Pinocchio configuration for the posture term (nq,); default the MJCF
+            ``"stand"`` keyframe.
+        weights: task weights (:class:`IKWeights`).
+        left_foot, right_foot: sole sites; torso: the torso body.
+        tolerance: task error below which the iteration stops [m, rad].
+        max_iterations: Gauss-Newton iteration limit.
+        max_step: largest ||Δq|| per iteration [rad, m]; keeps far targets from overshooting.
+    """
+
+    def __init__(
+        self,
+        robot: RobotModel,
+        nominal: np.ndarray | None = None,
+        weights: IKWeights | None = None,
+        left_foot: str = "l_sole",
+        right_foot: str = "r_sole",
+        torso: str = "torso",
+        tolerance: float = 1e-5,
+        max_iterations: int = 50,
+        max_step: float = 0.5,
+    ) -> None:
+        self.robot = robot
+        self.model: pin.Model = robot.model
+        self.data: pin.Data = self.model.createData()
+        self.nq, self.nv = robot.nq, robot.nv
+        if nominal is None:
+            if "stand" not in robot.keyframes:
+                raise ConfigurationError("no nominal pose given and the model has no 'stand' keyframe")
+            nominal, _ = mujoco_to_pinocchio(robot.keyframes["stand"], np.zeros(self.nv))
+        self.nominal = self._configuration(nominal, "nominal")
+        self.weights = IKWeights() if weights is None else weights
+        self.frames = {"left": robot.frame_id(left_foot), "right": robot.frame_id(right_foot)}
+        self.torso_frame = robot.frame_id(torso)
+        self.tolerance = positive(tolerance, "tolerance")
+        if int(max_iterations) != max_iterations or max_iterations < 1:
+            raise ConfigurationError(f"max_iterations must be a positive integer, got {max_iterations}")
+        self.max_iterations = int(max_iterations)
+        self.max_step = positive(max_step, "max_step")
+        self._lower = self.model.lowerPositionLimit[7:].copy()
+        self._upper = self.model.upperPositionLimit[7:].copy()
+        w = self.weights
+        # Row weights of the stacked task [left 6; right 6; COM 3; torso 3].
+        self._row_weights = np.concatenate([np.full(12, w.foot), np.full(3, w.com), np.full(3, w.torso)])
+        self._regulariser = np.full(self.nv, w.damping)
+        self._regulariser[6:] += w.posture
+
+    # ------------------------------------------------------------------------------- kinematics
+    def _kinematics(self, q: np.ndarray) -> np.ndarray:
+        """Compute the frames at q and return the stacked 18 x nv task Jacobian."""
+        model, data = self.model, self.data
+        pin.computeJointJacobians(model, data, q)
+        pin.updateFramePlacements(model, data)
+        J = np.empty((18, self.nv))
+        J[0:6] = pin.getFrameJacobian(model, data, self.frames["left"], _LWA)
+        J[6:12] = pin.getFrameJacobian(model, data, self.frames["right"], _LWA)
+        J[12:15] = pin.jacobianCenterOfMass(model, data, q, False)
+        J[15:18] = pin.getFrameJacobian(model, data, self.torso_frame, _LWA)[3:6]
+        return J
+
+    def _errors(self, targets: IKTargets) -> np.ndarray:
+        """Stacked task errors [left pos, left rot, right pos, right rot, COM, torso rot] (18,)."""
+        oMf = self.data.oMf
+        e = np.empty(18)
+        for k, (side, pos, rot) in enumerate(
+            (
+                ("left", targets.left_foot_position, targets.left_foot_rotation),
+                ("right", targets.right_foot_position, targets.right_foot_rotation),
+            )
+        ):
+            frame = oMf[self.frames[side]]
+            e[6 * k : 6 * k + 3] = pos - frame.translation
+            e[6 * k + 3 : 6 * k + 6] = pin.log3(rot @ frame.rotation.T)
+        e[12:15] = targets.com - self.data.com[0]
+        e[15:18] = pin.log3(targets.torso_rotation @ oMf[self.torso_frame].rotation.T)
+        return e
+
+    def task_jacobian(self, q: np.ndarray) -> np.ndarray:
+        """The stacked task Jacobian at Pinocchio configuration q: rows [left foot 6; right foot 6;
+        COM 3; torso angular 3], world axes (18 x nv)."""
+        return self._kinematics(self._configuration(q, "q")).copy()
+
+    def targets_at(self, q: np.ndarray) -> IKTargets:
+        """The task values of configuration q (zero velocities): holding them keeps the robot at q."""
+        q = self._configuration(q, "q")
+        self._kinematics(q)
+        oMf = self.data.oMf
+        left, right = oMf[self.frames["left"]], oMf[self.frames["right"]]
+        return IKTargets(
+            self.data.com[0].copy(),
+            left.translation.copy(),
+            left.rotation.copy(),
+            right.translation.copy(),
+            right.rotation.copy(),
+            oMf[self.torso_frame].rotation.copy(),
+        )
+
+    # ------------------------------------------------------------------------------------ solve
+    def solve(self, targets: IKTargets, q_init: np.ndarray | None = None) -> IKSolution:
+        """q_des reaching ``targets`` from ``q_init`` (default the nominal pose; pass the previous
+        q_des to warm-start), and v_des realising the target velocities at q_des."""
+        q = self.nominal.copy() if q_init is None else self._configuration(q_init, "q_init")
+        w_rows = self._row_weights
+        posture = self.weights.posture
+        iterations = 0
+        while True:
+            J = self._kinematics(q)
+            e = self._errors(targets)
+            if self._task_error_max(e) < self.tolerance or iterations >= self.max_iterations:
+                break
+            JW = J.T * w_rows
+            H = JW @ J + np.diag(self._regulariser)
+            g = JW @ e
+            g[6:] += posture * (self.nominal[7:] - q[7:])
+            dq = np.linalg.solve(H, g)
+            norm = float(np.linalg.norm(dq))
+            if norm > self.max_step:
+                dq *= self.max_step / norm
+            q = pin.integrate(self.model, q, dq)
+            q[7:] = np.clip(q[7:], self._lower, self._upper)
+            iterations += 1
+        v = self._velocities(J, targets)
+        return IKSolution(
+            q,
+            v,
+            q[7:].copy(),
+            v[6:].copy(),
+            self._task_error_max(e) < self.tolerance,
+            iterations,
+            max(float(np.linalg.norm(e[0:3])), float(np.linalg.norm(e[6:9]))),
+            max(float(np.linalg.norm(e[3:6])), float(np.linalg.norm(e[9:12]))),
+            float(np.linalg.norm(e[12:15])),
+            float(np.linalg.norm(e[15:18])),
+        )
+
+    def joint_velocities(self, q: np.ndarray, targets: IKTargets) -> np.ndarray:
+        """v_des (nv,) realising the task velocities of ``targets`` at configuration q."""
+        return self._velocities(self._kinematics(self._configuration(q, "q")), targets)
+
+    def _velocities(self, J: np.ndarray, targets: IKTargets) -> np.ndarray:
+        xdot = np.concatenate(
+            [targets.left_foot_velocity, targets.right_foot_velocity, targets.com_velocity,
+             targets.torso_angular_velocity]
+        )  # fmt: skip
+        JW = J.T * self._row_weights
+        return np.linalg.solve(JW @ J + np.diag(self._regulariser), JW @ xdot)
+
+    @staticmethod
+    def _task_error_max(e: np.ndarray) -> float:
+        return float(np.max(np.abs(e)))
+
+    def _configuration(self, q: object, name: str) -> np.ndarray:
+        q = finite_vector(q, self.nq, name).copy()
+        norm = float(np.linalg.norm(q[3:7]))
+        if not 0.5 < norm < 2.0:
+            raise InvalidCommandError(f"{name}[3:7] must be a unit quaternion (x, y, z, w), norm {norm}")
+        q[3:7] /= norm
+        return q
+
+
+def _rotation(value: object, name: str) -> np.ndarray:
+    R = np.asarray(value, dtype=float)
+    if R.shape != (3, 3) or not np.isfinite(R).all():
+        raise InvalidCommandError(f"{name} must be a finite 3 x 3 rotation matrix, got shape {R.shape}")
+    if np.abs(R.T @ R - np.eye(3)).max() > 1e-6 or np.linalg.det(R) < 0.0:
+        raise InvalidCommandError(f"{name} is not a rotation matrix (RᵀR = I, det R = +1)")
+    return R.copy()

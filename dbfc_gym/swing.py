@@ -1,0 +1,182 @@
+"""Minimum-jerk swing-foot trajectories P(t) for walking (section V-E): "minimum jerk trajectories
+are defined between the takeoff position and desired footstep location with a predefined height of
+5cm starting and ending with zero velocity". Their accelerations P̈(t) are the swing-foot task
+accelerations of eq (35).
+
+Minimum-jerk profile (the 5th-order polynomial with zero velocity and acceleration at both ends),
+normalised time τ = (t - t_0)/T ∈ [0, 1], swing duration T [s]:
+
+    s(τ) = 10 τ³ - 15 τ⁴ + 6 τ⁵,   ṡ = (30 τ² - 60 τ³ + 30 τ⁴)/T,   s̈ = (60 τ - 180 τ² + 120 τ³)/T²
+
+- horizontal (x, y) [m]:  p(t) = p_0 + (p_1 - p_0) s(τ) over the whole swing;
+- vertical z [m]: two minimum-jerk segments of T/2 each, up from z_0 to the apex
+  z_apex = max(z_0, z_1) + h and down to z_1, so the apex is reached exactly at mid-swing and the
+  vertical velocity and acceleration vanish at take-off, apex and touchdown;
+- yaw [rad]: p_0 -> p_1 along the shorter way round with the same s(τ).
+
+Outside [t_0, t_0 + T] the trajectory is held at its end points (zero velocity and acceleration).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+
+from dbfc_gym.errors import ConfigurationError, InvalidCommandError
+from dbfc_gym.footsteps import SwingPhase
+from dbfc_gym.validation import positive
+
+DEFAULT_APEX_HEIGHT = 0.05
+"""Swing apex above the higher end point [m] (the paper's 5 cm)."""
+
+
+def minimum_jerk(tau: float | np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(s, ds/dτ, d²s/dτ²) of the minimum-jerk profile at τ, clamped to [0, 1] [-]."""
+    tau = np.clip(np.asarray(tau, dtype=float), 0.0, 1.0)
+    t2 = tau * tau
+    t3 = t2 * tau
+    s = t3 * (10.0 - 15.0 * tau + 6.0 * t2)
+    ds = 30.0 * t2 * (1.0 - 2.0 * tau + t2)
+    dds = 60.0 * tau * (1.0 - 3.0 * tau + 2.0 * t2)
+    return s, ds, dds
+
+
+class SwingState(NamedTuple):
+    """The swing foot's desired motion at one time.
+
+    Attributes:
+        position: sole position (x, y, z) [m].
+        velocity: sole velocity [m/s].
+        acceleration: sole acceleration P̈(t) of eq (35) [m/s²].
+        yaw: heading about the vertical [rad].
+        yaw_rate: [rad/s].
+        yaw_acceleration: [rad/s²].
+    """
+
+    position: np.ndarray
+    velocity: np.ndarray
+    acceleration: np.ndarray
+    yaw: float
+    yaw_rate: float
+    yaw_acceleration: float
+
+
+class SwingSamples(NamedTuple):
+    """:class:`SwingState` at K times: positions etc. (K, 3), yaws (K,)."""
+
+    time: np.ndarray
+    position: np.ndarray
+    velocity: np.ndarray
+    acceleration: np.ndarray
+    yaw: np.ndarray
+    yaw_rate: np.ndarray
+    yaw_acceleration: np.ndarray
+
+
+class SwingTrajectory:
+    """Minimum-jerk swing from ``start`` to ``end`` over ``duration``, apex ``apex_height`` above the
+    higher end point at mid-swing (see the module docstring).
+
+    Args:
+        start: take-off sole position (x, y, z) [m].
+        end: touchdown sole position (x, y, z) [m].
+        duration: swing time T > 0 [s].
+        apex_height: h >= 0 [m].
+        start_yaw, end_yaw: foot heading at take-off and touchdown [rad].
+        start_time: take-off time t_0 [s]; :meth:`evaluate` takes absolute time t.
+    """
+
+    def __init__(
+        self,
+        start: np.ndarray,
+        end: np.ndarray,
+        duration: float,
+        apex_height: float = DEFAULT_APEX_HEIGHT,
+        start_yaw: float = 0.0,
+        end_yaw: float = 0.0,
+        start_time: float = 0.0,
+    ) -> None:
+        self.start = _point(start, "start")
+        self.end = _point(end, "end")
+        self.duration = positive(duration, "duration")
+        self.apex_height = float(apex_height)
+        if not math.isfinite(self.apex_height) or self.apex_height < 0.0:
+            raise ConfigurationError(f"apex_height must be a finite number >= 0, got {apex_height}")
+        for name, value in (("start_yaw", start_yaw), ("end_yaw", end_yaw), ("start_time", start_time)):
+            if not math.isfinite(float(value)):
+                raise InvalidCommandError(f"{name} must be finite, got {value}")
+        self.start_yaw = float(start_yaw)
+        self.yaw_change = float(math.remainder(float(end_yaw) - self.start_yaw, 2.0 * math.pi))
+        """end_yaw - start_yaw wrapped into [-π, π] [rad]."""
+        self.start_time = float(start_time)
+        self.apex: float = max(self.start[2], self.end[2]) + self.apex_height
+        """Apex height z_apex [m]."""
+
+    @classmethod
+    def from_swing_phase(
+        cls, phase: SwingPhase, apex_height: float = DEFAULT_APEX_HEIGHT, ground_height: float = 0.0
+    ) -> SwingTrajectory:
+        """The swing of a planned step (:meth:`dbfc_gym.footsteps.FootstepPlan.swing_phases`), both
+        footsteps at ``ground_height`` [m]."""
+        return cls(
+            phase.start.position3(ground_height),
+            phase.target.position3(ground_height),
+            phase.touchdown_time - phase.liftoff_time,
+            apex_height,
+            phase.start.yaw,
+            phase.target.yaw,
+            phase.liftoff_time,
+        )
+
+    @property
+    def end_time(self) -> float:
+        """Touchdown time t_0 + T [s]."""
+        return self.start_time + self.duration
+
+    def evaluate(self, t: float) -> SwingState:
+        """Desired sole position, velocity and acceleration at absolute time ``t`` [s]."""
+        t = float(t)
+        if not math.isfinite(t):
+            raise InvalidCommandError(f"t must be finite, got {t}")
+        s = self.sample(np.array([t]))
+        return SwingState(
+            s.position[0], s.velocity[0], s.acceleration[0], float(s.yaw[0]), float(s.yaw_rate[0]),
+            float(s.yaw_acceleration[0]),
+        )  # fmt: skip
+
+    def sample(self, times: np.ndarray) -> SwingSamples:
+        """:meth:`evaluate` at K absolute times at once (arrays (K, 3) and (K,))."""
+        times = np.asarray(times, dtype=float).reshape(-1)
+        T = self.duration
+        tau = (times - self.start_time) / T
+        inside = (tau > 0.0) & (tau < 1.0)
+        s, ds, dds = minimum_jerk(tau)
+        ds, dds = ds * inside / T, dds * inside / (T * T)
+
+        delta = self.end - self.start
+        pos = self.start + np.outer(s, delta)
+        vel = np.outer(ds, delta)
+        acc = np.outer(dds, delta)
+
+        # Vertical: up over [0, 1/2], down over [1/2, 1], each a minimum-jerk segment of T/2.
+        up = tau < 0.5
+        tau_half = np.where(up, 2.0 * tau, 2.0 * tau - 1.0)
+        h_s, h_ds, h_dds = minimum_jerk(tau_half)
+        z_from = np.where(up, self.start[2], self.apex)
+        dz = np.where(up, self.apex - self.start[2], self.end[2] - self.apex)
+        half = 0.5 * T
+        pos[:, 2] = z_from + dz * h_s
+        vel[:, 2] = dz * h_ds * inside / half
+        acc[:, 2] = dz * h_dds * inside / (half * half)
+
+        yaw = self.start_yaw + self.yaw_change * s
+        return SwingSamples(times, pos, vel, acc, yaw, self.yaw_change * ds, self.yaw_change * dds)
+
+
+def _point(value: object, name: str) -> np.ndarray:
+    arr = np.asarray(value, dtype=float).reshape(-1)
+    if arr.shape != (3,) or not np.isfinite(arr).all():
+        raise InvalidCommandError(f"{name} must be a finite (x, y, z), got {value!r}")
+    return arr.copy()

@@ -1,0 +1,204 @@
+"""Kajita's ZMP preview controller (dbfc_gym.preview): gains, tracking of a footstep ZMP reference,
+equivalence with the incremental (Katayama) optimal law, origin invariance, restarts."""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import pytest
+
+from dbfc_gym.errors import ConfigurationError, InvalidCommandError
+from dbfc_gym.footsteps import Footstep, FootstepPlanner
+from dbfc_gym.preview import PreviewController
+
+Z_C = 0.92  # the bundled humanoid's standing COM height [m]
+VX = 0.3
+
+
+@pytest.fixture(scope="module")
+def plan():
+    """8 steps at 0.3 m/s from standing, starting 1 s in (the preview needs lead time), then stop."""
+    planner = FootstepPlanner(step_duration=0.6, double_support_duration=0.1, step_width=0.18, n_steps=8)
+    left, right = Footstep(0.03, 0.09, 0.0, "left"), Footstep(0.03, -0.09, 0.0, "right")
+    return planner.plan(left, right, "right", vx=VX, start_time=1.0, zmp_start=[0.03, 0.0], stop=True)
+
+
+@pytest.fixture(scope="module", params=[0.01, 0.002], ids=["dt=0.01", "dt=0.002"])
+def controller(request) -> PreviewController:
+    return PreviewController(Z_C, dt=request.param)
+
+
+def _walk(controller: PreviewController, plan, duration: float = 8.5):
+    dt = controller.dt
+    ref = plan.zmp_reference(0.0, round(duration / dt), dt)
+    controller.reset([0.03, 0.0])
+    return controller.rollout(ref)
+
+
+def test_gains_solve_riccati_and_decay(controller: PreviewController) -> None:
+    pc = controller
+    assert pc.n_preview == round(1.6 / pc.dt)
+    # P solves the DARE of the augmented system.
+    At = np.zeros((4, 4))
+    At[0, 0], At[0, 1:], At[1:, 1:] = 1.0, pc.C @ pc.A, pc.A
+    Bt = np.concatenate([[pc.C @ pc.B], pc.B])[:, None]
+    P = pc.riccati
+    S = pc.r + (Bt.T @ P @ Bt).item()
+    Q = np.diag([pc.q_e, 0.0, 0.0, 0.0])
+    residual = At.T @ P @ At - P - (At.T @ P @ Bt) @ (Bt.T @ P @ At) / S + Q
+    assert np.abs(residual).max() < 1e-8 * np.abs(P).max()
+    # The closed loop of the augmented system is stable.
+    K = np.concatenate([[pc.gain_integral], pc.gain_state])
+    assert np.abs(np.linalg.eigvals(At - Bt @ K[None])).max() < 1.0
+
+    gp = pc.gain_preview
+    assert gp[0] == pytest.approx(-pc.gain_integral)
+    peak = int(np.argmax(np.abs(gp)))
+    assert peak * pc.dt < 0.1  # the nearest future matters most
+    # Monotone decay after the peak, to < 1 % of the peak by the end of the 1.6 s horizon.
+    assert np.all(np.diff(np.abs(gp[peak:])) <= 0.0)
+    assert abs(gp[-1]) < 0.01 * abs(gp[peak])
+    # A longer horizon has the same leading gains, and its preview gains sum to -G_x[0] (the
+    # steady state of a held reference needs no integrator).
+    longer = PreviewController(Z_C, dt=pc.dt, horizon=4.0)
+    assert np.allclose(longer.gain_preview[: pc.n_preview], gp, rtol=1e-6)
+    assert abs(longer.gain_state[0] + longer.gain_preview.sum()) < 1e-3 * abs(pc.gain_state[0])
+
+
+def test_zmp_tracks_footstep_reference(controller: PreviewController, plan) -> None:
+    tr = _walk(controller, plan)
+    err = np.abs(tr.zmp - tr.zmp_reference).max(axis=1)
+    single = np.array([not plan.support_phase(t).double_support for t in tr.time])
+    # Measured max: 6.3 mm (dt 0.01) / 5.8 mm (dt 0.002); in single support 6.3 / 3.4 mm.
+    assert err.max() < 0.01
+    assert err[single].max() < 0.008
+    # Smooth COM: bounded jerk and acceleration (measured 17.9 m/s³, 0.94 m/s²).
+    assert np.abs(tr.jerk).max() < 30.0
+    assert np.abs(tr.acceleration).max() < 1.2
+    # It comes to rest over the feet's final midpoint.
+    final = 0.5 * (plan.steps[-1].position + plan.steps[-2].position)
+    assert np.allclose(tr.position[-1], final, atol=1e-3)
+    assert np.abs(tr.velocity[-1]).max() < 1e-3
+
+
+def test_com_follows_the_feet(controller: PreviewController, plan) -> None:
+    tr = _walk(controller, plan)
+    # Lateral sway stays well inside the feet (±0.09 m) and is centred on the walking line.
+    assert np.abs(tr.position[:, 1]).max() < 0.05
+    walking = (tr.time > 2.0) & (tr.time < 5.0)
+    assert abs(tr.position[walking, 1].mean()) < 0.01
+    # Forward speed averages vx = step length / T over whole steps.
+    t0, t1 = 2.0, 2.0 + 4 * plan.step_duration
+    k0, k1 = round(t0 / controller.dt), round(t1 / controller.dt)
+    assert (tr.position[k1, 0] - tr.position[k0, 0]) / (t1 - t0) == pytest.approx(VX, rel=0.02)
+    # At every touchdown the COM lies between the old and the new support, forward.
+    supports = plan.supports()
+    for i, step in enumerate(plan.steps[:-1]):
+        x = tr.position[round(step.time / controller.dt), 0]
+        assert supports[i].x < x < step.x
+
+
+def test_matches_kajitas_summed_law_from_the_origin(controller: PreviewController, plan) -> None:
+    """The incremental law == Kajita 2003 eq (14), u_k = -G_i Σe - G_x X_k - Σ_j G_p(j) p_ref(k+j),
+    implemented independently here, for a start at rest at the origin (with the reference constant
+    over the first horizon, the history that eq (14)'s zero integrator assumes)."""
+    pc = controller
+    dt, N = pc.dt, pc.n_preview
+    ref = plan.zmp_reference(-1.0, round(4.0 / dt), dt) - [0.03, 0.0]  # 2 s of standing first
+    padded = np.concatenate([ref, np.repeat(ref[-1:], N + 1, axis=0)])
+    X = np.zeros((3, 2))
+    error_sum = np.zeros(2)
+    positions = []
+    for k in range(len(ref)):
+        positions.append(X[0].copy())
+        error_sum += pc.C @ X - ref[k]
+        u = -pc.gain_integral * error_sum - pc.gain_state @ X - pc.gain_preview @ padded[k + 1 : k + N + 1]
+        X = pc.A @ X + np.outer(pc.B, u)
+    pc.reset([0.0, 0.0])
+    tr = pc.rollout(ref)
+    assert np.abs(tr.position - np.array(positions)).max() < 1e-9
+    assert np.abs(tr.position).max() > 0.3  # it did walk
+
+
+def test_invariant_to_the_origin(controller: PreviewController, plan) -> None:
+    tr = _walk(controller, plan, duration=4.0)
+    shift = np.array([5.0, -3.0])
+    controller.reset([0.03 + shift[0], shift[1]])
+    shifted = controller.rollout(tr.zmp_reference + shift)
+    assert np.abs(shifted.position - (tr.position + shift)).max() < 1e-9
+    # Standing still far from the origin: nothing moves.
+    controller.reset(shift)
+    still = controller.rollout(np.tile(shift, (200, 1)))
+    assert np.abs(still.position - shift).max() < 1e-12
+    assert np.abs(still.jerk).max() < 1e-9
+
+
+def test_step_matches_rollout_and_pads_the_reference(controller: PreviewController, plan) -> None:
+    dt = controller.dt
+    ref = plan.zmp_reference(0.0, round(2.5 / dt), dt)
+    controller.reset([0.03, 0.0])
+    tr = controller.rollout(ref)
+    controller.reset([0.03, 0.0])
+    stepped = [controller.step(ref[k:]) for k in range(len(ref) - 1)]
+    assert np.abs(np.array([s.position for s in stepped]) - tr.position[1:]).max() < 1e-12
+    assert np.abs(np.array([s.zmp for s in stepped]) - tr.zmp[1:]).max() < 1e-12
+    assert np.allclose(controller.state.position, tr.position[-1])
+    after = controller.step(ref[-1:])
+    # rollout(advance=True) leaves the controller where K steps would.
+    controller.reset([0.03, 0.0])
+    controller.rollout(ref, advance=True)
+    assert np.allclose(controller.state.position, after.position, rtol=0.0, atol=1e-12)
+    assert np.allclose(controller.jerk, after.jerk, rtol=0.0, atol=1e-9)
+    # A short reference is held at its last row: same as passing the held rows explicitly.
+    a = PreviewController(Z_C, dt=dt)
+    b = PreviewController(Z_C, dt=dt)
+    short = np.array([[0.0, 0.0], [0.05, 0.02]])
+    held = np.concatenate([short, np.repeat(short[-1:], a.n_preview + 5, axis=0)])
+    sa, sb = a.step(short), b.step(held)
+    assert np.allclose(sa.jerk, sb.jerk) and np.allclose(sa.position, sb.position)
+
+
+def test_restart_from_a_measured_state(plan) -> None:
+    pc = PreviewController(Z_C, dt=0.01)
+    ref = plan.zmp_reference(0.0, 850, 0.01)
+    pc.reset([0.03, 0.0])
+    nominal = pc.rollout(ref)
+    k = 250  # mid-walk
+    # Restarting on the nominal state (and its last jerk) continues the nominal exactly.
+    pc.reset(nominal.position[k], nominal.velocity[k], nominal.acceleration[k], nominal.jerk[k - 1])
+    assert np.abs(pc.rollout(ref[k:]).position - nominal.position[k:]).max() < 1e-12
+    # A push (+0.1 m/s on both axes): the ZMP deviates, then returns to tracking, and the COM
+    # ends where the nominal does.
+    pc.reset(nominal.position[k], nominal.velocity[k] + [0.1, 0.1], nominal.acceleration[k])
+    pushed = pc.rollout(ref[k:])
+    err = np.abs(pushed.zmp - ref[k:]).max(axis=1)
+    assert err[:20].max() > 0.03
+    assert err[100:].max() < 0.01  # measured 8.6 mm (59 mm just after the push)
+    assert np.allclose(pushed.position[-1], nominal.position[-1], atol=1e-6)
+    assert np.allclose(pc.capture_point(), pc.state.position + pc.state.velocity / pc.omega)
+
+
+def test_gain_computation_is_fast() -> None:
+    start = time.perf_counter()
+    pc = PreviewController(Z_C, dt=0.002)  # 800 preview samples
+    assert pc.n_preview == 800
+    assert time.perf_counter() - start < 0.5  # measured 10-25 ms on 2 busy cores
+
+
+def test_rejects_bad_configuration_and_input() -> None:
+    for kwargs in ({"com_height": 0.0}, {"com_height": 0.9, "dt": -0.01}, {"com_height": 0.9, "r": 0.0}):
+        with pytest.raises(ConfigurationError):
+            PreviewController(**kwargs)
+    with pytest.raises(ConfigurationError):
+        PreviewController(0.9, dt=0.01, horizon=0.001)
+    pc = PreviewController(0.9)
+    with pytest.raises(InvalidCommandError):
+        pc.step(np.zeros((10, 3)))
+    with pytest.raises(InvalidCommandError):
+        pc.step(np.full((10, 2), np.nan))
+    with pytest.raises(InvalidCommandError):
+        pc.rollout(np.zeros((0, 2)))
+    with pytest.raises(InvalidCommandError):
+        pc.reset([np.inf, 0.0])
+    assert issubclass(ConfigurationError, ValueError) and issubclass(InvalidCommandError, ValueError)
