@@ -85,19 +85,14 @@ class Plant:
         """
         m, d = self.model, self.data
         out = np.zeros((len(self._site_ids), 6))
-        for i in range(d.ncon):
-            con = d.contact[i]
-            if self.floor_geom not in (con.geom1, con.geom2):
-                continue
-            other = con.geom2 if con.geom1 == self.floor_geom else con.geom1
-            body = int(m.geom_bodyid[other])
+        for i, con, robot_geom, body in self._floor_contacts():
             if body not in self._foot_bodies:
                 continue
             k = self._foot_bodies.index(body)
             mujoco.mj_contactForce(m, d, i, self._f6)
             frame = con.frame.reshape(3, 3)
             # mj_contactForce gives the force of geom1 on geom2 in the contact frame.
-            sign = 1.0 if con.geom2 == other else -1.0
+            sign = 1.0 if con.geom2 == robot_geom else -1.0
             force = sign * frame.T @ self._f6[0:3]
             torque = sign * frame.T @ self._f6[3:6]
             r = con.pos - d.site_xpos[self._site_ids[k]]
@@ -111,17 +106,20 @@ class Plant:
 
     def has_fallen(self) -> bool:
         """True once any robot geom other than a foot touches the floor."""
-        m, d = self.model, self.data
+        root = self.model.body_rootid
+        return any(
+            body not in self._foot_bodies and root[body] == self._robot_root for *_, body in self._floor_contacts()
+        )
+
+    def _floor_contacts(self):
+        """(index, contact, other geom, its body) for every active contact with the floor."""
+        d, floor = self.data, self.floor_geom
         for i in range(d.ncon):
             con = d.contact[i]
-            if self.floor_geom not in (con.geom1, con.geom2):
-                continue
-            other = con.geom2 if con.geom1 == self.floor_geom else con.geom1
-            body = int(m.geom_bodyid[other])
-            if body not in self._foot_bodies and m.body_rootid[body] == self._robot_root:
-                return True
-        return False
-
+            if con.geom1 == floor:
+                yield i, con, con.geom2, int(self.model.geom_bodyid[con.geom2])
+            elif con.geom2 == floor:
+                yield i, con, con.geom1, int(self.model.geom_bodyid[con.geom1])
 
 def center_of_pressure(wrench: np.ndarray, origin: np.ndarray, min_force: float = 1.0) -> np.ndarray:
     """COP of a wrench [F; M] taken about ``origin`` on flat ground, eq (9)-(10) [m], world.
