@@ -13,7 +13,9 @@ episodes. Reported per mode, beside the scripted controller (the paper's balance
 - largest push survived: mean over ``--directions`` directions of the bisected impulse [N·s]
   (agents.push_sweep), and its fraction of the LIPM ankle-strategy bound.
 
-Writes learning_curves.png, results.json and results.md to --out.
+Writes learning_curves.png, results.json and results.md to --out. results.json is rewritten after
+every (mode, seed) run, and a rerun with the same --out skips the runs already in it (same budget):
+a long benchmark can be continued across sessions.
 """
 
 from __future__ import annotations
@@ -173,15 +175,20 @@ def main() -> None:
     os.environ.setdefault("MUJOCO_GL", "egl")
     args.out.mkdir(parents=True, exist_ok=True)
 
-    runs = []
+    results_path = args.out / "results.json"
+    runs = json.loads(results_path.read_text()).get("runs", []) if results_path.exists() else []
+    runs = [r for r in runs if r.get("timesteps") == args.timesteps]
     for seed in range(args.seeds):
         for mode in args.modes:
+            if any(r["mode"] == mode and r["seed"] == seed for r in runs):
+                print(f"PPO {mode}, seed {seed}: already in {results_path}")
+                continue
             print(f"training PPO {mode}, seed {seed}, {args.timesteps} steps")
-            runs.append(run_mode(args, mode, seed))
-            (args.out / "results.json").write_text(json.dumps({"runs": runs}, indent=2))
+            runs.append({**run_mode(args, mode, seed), "timesteps": args.timesteps})
+            results_path.write_text(json.dumps({"runs": runs}, indent=2))
     scripted = run_scripted(args)
-    (args.out / "results.json").write_text(json.dumps({"runs": runs, "scripted": scripted, "args": vars(args)},
-                                                      indent=2, default=str))  # fmt: skip
+    report = {"runs": runs, "scripted": scripted, "args": vars(args)}
+    results_path.write_text(json.dumps(report, indent=2, default=str))
     title = f"{args.env}: PPO, {args.timesteps // 1000}k steps x {args.seeds} seed(s)"
     plot(runs, args.out / "learning_curves.png", scripted, title)
     md = table(runs, scripted)
