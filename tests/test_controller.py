@@ -5,6 +5,8 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from dbfc_gym import Command, DBFCController, RobotModel, TaskWrench
 from dbfc_gym.contact_qp import ContactPath
@@ -171,3 +173,50 @@ def test_bad_input_raises_clear_value_errors(controller: DBFCController) -> None
             DBFCController(robot, **kwargs)
     for error in (InvalidCommandError, UnknownFrameError, ConfigurationError):
         assert issubclass(error, ValueError)
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    seed=st.integers(0, 2**31 - 1),
+    acc_scale=st.floats(0.0, 50.0),
+    ang_scale=st.floats(0.0, 500.0),
+    task_scale=st.floats(0.0, 500.0),
+    stance=st.sampled_from([None, ("left",), ("right",)]),
+)
+def test_random_states_and_commands_never_give_nan(controller, seed, acc_scale, ang_scale, task_scale, stance) -> None:
+    """Any finite state and command: finite, limited torques and a constraint-satisfying F̂ or fallback."""
+    robot = controller.robot
+    rng = np.random.default_rng(seed)
+    qpos, qvel = _standing_state(robot, rng, speed=rng.uniform(0.0, 3.0))
+    qpos[3:7] = rng.normal(size=4)
+    qpos[3:7] /= np.linalg.norm(qpos[3:7])
+    tasks = (TaskWrench("mid_torso", force=task_scale * rng.normal(size=3), torque=task_scale * rng.normal(size=3)),)
+    swing = {} if stance is None else {"right" if stance == ("left",) else "left": rng.normal(size=6)}
+    command = Command(
+        acc_scale * rng.normal(size=3),
+        ang_scale * rng.normal(size=3),
+        tasks,
+        contacts=stance,
+        swing_accelerations=swing,
+    )
+    out = controller.compute(qpos, qvel, command)
+    assert np.all(np.isfinite(out.ctrl)) and np.all(np.isfinite(out.contact.wrenches))
+    assert np.all(np.abs(out.tau) <= robot.torque_limit)
+    if out.contact.path is not ContactPath.FAILED:
+        assert out.contact.violation <= 1e-6 * max(1.0, np.abs(out.contact.wrenches).max())
+
+
+def test_hand_contact_takes_part_of_the_load(robot: RobotModel) -> None:
+    """Contacts are not limited to feet: a hand braced on a support (normal along the hand site's z)."""
+    from dbfc_gym.contact import ContactSurface, humanoid_feet
+
+    qpos, qvel = robot.keyframes["stand"], np.zeros(robot.nv)
+    robot.update_from_mujoco(qpos, qvel)
+    contacts = {**humanoid_feet(), "hand": ContactSurface.rectangle("l_hand", 0.08, 0.08, mu=0.8, f_min=0.0)}
+    controller = DBFCController(robot, contacts=contacts)
+    out = controller.compute(qpos, qvel, Command(com_acceleration=[0.0, 0.0, 0.0]))
+    assert out.contact_names == ("left", "right", "hand")
+    total = sum(out.desired_wrenches.values())
+    np.testing.assert_allclose(total[0:3], [0.0, 0.0, robot.mass * 9.81], atol=1e-6)
+    assert out.contact.path is ContactPath.QP and out.contact.violation < 1e-6
+    assert out.desired_wrenches["hand"][2] > 100.0  # min Fᵀ W F spreads the weight over all three
