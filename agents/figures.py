@@ -7,6 +7,8 @@
 - fig9: lifting (eq 29) with a range of K_p: bucket height and lift force after a 4.5 kg drop.
 - fig10: COP feedback (eq 32) with a range of K_i: COP and COM.
 - fig11: several weights added one at a time, with and without feedback.
+- fig13: walking at 0.5 m/s: desired (preview control) and actual COM position and velocity.
+- fig14: walking at 0.5 m/s: desired (QP) and measured contact forces per foot.
 """
 
 from __future__ import annotations
@@ -181,6 +183,83 @@ def fig11(out: Path) -> Path:
     return _save(fig, out / "fig11_multiple_weights.png")
 
 
+def walk_rollout(seconds: float, speed: float = 0.5) -> dict[str, np.ndarray]:
+    """The scripted walker on Walk-v0 (zero ``dbfc_residual`` action), recorded every physics step."""
+    env = gym.make("dbfc_gym/Walk-v0", target_velocity=speed, control_frequency=500.0, max_episode_steps=10**6)
+    env.reset(seed=0)
+    keys = ("time", "com", "com_reference", "com_velocity", "com_velocity_reference", "zmp_reference",
+            "desired_wrenches", "measured_wrenches", "stance", "double_support")  # fmt: skip
+    series: dict[str, list] = {k: [] for k in keys}
+    soles = []
+    for _ in tqdm(range(round(seconds / env.unwrapped.dt)), desc=f"walk {speed} m/s", leave=False):
+        _, _, terminated, _, info = env.step(np.zeros(env.action_space.shape))
+        for k in keys:
+            series[k].append(info[k])
+        soles.append(env.unwrapped.plant.sole_positions())
+        if terminated:
+            break
+    env.close()
+    out = {k: np.array(v) for k, v in series.items()}
+    out["soles"] = np.array(soles)
+    out["fell"] = np.array(terminated)
+    return out
+
+
+def fig13(out: Path, seconds: float = 8.0, speed: float = 0.5) -> Path:
+    """Fig. 13: desired (preview control, eq 33) and actual COM in the horizontal plane while walking."""
+    run = walk_rollout(seconds, speed)
+    t = run["time"]
+    fig, axes = plt.subplots(2, 2, figsize=(11, 7))
+    ax = axes[0, 0]
+    feet_down = run["measured_wrenches"][:, :, 2] > 20.0
+    for i, name in enumerate(("left", "right")):
+        sole = run["soles"][feet_down[:, i], i]
+        ax.plot(sole[:, 0], sole[:, 1], "s", ms=3, color=f"C{i + 2}", alpha=0.3, label=f"{name} sole (in contact)")
+    ax.plot(run["com_reference"][:, 0], run["com_reference"][:, 1], "--", label="desired C(t)")
+    ax.plot(run["com"][:, 0], run["com"][:, 1], label="actual")
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.set_title("COM and feet, top view")
+    ax.legend(fontsize=8)
+    for ax, k, name in ((axes[0, 1], 1, "y"), (axes[1, 0], 0, "x")):
+        ax.plot(t, run["com_reference"][:, k], "--", label=f"desired C_{name}(t)")
+        ax.plot(t, run["com"][:, k], label=f"actual C_{name}")
+        ax.plot(t, run["zmp_reference"][:, k], ":", color="0.4", label=f"ZMP reference p_{name}")
+        ax.set_ylabel(f"{name} [m]")
+        ax.legend(fontsize=8)
+    axes[1, 0].set_xlabel("time [s]")
+    ax = axes[1, 1]
+    for k, name in ((0, "x"), (1, "y")):
+        ax.plot(t, run["com_velocity_reference"][:, k], "--", color=f"C{k}", label=f"desired Ċ_{name}(t)")
+        ax.plot(t, run["com_velocity"][:, k], color=f"C{k}", alpha=0.7, label=f"actual Ċ_{name}")
+    ax.axhline(speed, color="0.7", lw=0.8)
+    ax.set_ylabel("COM velocity [m/s]")
+    ax.set_xlabel("time [s]")
+    ax.legend(fontsize=8)
+    fell = " (fell)" if run["fell"] else ""
+    fig.suptitle(f"Fig. 13: walking at {speed} m/s, desired and actual COM{fell}")
+    return _save(fig, out / "fig13_walking_com.png")
+
+
+def fig14(out: Path, seconds: float = 6.0, speed: float = 0.5, window: tuple[float, float] = (3.0, 6.0)) -> Path:
+    """Fig. 14: desired (contact QP) and measured (MuJoCo) contact forces per foot while walking."""
+    run = walk_rollout(seconds, speed)
+    t = run["time"]
+    shown = (t >= window[0]) & (t <= window[1])
+    fig, axes = plt.subplots(3, 1, figsize=(8, 8), sharex=True)
+    for ax, k, name in zip(axes, (2, 0, 1), ("F_z [N]", "F_x [N]", "F_y [N]"), strict=True):
+        for i, foot in enumerate(("left", "right")):
+            ax.plot(t[shown], run["desired_wrenches"][shown, i, k], "--", color=f"C{i}", label=f"{foot} desired")
+            ax.plot(t[shown], run["measured_wrenches"][shown, i, k], color=f"C{i}", alpha=0.7, label=f"{foot} measured")
+        ax.set_ylabel(name)
+        single = shown & ~run["double_support"]
+        ax.fill_between(t[shown], 0, 1, where=single[shown], color="0.93", transform=ax.get_xaxis_transform())
+    axes[0].legend(fontsize=8, ncol=2)
+    axes[2].set_xlabel("time [s] (shaded: single support)")
+    fig.suptitle(f"Fig. 14: contact forces while walking at {speed} m/s")
+    return _save(fig, out / "fig14_walking_forces.png")
+
+
 def _save(fig: plt.Figure, path: Path) -> Path:
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.tight_layout()
@@ -189,7 +268,15 @@ def _save(fig: plt.Figure, path: Path) -> Path:
     return path
 
 
-FIGURES: dict[str, Callable[[Path], Path]] = {"fig3": fig3, "fig5": fig5, "fig9": fig9, "fig10": fig10, "fig11": fig11}
+FIGURES: dict[str, Callable[[Path], Path]] = {
+    "fig3": fig3,
+    "fig5": fig5,
+    "fig9": fig9,
+    "fig10": fig10,
+    "fig11": fig11,
+    "fig13": fig13,
+    "fig14": fig14,
+}
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -63,6 +63,10 @@ class Command:
         joint_targets: q_des [rad] for the joint feedback of eq (25); ``None`` = the controller's
             default posture.
         joint_velocity_targets: q̇_des [rad/s] for eq (25); ``None`` = zero.
+        normal_force_limits: an upper bound on F_z (along the surface normal) per supporting
+            contact [N], one more row of B F <= c (8): how a walker shifts the weight onto and
+            off a foot continuously around touchdown and lift-off. It must be >= the contact's
+            f_min.
     """
 
     com_acceleration: np.ndarray = field(default_factory=lambda: np.zeros(3))
@@ -72,6 +76,7 @@ class Command:
     swing_accelerations: Mapping[str, np.ndarray] = field(default_factory=dict)
     joint_targets: np.ndarray | None = None
     joint_velocity_targets: np.ndarray | None = None
+    normal_force_limits: Mapping[str, float] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         set_ = object.__setattr__
@@ -88,6 +93,14 @@ class Command:
             self,
             "swing_accelerations",
             {k: finite_vector(a, 6, f"swing acceleration of {k}") for k, a in self.swing_accelerations.items()},
+        )
+        set_(
+            self,
+            "normal_force_limits",
+            {
+                k: float(finite_vector([f], 1, f"normal force limit of {k}")[0])
+                for k, f in self.normal_force_limits.items()
+            },
         )
         for name in ("joint_targets", "joint_velocity_targets"):
             value = getattr(self, name)

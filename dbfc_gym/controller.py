@@ -32,6 +32,8 @@ METHODS = ("two_stage", "full_qp")
 """``two_stage``: contact QP then eq (20) (the paper's DBFC); ``full_qp``: eq (18)."""
 FRICTION_MODELS = ("pyramid", "cone")
 """``pyramid``: eq (12)-(13); ``cone``: the exact cone (11) as a second-order cone."""
+_NORMAL_FORCE_ROW = np.array([[0.0, 0.0, 1.0, 0.0, 0.0, 0.0]])
+"""F_z in the contact frame, the row of a :attr:`Command.normal_force_limits` bound."""
 
 
 class DBFCProblem(NamedTuple):
@@ -197,6 +199,13 @@ class DBFCController:
 
         nc = len(names)
         rows = [self._local_rows[name] for name in names]
+        for name, f_max in command.normal_force_limits.items():
+            if name not in names:
+                raise UnknownFrameError(f"normal force limit for {name!r}, which is not a supporting contact")
+            if f_max < self.contacts[name].f_min:
+                raise InvalidCommandError(f"normal force limit of {name} ({f_max} N) is below its f_min")
+            B_local, c_local = self._local_rows[name]
+            rows[names.index(name)] = (np.vstack([B_local, _NORMAL_FORCE_ROW]), np.append(c_local, f_max))
         n_rows = [len(c) for _, c in rows]
         B = np.zeros((sum(n_rows), 6 * nc))
         c = np.concatenate([c for _, c in rows])

@@ -121,6 +121,7 @@ class Plant:
             elif con.geom2 == floor:
                 yield i, con, con.geom1, int(self.model.geom_bodyid[con.geom1])
 
+
 def center_of_pressure(wrench: np.ndarray, origin: np.ndarray, min_force: float = 1.0) -> np.ndarray:
     """COP of a wrench [F; M] taken about ``origin`` on flat ground, eq (9)-(10) [m], world.
 

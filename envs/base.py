@@ -106,6 +106,8 @@ class DBFCEnv(gym.Env):
     default_push_body: ClassVar[str] = "torso"
     keyframe: ClassVar[str] = "stand"
     """MJCF keyframe of the initial state; its joint angles are q_des of eq (25) and the PD offset."""
+    controller_kwargs: ClassVar[dict[str, Any]] = {}
+    """Extra keyword arguments of the task's :class:`DBFCController` (e.g. joint gains of eq 25)."""
 
     def __init__(
         self,
@@ -155,7 +157,7 @@ class DBFCEnv(gym.Env):
         self.plant = Plant(model=model)
         self.robot = RobotModel()
         self._nominal_q = self.robot.keyframes[self.keyframe][7:].copy()
-        self.dbfc = DBFCController(self.robot, solver=solver, default_posture=self._nominal_q)
+        self.dbfc = DBFCController(self.robot, solver=solver, default_posture=self._nominal_q, **self.controller_kwargs)
         self._torso = self.plant.model.body("torso").id
         self._pelvis = self.plant.model.body("pelvis").id
         self._sole_frames = [self.robot.frame_id(s.frame) for s in self.dbfc.contacts.values()]
@@ -488,7 +490,11 @@ class DBFCEnv(gym.Env):
     def _info(self, push_force: np.ndarray, diverged: bool, fallen: bool) -> dict[str, Any]:
         measured = self._measured
         out = self._last_output
-        desired = out.contact.wrenches.copy() if out is not None else np.zeros_like(measured)
+        desired = np.zeros_like(measured)  # per foot, zero for a foot not in support (in swing)
+        if out is not None:
+            names = list(self.dbfc.contacts)
+            for name, wrench in zip(out.contact_names, out.contact.wrenches, strict=True):
+                desired[names.index(name)] = wrench
         return {
             "desired_wrenches": desired,
             "measured_wrenches": measured,

@@ -43,3 +43,17 @@ dbfc_gym/Lift-v0:
   learning_rate: 3.0e-4
   clip_range: 0.2
   policy_kwargs: "dict(net_arch=dict(pi=[128, 128], vf=[128, 128]), log_std_init=-1.0)"
+
+dbfc_gym/Walk-v0:
+  n_timesteps: 200000
+  n_envs: 2
+  normalize: true
+  policy: MlpPolicy
+  n_steps: 1024
+  batch_size: 256
+  n_epochs: 5
+  gamma: 0.99
+  gae_lambda: 0.95
+  learning_rate: 3.0e-4
+  clip_range: 0.2
+  policy_kwargs: "dict(net_arch=dict(pi=[128, 128], vf=[128, 128]), log_std_init=-1.5)"

@@ -15,3 +15,4 @@ dbfc_gym/Balance-v0: &default
   policy_kwargs: "dict(net_arch=[256, 256], log_std_init=-2.0)"
 dbfc_gym/Posture-v0: *default
 dbfc_gym/Lift-v0: *default
+dbfc_gym/Walk-v0: *default

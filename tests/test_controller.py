@@ -220,3 +220,30 @@ def test_hand_contact_takes_part_of_the_load(robot: RobotModel) -> None:
     np.testing.assert_allclose(total[0:3], [0.0, 0.0, robot.mass * 9.81], atol=1e-6)
     assert out.contact.path is ContactPath.QP and out.contact.violation < 1e-6
     assert out.desired_wrenches["hand"][2] > 100.0  # min Fᵀ W F spreads the weight over all three
+
+
+def test_normal_force_limit_shifts_the_load_and_keeps_k_f_equal_u(controller: DBFCController) -> None:
+    """A bound on one foot's F_z (weight transfer) moves the load to the other foot, K F = u still
+    (C̈_y to the left puts the ZMP near the right foot, where the right foot alone can hold it)."""
+    robot = controller.robot
+    qpos, qvel = _standing_state(robot, np.random.default_rng(3), speed=0.0)
+    accelerate_left = np.array([0.0, 0.8, 0.0])
+    free = controller.compute(qpos, qvel, Command(accelerate_left))
+    assert free.desired_wrenches["left"][2] > 100.0
+    out = controller.compute(qpos, qvel, Command(accelerate_left, normal_force_limits={"left": 60.0}))
+    left, right = out.desired_wrenches["left"], out.desired_wrenches["right"]
+    assert out.contact.path is ContactPath.QP and out.contact.residual < 1e-6
+    normal = robot.frame_rotation(robot.frame_id("l_sole"))[:, 2]  # the sole is tilted a little
+    assert normal @ left[:3] == pytest.approx(60.0, abs=1e-6)
+    assert left[2] + right[2] == pytest.approx(free.desired_wrenches["left"][2] + free.desired_wrenches["right"][2])
+
+
+def test_bad_normal_force_limits_raise(controller: DBFCController) -> None:
+    robot = controller.robot
+    qpos, qvel = _standing_state(robot, np.random.default_rng(4), speed=0.0)
+    with pytest.raises(InvalidCommandError):
+        controller.compute(qpos, qvel, Command(normal_force_limits={"left": 1.0}))  # below f_min
+    with pytest.raises(InvalidCommandError):
+        Command(normal_force_limits={"left": float("nan")})
+    with pytest.raises(UnknownFrameError):
+        controller.compute(qpos, qvel, Command(contacts=("right",), normal_force_limits={"left": 50.0}))

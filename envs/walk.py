@@ -1,0 +1,175 @@
+"""Walk-v0: walk at a commanded velocity (paper Section V-E, Figs. 12-14).
+
+The scripted walker (:class:`dbfc_gym.walking.WalkingController`) plans footsteps 3 steps ahead
+(replanned after each touchdown, capture-point foot placement), generates the COM trajectory C(t)
+by ZMP preview control (eq 33), and tracks it with DBFC-VMC: C̈_des = C̈(t) + K_p (C(t) - C) +
+K_d (Ċ(t) - Ċ) (eq 34), L̇_des = -K L, the swing foot's minimum-jerk acceleration in eq (35) and the
+IK joint targets in the joint PD (25). The walker's clock is the simulation time; it advances after
+every physics step in every action mode (so the observation's gait phase is always meaningful).
+
+Action (``action_mode``, see :mod:`envs.base`): the Balance fields C̈_des [m/s²] and L̇_des [N·m].
+
+- ``dbfc_residual``: added to the walker's eq (34) and L̇_des = -K L; a zero action is the
+  scripted walker, re-evaluated every physics step.
+- ``dbfc``: the action's C̈_des and L̇_des replace the walker's; the contact schedule (which feet
+  support the robot), the swing-foot accelerations of eq (35) and the joint targets q_des, q̇_des
+  of eq (25) stay scripted (the footstep plan follows the clock, not the agent).
+- ``torque`` / ``pd``: raw joint torques / joint position targets; the walker only supplies the
+  observation's gait phase and footsteps (the scripted policy cannot walk in these modes: its
+  torques are held for a whole policy step, and ``pd`` holds the standing pose).
+
+Observation: the base observation plus ``commanded_velocity`` (3) (v_x, v_y, ω_z) [m/s, rad/s] in
+the heading frame (the stance foot's yaw); ``velocity_error`` (2): horizontal COM velocity minus the
+commanded one, heading frame [m/s]; ``gait_phase`` (2): sin and cos of 2π times the progress
+through the current step; ``stance`` (2): the scheduled support of the left and right foot (1:
+supporting); ``next_footstep`` (2): the next footstep relative to the COM, heading frame [m].
+
+Reward per step: alive 1, velocity tracking exp(-(|v_xy - v_cmd| / 0.25)²), uprightness
+0.5 exp(-(tilt / 0.2)²), effort -0.1 mean (τ / τ_max)², and -10 on a fall.
+
+Termination: a non-foot floor contact, torso tilt > ``tilt_limit``, divergence. Truncation: 1000
+steps (20 s) by registration. ``info`` adds ``com_reference``, ``com_velocity``,
+``com_velocity_reference``, ``zmp_reference`` [m, m/s], ``velocity_command`` (world v_x, v_y),
+``double_support``, ``stance`` and ``steps_taken`` (per foot).
+
+Kwargs: those of :class:`envs.base.DBFCEnv` (``random_pushes`` defaults to False here), plus
+``target_velocity`` v_x [m/s] (0.5), ``lateral_velocity`` v_y [m/s] (0), ``turn_rate`` ω_z [rad/s]
+(0), ``walking``: a :class:`~dbfc_gym.walking.WalkingParameters` or a dict of its fields (gait
+timing, gains), and ``joint_kp``, ``joint_kd``: gains of eq (25) [N·m/rad, N·m·s/rad].
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+from typing import Any
+
+import numpy as np
+
+from dbfc_gym.command import Command
+from dbfc_gym.footsteps import yaw_matrix
+from dbfc_gym.walking import WalkingController, WalkingParameters
+from envs.base import DBFCEnv
+
+
+class WalkEnv(DBFCEnv):
+    """Walk at a commanded velocity with the preview-control / DBFC-VMC walker of Section V-E."""
+
+    def __init__(
+        self,
+        target_velocity: float = 0.5,
+        lateral_velocity: float = 0.0,
+        turn_rate: float = 0.0,
+        walking: WalkingParameters | dict[str, Any] | None = None,
+        joint_kp: float | np.ndarray = 20.0,
+        joint_kd: float | np.ndarray = 2.0,
+        random_pushes: bool = False,
+        **kwargs: Any,
+    ) -> None:
+        self.velocity_command = np.array([target_velocity, lateral_velocity, turn_rate], dtype=float)
+        if isinstance(walking, dict):
+            walking = replace(WalkingParameters(), **walking)
+        self.walking_params = walking if walking is not None else WalkingParameters()
+        self.controller_kwargs = {"joint_kp": joint_kp, "joint_kd": joint_kd}
+        super().__init__(random_pushes=random_pushes, **kwargs)
+
+    # ------------------------------------------------------------------------------ the walker
+    def _bind_plant(self) -> None:
+        """Build the walker (it needs the controller's model) and start it at the keyframe."""
+        f_min = max(surface.f_min for surface in self.dbfc.contacts.values())
+        self.walker = WalkingController(self.robot, self.walking_params, tuple(self.velocity_command), f_min)
+        self.plant.reset(self.keyframe)
+        self.robot.update_from_mujoco(*self.robot_state())
+        self.walker.reset(float(self.data.time), self.robot)
+
+    def _reset_task(self) -> None:
+        self.robot.update_from_mujoco(*self.robot_state())
+        self.walker.set_velocity(*self.velocity_command)
+        self.walker.reset(float(self.data.time), self.robot)
+
+    def _after_physics_step(self) -> None:
+        t = float(self.data.time)
+        contact = None
+        if self.walker.event_due(t):
+            # Lift-off / touchdown read the state: refresh the model (in torque/pd modes it is
+            # otherwise only updated once per policy step).
+            self.robot.update_from_mujoco(*self.robot_state())
+            contact = dict(zip(("left", "right"), self.plant.foot_wrenches()[:, 2] > 20.0, strict=True))
+        self.walker.advance(t, self.robot, contact)
+
+    def set_velocity(self, vx: float, vy: float = 0.0, wz: float = 0.0) -> None:
+        """Change the commanded velocity (applies from the next touchdown)."""
+        self.velocity_command = np.array([vx, vy, wz], dtype=float)
+        self.walker.set_velocity(vx, vy, wz)
+
+    # --------------------------------------------------------------------------------- command
+    def com_target(self) -> np.ndarray:
+        """C(t) of the preview controller [m]."""
+        return self.walker.reference_com(float(self.data.time))[0]
+
+    def nominal_values(self) -> dict[str, np.ndarray]:
+        """Eq (34) and L̇_des = -K L at the current model state and time."""
+        acc, rate = self.walker.centroidal_command(float(self.data.time), self.robot)
+        return {"com_acceleration": acc, "angular_momentum_rate": rate}
+
+    def command_from_values(self, values: dict[str, np.ndarray]) -> Command:
+        """The walker's command (contact phase, swing feet of eq (35), IK joint targets) with the
+        centroidal fields ``values`` (see the module docstring for the action modes)."""
+        return self.walker.command(
+            float(self.data.time), self.robot, values["com_acceleration"], values["angular_momentum_rate"]
+        )
+
+    # ------------------------------------------------------------------------ observation, reward
+    def heading(self) -> float:
+        """Yaw of the heading frame: the mean of the two feet's yaws [rad]."""
+        feet = self.walker.plan.left.yaw, self.walker.plan.right.yaw
+        return feet[0] + 0.5 * math.remainder(feet[1] - feet[0], 2.0 * math.pi)
+
+    def _velocity_error(self) -> np.ndarray:
+        R = yaw_matrix(self.heading())
+        return R.T @ self.robot.com_velocity[:2] - self.velocity_command[:2]
+
+    def _task_observation(self) -> dict[str, np.ndarray]:
+        walker = self.walker
+        t = float(self.data.time)
+        phase = walker.phase(t)
+        R = yaw_matrix(self.heading())
+        step = walker.next_footstep()
+        return {
+            "commanded_velocity": self.velocity_command.copy(),
+            "velocity_error": self._velocity_error(),
+            "gait_phase": np.array([math.sin(2 * math.pi * phase.phase), math.cos(2 * math.pi * phase.phase)]),
+            "stance": np.array([float("left" in phase.contacts), float("right" in phase.contacts)]),
+            "next_footstep": R.T @ (step.position - self.robot.com[:2]),
+        }
+
+    def _reward_terms(self, info: dict[str, Any]) -> dict[str, float]:
+        """alive, velocity tracking, uprightness, effort; -10 on a fall or divergence."""
+        error = float(np.linalg.norm(self._velocity_error()))
+        terms = {
+            "alive": 1.0,
+            "velocity": float(np.exp(-((error / 0.25) ** 2))),
+            "upright": 0.5 * float(np.exp(-((info["torso_tilt"] / 0.2) ** 2))),
+            "effort": -0.1 * info.get("effort", 0.0),
+        }
+        if info["fallen"] or info["diverged"]:
+            terms["fall"] = -10.0
+        return terms
+
+    def _info(self, push_force: np.ndarray, diverged: bool, fallen: bool) -> dict[str, Any]:
+        info = super()._info(push_force, diverged=diverged, fallen=fallen)
+        walker = self.walker
+        t = float(self.data.time)
+        com, vel, _ = walker.reference_com(t)
+        phase = walker.phase(t)
+        info.update(
+            com_reference=com,
+            com_velocity=self.robot.com_velocity.copy(),
+            com_velocity_reference=vel,
+            zmp_reference=walker.plan.zmp_at(t),
+            velocity_command=yaw_matrix(self.heading()) @ self.velocity_command[:2],
+            double_support=phase.double_support,
+            stance=phase.stance,
+            steps_taken=dict(walker.n_steps_taken),
+        )
+        return info
