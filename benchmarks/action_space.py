@@ -2,6 +2,7 @@
 
     python benchmarks/action_space.py                      # small budget: minutes on 2 cores
     python benchmarks/action_space.py --large              # >= 300k steps x 3 seeds x 4 modes (hours)
+    python benchmarks/action_space.py --large --workers 2  # two runs at a time, one core each
 
 Every mode gets the identical budget, seeds and hyperparameters (hyperparams/ppo.yml, no per-mode
 tuning: equal search effort) and random pushes (50-150 N for 0.1 s every 1.5-3 s). During training
@@ -15,7 +16,10 @@ episodes. Reported per mode, beside the scripted controller (the paper's balance
 
 Writes learning_curves.png, results.json and results.md to --out. results.json is rewritten after
 every (mode, seed) run, and a rerun with the same --out skips the runs already in it (same budget):
-a long benchmark can be continued across sessions.
+a long benchmark can be continued across sessions. ``--workers N`` trains N (mode, seed) runs at
+once in separate processes with one env each (``--n-envs 1``, one torch thread): on a small machine
+this keeps every core stepping physics, where one run with a SubprocVecEnv leaves its env processes
+waiting on the learner most of the time.
 """
 
 from __future__ import annotations
@@ -24,6 +28,8 @@ import argparse
 import json
 import os
 import time
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from multiprocessing import get_context
 from pathlib import Path
 
 import numpy as np
@@ -84,7 +90,15 @@ def run_mode(args: argparse.Namespace, mode: str, seed: int) -> dict:
         "push_impulse": float(np.mean([r.impulse for r in pushes])),
         "push_fraction": float(np.mean([r.fraction for r in pushes])),
         "train_seconds": train_seconds,
+        "timesteps": args.timesteps,
+        "n_envs": args.n_envs,
     }
+
+
+def _single_threaded() -> None:
+    import torch
+
+    torch.set_num_threads(1)
 
 
 def run_scripted(args: argparse.Namespace) -> dict:
@@ -167,8 +181,13 @@ def main() -> None:
     parser.add_argument("--iterations", type=int, default=4)
     parser.add_argument("--large", action="store_true", help="300k steps x 3 seeds, 20 eval episodes, 8 directions")
     parser.add_argument("--out", type=Path, default=Path("outputs/action_space"))
+    parser.add_argument("--workers", type=int, default=1, help="runs trained at once (each with --n-envs 1)")
     parser.add_argument("--no-progress", action="store_true")
     args = parser.parse_args()
+    if args.workers > 1:
+        if args.n_envs != 1:
+            parser.error("--workers > 1 runs one env per run: pass --n-envs 1")
+        args.no_progress = True
     if args.large:
         args.timesteps, args.seeds, args.eval_every = max(args.timesteps, 300_000), max(args.seeds, 3), 25_000
         args.eval_episodes, args.final_episodes, args.directions = 10, 20, 8
@@ -177,15 +196,31 @@ def main() -> None:
 
     results_path = args.out / "results.json"
     runs = json.loads(results_path.read_text()).get("runs", []) if results_path.exists() else []
-    runs = [r for r in runs if r.get("timesteps") == args.timesteps]
+    runs = [r for r in runs if r.get("timesteps") == args.timesteps and r.get("n_envs", 2) == args.n_envs]
+    pending = []
     for seed in range(args.seeds):
         for mode in args.modes:
             if any(r["mode"] == mode and r["seed"] == seed for r in runs):
                 print(f"PPO {mode}, seed {seed}: already in {results_path}")
-                continue
-            print(f"training PPO {mode}, seed {seed}, {args.timesteps} steps")
-            runs.append({**run_mode(args, mode, seed), "timesteps": args.timesteps})
-            results_path.write_text(json.dumps({"runs": runs}, indent=2))
+            else:
+                pending.append((mode, seed))
+
+    def done(run: dict) -> None:
+        runs.append(run)
+        results_path.write_text(json.dumps({"runs": runs}, indent=2))
+        print(f"PPO {run['mode']}, seed {run['seed']}: final survival {run['final_survival']:.0%}, "
+              f"{run['train_seconds']:.0f} s", flush=True)  # fmt: skip
+
+    if args.workers > 1:
+        with ProcessPoolExecutor(args.workers, get_context("spawn"), initializer=_single_threaded) as pool:
+            futures = [pool.submit(run_mode, args, mode, seed) for mode, seed in pending]
+            print(f"training {len(futures)} runs of {args.timesteps} steps, {args.workers} at a time", flush=True)
+            for future in as_completed(futures):
+                done(future.result())
+    else:
+        for mode, seed in pending:
+            print(f"training PPO {mode}, seed {seed}, {args.timesteps} steps", flush=True)
+            done(run_mode(args, mode, seed))
     scripted = run_scripted(args)
     report = {"runs": runs, "scripted": scripted, "args": vars(args)}
     results_path.write_text(json.dumps(report, indent=2, default=str))
