@@ -106,8 +106,12 @@ class DBFCEnv(gym.Env):
     default_push_body: ClassVar[str] = "torso"
     keyframe: ClassVar[str] = "stand"
     """MJCF keyframe of the initial state; its joint angles are q_des of eq (25) and the PD offset."""
-    controller_kwargs: ClassVar[dict[str, Any]] = {}
-    """Extra keyword arguments of the task's :class:`DBFCController` (e.g. joint gains of eq 25)."""
+    com_kp: ClassVar[float] = 40.0
+    """K_p of the nominal COM PD (24) [1/s²]."""
+    com_kd: ClassVar[float] = float(2.0 * np.sqrt(40.0))
+    """K_d of the nominal COM PD (24) [1/s]."""
+    angular_gain: ClassVar[float] = 5.0
+    """K of L̇_des = -K L [1/s]."""
 
     def __init__(
         self,
@@ -157,7 +161,9 @@ class DBFCEnv(gym.Env):
         self.plant = Plant(model=model)
         self.robot = RobotModel()
         self._nominal_q = self.robot.keyframes[self.keyframe][7:].copy()
-        self.dbfc = DBFCController(self.robot, solver=solver, default_posture=self._nominal_q, **self.controller_kwargs)
+        self.dbfc = DBFCController(
+            self.robot, solver=solver, default_posture=self._nominal_q, **self._controller_options()
+        )
         self._torso = self.plant.model.body("torso").id
         self._pelvis = self.plant.model.body("pelvis").id
         self._sole_frames = [self.robot.frame_id(s.frame) for s in self.dbfc.contacts.values()]
@@ -299,6 +305,10 @@ class DBFCEnv(gym.Env):
         """Physical field values of a (clipped) normalised action."""
         return {n: f.offset + f.scale * action[f.slice] for n, f in self.action_layout.items()}
 
+    def _controller_options(self) -> dict[str, Any]:
+        """Extra keyword arguments of the task's :class:`DBFCController` (e.g. the gains of eq 25)."""
+        return {}
+
     # ------------------------------------------------------------------------------- nominal
     def nominal_values(self) -> dict[str, np.ndarray]:
         """The task's scripted command (the paper's controller) at the current model state."""
@@ -309,13 +319,6 @@ class DBFCEnv(gym.Env):
         }
         values.update(self._nominal_task_values())
         return values
-
-    com_kp: float = 40.0
-    """K_p of the nominal COM PD (24) [1/s²]."""
-    com_kd: float = float(2.0 * np.sqrt(40.0))
-    """K_d of the nominal COM PD (24) [1/s]."""
-    angular_gain: float = 5.0
-    """K of L̇_des = -K L [1/s]."""
 
     def command_from_values(self, values: dict[str, np.ndarray]) -> Command:
         """The DBFC :class:`Command` for physical command-field ``values``."""

@@ -70,10 +70,13 @@ class WalkEnv(DBFCEnv):
         if isinstance(walking, dict):
             walking = replace(WalkingParameters(), **walking)
         self.walking_params = walking if walking is not None else WalkingParameters()
-        self.controller_kwargs = {"joint_kp": joint_kp, "joint_kd": joint_kd}
+        self._joint_gains = {"joint_kp": joint_kp, "joint_kd": joint_kd}
         super().__init__(random_pushes=random_pushes, **kwargs)
 
     # ------------------------------------------------------------------------------ the walker
+    def _controller_options(self) -> dict[str, Any]:
+        return dict(self._joint_gains)
+
     def _bind_plant(self) -> None:
         """Build the walker (it needs the controller's model) and start it at the keyframe."""
         f_min = max(surface.f_min for surface in self.dbfc.contacts.values())
