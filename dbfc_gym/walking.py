@@ -34,7 +34,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import NamedTuple
 
 import numpy as np
@@ -87,7 +87,8 @@ class WalkingParameters:
         touchdown_search: after the planned touchdown, how long the swing foot may keep
             descending (at ``touchdown_speed`` [m/s]) to find the ground when the plant reports no
             contact [s]; 0 switches to double support at the planned time regardless.
-        max_forward, max_backward, min_width, max_width: kinematic step limits [m].
+        step_limits: kinematic limits of a footstep around the stance foot
+            (:class:`~dbfc_gym.footsteps.StepLimits`, or a dict of its fields).
     """
 
     step_duration: float = 0.6
@@ -115,12 +116,11 @@ class WalkingParameters:
     load_transfer: float = 1.5
     touchdown_search: float = 0.1
     touchdown_speed: float = 0.2
-    max_forward: float = 0.40
-    max_backward: float = 0.20
-    min_width: float = 0.12
-    max_width: float = 0.40
+    step_limits: StepLimits = field(default_factory=StepLimits)
 
     def __post_init__(self) -> None:
+        if isinstance(self.step_limits, Mapping):  # from gym.make(..., walking={...}) or JSON
+            object.__setattr__(self, "step_limits", StepLimits(**self.step_limits))
         positive(self.step_duration, "step_duration")
         if not 0.0 < self.double_support_duration < self.step_duration:
             raise ConfigurationError("double_support_duration must lie in (0, step_duration)")
@@ -243,7 +243,7 @@ class WalkingController:
             p.double_support_duration,
             p.step_width,
             p.n_steps,
-            limits=StepLimits(p.max_forward, p.max_backward, p.min_width, p.max_width),
+            limits=p.step_limits,
         )
         self.ik = WholeBodyIK(robot)
         stand = robot.keyframes["stand"]

@@ -35,7 +35,7 @@ steps (20 s) by registration. ``info`` adds ``com_reference``, ``com_velocity``,
 Kwargs: those of :class:`envs.base.DBFCEnv` (``random_pushes`` defaults to False here), plus
 ``target_velocity`` v_x [m/s] (0.5), ``lateral_velocity`` v_y [m/s] (0), ``turn_rate`` ω_z [rad/s]
 (0), ``walking``: a :class:`~dbfc_gym.walking.WalkingParameters` or a dict of its fields (gait
-timing, gains), and ``joint_kp``, ``joint_kd``: gains of eq (25) [N·m/rad, N·m·s/rad].
+timing, gains, ``step_limits``), and ``joint_kp``, ``joint_kd``: gains of eq (25) [N·m/rad, N·m·s/rad].
 """
 
 from __future__ import annotations
