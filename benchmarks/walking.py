@@ -2,6 +2,7 @@
 
     python benchmarks/walking.py [--speed 0.5] [--seconds 20] [--seeds 10] [--push 100]
                                  [--push-time 10] [--push-duration 0.1] [--mode dbfc_residual]
+                                 [--env-kwargs '{"walking": {"step_duration": 0.5}}']
 
 Each seed is one episode of ``--seconds`` simulated seconds from standing (the seed sets the reset
 noise on the joint angles), ``action_mode=dbfc_residual`` with a zero action: the paper's
@@ -20,6 +21,7 @@ and the survival count over the seeds.
 from __future__ import annotations
 
 import argparse
+import json
 import time
 
 import gymnasium as gym
@@ -30,9 +32,9 @@ from agents.scripted import scripted_policy
 
 
 def episode(speed: float, seconds: float, seed: int, push: float, push_time: float, push_duration: float,
-            mode: str) -> dict[str, float]:  # fmt: skip
+            mode: str, env_kwargs: dict) -> dict[str, float]:  # fmt: skip
     """One scripted episode; returns its summary."""
-    env = gym.make("dbfc_gym/Walk-v0", action_mode=mode, target_velocity=speed, max_episode_steps=10**6)
+    env = gym.make("dbfc_gym/Walk-v0", action_mode=mode, target_velocity=speed, max_episode_steps=10**6, **env_kwargs)
     obs, _ = env.reset(seed=seed)
     unwrapped = env.unwrapped
     policy = scripted_policy(env)
@@ -77,15 +79,19 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--push-time", type=float, default=10.0, help="[s]")
     parser.add_argument("--push-duration", type=float, default=0.1, help="[s]")
     parser.add_argument("--mode", default="dbfc_residual", help="action mode of the scripted policy")
+    parser.add_argument("--env-kwargs", type=json.loads, default={}, help="more Walk-v0 kwargs, JSON")
     args = parser.parse_args(argv)
     push = f", push {args.push:+.0f} N x {args.push_duration} s at t = {args.push_time} s" if args.push else ""
-    print(f"Walk-v0 scripted walker, {args.speed} m/s, {args.seconds} s, {args.seeds} seeds, {args.mode}{push}")
+    extra = f", {json.dumps(args.env_kwargs)}" if args.env_kwargs else ""
+    print(f"Walk-v0 scripted walker, {args.speed} m/s, {args.seconds} s, {args.seeds} seeds, {args.mode}{push}{extra}")
     header = f"{'seed':>4} {'survived':>8} {'t [s]':>6} {'dist [m]':>8} {'mean vx':>8} {'rms(v-v_cmd)':>12}"
     print(header + f" {'rms(vx-v_cmd)':>13} {'rms(v-v_ref)':>12} {'steps':>5} {'wall [s]':>8}")
     results = []
     for seed in range(args.seeds):
         start = time.perf_counter()
-        r = episode(args.speed, args.seconds, seed, args.push, args.push_time, args.push_duration, args.mode)
+        r = episode(
+            args.speed, args.seconds, seed, args.push, args.push_time, args.push_duration, args.mode, args.env_kwargs
+        )
         wall = time.perf_counter() - start
         results.append(r)
         print(

@@ -114,6 +114,8 @@ class DBFCController:
         default_posture: q_des [rad] of eq (25) when the command gives none; the MJCF's ``stand``
             keyframe by default.
         contact_weights: diagonal of W per contact in eq (6)/(14).
+        residual_weights: diagonal of Q in eq (14) on the [force; moment] rows of K F - u: how the
+            least-squares fallback trades COM acceleration against angular momentum rate.
         qdd_weight, tau_weight: regularisation W of eq (20).
     """
 
@@ -128,6 +130,7 @@ class DBFCController:
         joint_kd: float | np.ndarray = 2.0,
         default_posture: np.ndarray | None = None,
         contact_weights: Sequence[float] = (1e-4, 1e-4, 1e-4, 1e-3, 1e-3, 1e-3),
+        residual_weights: Sequence[float] = (1.0, 1.0, 1.0, 1.0, 1.0, 1.0),
         qdd_weight: float = 1e-6,
         tau_weight: float = 1e-8,
     ) -> None:
@@ -140,7 +143,7 @@ class DBFCController:
         self._contact_frames = {name: self.robot.frame_id(s.frame) for name, s in self.contacts.items()}
         self.method = method
         self.friction_cone = friction == "cone"
-        self.contact_qp = ContactWrenchQP(solver, contact_weights)
+        self.contact_qp = ContactWrenchQP(solver, contact_weights, residual_weights)
         if self.friction_cone and not self.contact_qp.solver.supports_cones:
             raise ConfigurationError(f"friction='cone' needs a conic solver, not {solver!r}: use 'clarabel'")
         self.inverse_dynamics = DBFCInverseDynamics(self.robot.nv, qdd_weight, tau_weight)

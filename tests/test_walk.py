@@ -96,6 +96,17 @@ def test_lateral_push_mid_walk_is_survived(force: float) -> None:
     env.close()
 
 
+def test_moment_weighted_least_squares_survives_a_push_that_topples_the_paper_weights() -> None:
+    """150 N x 0.1 s to the right at t = 3 s (right foot in stance): Walk-v0's Q of eq (14), moment
+    rows 10x, keeps the torso upright and walks on; with the paper's Q = I the robot falls."""
+    _, fell, env = walk(5.0, push=-150.0, push_time=3.0)
+    env.close()
+    _, fell_identity, env = walk(5.0, push=-150.0, push_time=3.0, residual_weights=(1.0,) * 6)
+    env.close()
+    assert not fell
+    assert fell_identity
+
+
 def test_observation_carries_command_phase_and_footstep() -> None:
     env = gym.make("dbfc_gym/Walk-v0", target_velocity=0.3)
     obs, _ = env.reset(seed=0)
