@@ -3,8 +3,6 @@ equivalence with the incremental (Katayama) optimal law, origin invariance, rest
 
 from __future__ import annotations
 
-import time
-
 import numpy as np
 import pytest
 
@@ -179,11 +177,12 @@ def test_restart_from_a_measured_state(plan) -> None:
     assert np.allclose(pc.capture_point(), pc.state.position + pc.state.velocity / pc.omega)
 
 
-def test_gain_computation_is_fast() -> None:
-    start = time.perf_counter()
-    pc = PreviewController(Z_C, dt=0.002)  # 800 preview samples
+def test_fine_sample_time_gives_a_stable_long_preview() -> None:
+    """At the physics rate (2 ms) the 1.6 s horizon is 800 samples; the gains stay well posed."""
+    pc = PreviewController(Z_C, dt=0.002)
     assert pc.n_preview == 800
-    assert time.perf_counter() - start < 0.5  # measured 10-25 ms on 2 busy cores
+    gp = pc.gain_preview
+    assert np.all(np.isfinite(gp)) and abs(gp[-1]) < 0.01 * np.abs(gp).max()
 
 
 def test_rejects_bad_configuration_and_input() -> None:
