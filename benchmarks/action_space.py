@@ -183,6 +183,7 @@ def main() -> None:
     parser.add_argument("--out", type=Path, default=Path("outputs/action_space"))
     parser.add_argument("--workers", type=int, default=1, help="runs trained at once (each with --n-envs 1)")
     parser.add_argument("--no-progress", action="store_true")
+    parser.add_argument("--report-only", action="store_true", help="table and plot of the finished runs, no training")
     args = parser.parse_args()
     if args.workers > 1:
         if args.n_envs != 1:
@@ -202,7 +203,7 @@ def main() -> None:
         for mode in args.modes:
             if any(r["mode"] == mode and r["seed"] == seed for r in runs):
                 print(f"PPO {mode}, seed {seed}: already in {results_path}")
-            else:
+            elif not args.report_only:
                 pending.append((mode, seed))
 
     def done(run: dict) -> None:
@@ -224,7 +225,8 @@ def main() -> None:
     scripted = run_scripted(args)
     report = {"runs": runs, "scripted": scripted, "args": vars(args)}
     results_path.write_text(json.dumps(report, indent=2, default=str))
-    title = f"{args.env}: PPO, {args.timesteps // 1000}k steps x {args.seeds} seed(s)"
+    n_seeds = len({r["seed"] for r in runs})
+    title = f"{args.env}: PPO, {args.timesteps // 1000}k steps x {n_seeds} seed(s)"
     plot(runs, args.out / "learning_curves.png", scripted, title)
     md = table(runs, scripted)
     (args.out / "results.md").write_text(f"{title}\n\n{md}\n")
