@@ -537,13 +537,17 @@ class WalkingController:
         com_acceleration = acc + self.com_kp * (com - robot.com) + self.com_kd * (vel - robot.com_velocity)
         return com_acceleration, angular_momentum_damping(robot.angular_momentum, self.params.angular_gain)
 
+    @property
+    def heading(self) -> float:
+        """Yaw of the walking direction: the mean of the placed feet's yaws [rad]."""
+        return _mean_angle(self._feet["left"].yaw, self._feet["right"].yaw)
+
     def torso_torque(self, robot: RobotModel | None = None) -> np.ndarray:
-        """M_torso of eq (26): the torso upright, its yaw the mean of the feet's [N·m]."""
+        """M_torso of eq (26): the torso upright, its yaw the :attr:`heading` [N·m]."""
         robot = self.robot if robot is None else robot
-        yaw = _mean_angle(self._feet["left"].yaw, self._feet["right"].yaw)
         omega = pin.getFrameVelocity(robot.model, robot.data, self._torso, _LWA).angular
         R = robot.frame_rotation(self._torso)
-        return torso_posture_pd(R, omega, yaw_rotation(yaw), self.params.torso_kp, self.params.torso_kd)
+        return torso_posture_pd(R, omega, yaw_rotation(self.heading), self.params.torso_kp, self.params.torso_kd)
 
     def _swing_acceleration(self, t: float, robot: RobotModel) -> np.ndarray:
         """P̈_des of eq (35): the trajectory's acceleration plus PD on the sole pose (6,)."""

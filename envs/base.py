@@ -518,12 +518,17 @@ class DBFCEnv(gym.Env):
         }
 
     # -------------------------------------------------------------------------------- reward
-    def _reward_terms(self, info: dict[str, Any]) -> dict[str, float]:
-        """alive 1, COM over the support, uprightness, effort; -10 on a fall or divergence."""
+    def _motion_reward(self, info: dict[str, Any]) -> dict[str, float]:
+        """The reward for where the body goes: standing tasks keep the COM over the support."""
         com_error = np.linalg.norm(info["com"][:2] - self._support_center()[:2])
+        return {"com_over_support": 0.5 * float(np.exp(-((com_error / 0.05) ** 2)))}
+
+    def _reward_terms(self, info: dict[str, Any]) -> dict[str, float]:
+        """alive 1, :meth:`_motion_reward`, uprightness, effort, the task's terms; -10 on a fall or
+        divergence."""
         terms = {
             "alive": 1.0,
-            "com_over_support": 0.5 * float(np.exp(-((com_error / 0.05) ** 2))),
+            **self._motion_reward(info),
             "upright": 0.5 * float(np.exp(-((info["torso_tilt"] / 0.2) ** 2))),
             "effort": -0.1 * info.get("effort", 0.0),
             **self._task_reward(info),

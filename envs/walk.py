@@ -46,7 +46,6 @@ give (``benchmarks/walking.py``, 0.1 s lateral push of 150 N at t = 10 s, 5 seed
 from __future__ import annotations
 
 import math
-from dataclasses import replace
 from typing import Any
 
 import numpy as np
@@ -74,7 +73,7 @@ class WalkEnv(DBFCEnv):
     ) -> None:
         self.velocity_command = np.array([target_velocity, lateral_velocity, turn_rate], dtype=float)
         if isinstance(walking, dict):
-            walking = replace(WalkingParameters(), **walking)
+            walking = WalkingParameters(**walking)
         self.walking_params = walking if walking is not None else WalkingParameters()
         self._controller_kwargs = {"joint_kp": joint_kp, "joint_kd": joint_kd, "residual_weights": residual_weights}
         super().__init__(random_pushes=random_pushes, **kwargs)
@@ -130,9 +129,8 @@ class WalkEnv(DBFCEnv):
 
     # ------------------------------------------------------------------------ observation, reward
     def heading(self) -> float:
-        """Yaw of the heading frame: the mean of the two feet's yaws [rad]."""
-        feet = self.walker.plan.left.yaw, self.walker.plan.right.yaw
-        return feet[0] + 0.5 * math.remainder(feet[1] - feet[0], 2.0 * math.pi)
+        """Yaw of the heading frame: the walker's, the mean of the placed feet's yaws [rad]."""
+        return self.walker.heading
 
     def _velocity_error(self) -> np.ndarray:
         R = yaw_matrix(self.heading())
@@ -152,18 +150,10 @@ class WalkEnv(DBFCEnv):
             "next_footstep": R.T @ (step.position - self.robot.com[:2]),
         }
 
-    def _reward_terms(self, info: dict[str, Any]) -> dict[str, float]:
-        """alive, velocity tracking, uprightness, effort; -10 on a fall or divergence."""
+    def _motion_reward(self, info: dict[str, Any]) -> dict[str, float]:
+        """Velocity tracking, in place of the standing tasks' COM over the support."""
         error = float(np.linalg.norm(self._velocity_error()))
-        terms = {
-            "alive": 1.0,
-            "velocity": float(np.exp(-((error / 0.25) ** 2))),
-            "upright": 0.5 * float(np.exp(-((info["torso_tilt"] / 0.2) ** 2))),
-            "effort": -0.1 * info.get("effort", 0.0),
-        }
-        if info["fallen"] or info["diverged"]:
-            terms["fall"] = -10.0
-        return terms
+        return {"velocity": float(np.exp(-((error / 0.25) ** 2)))}
 
     def _info(self, push_force: np.ndarray, diverged: bool, fallen: bool) -> dict[str, Any]:
         info = super()._info(push_force, diverged=diverged, fallen=fallen)
