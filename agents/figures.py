@@ -101,25 +101,32 @@ def fig5(out: Path, pushes: tuple[float, ...] = (100.0, 150.0, 200.0, 250.0)) ->
     return _save(fig, out / "fig5_posture.png")
 
 
-def lift_rollout(seconds: float, **kwargs) -> dict[str, np.ndarray]:
-    """A scripted Lift-v0 rollout (dbfc_residual, zero action): time series from ``info``."""
-    env = gym.make("dbfc_gym/Lift-v0", max_episode_steps=10**6, **kwargs)
+def record_rollout(env: gym.Env, seconds: float, keys: tuple[str, ...], desc: str) -> dict[str, np.ndarray]:
+    """Zero ``dbfc_residual`` actions (the scripted controller) for ``seconds`` from ``env.reset(seed=0)``
+    or until a fall: the ``info`` entries ``keys`` as arrays over time, the sole positions and ``fell``."""
     env.reset(seed=0)
-    keys = ("time", "bucket_height", "lift_force", "cop", "com", "torso_tilt")
-    series: dict[str, list] = {k: [] for k in keys}
-    fell = False
-    for _ in range(round(seconds / env.unwrapped.dt)):
+    series: dict[str, list] = {k: [] for k in (*keys, "soles")}
+    terminated = False
+    for _ in tqdm(range(round(seconds / env.unwrapped.dt)), desc=desc, leave=False):
         _, _, terminated, _, info = env.step(np.zeros(env.action_space.shape))
         for k in keys:
             series[k].append(info[k])
+        series["soles"].append(env.unwrapped.plant.sole_positions())
         if terminated:
-            fell = True
             break
-    env.close()
     out = {k: np.array(v) for k, v in series.items()}
-    out["fell"] = np.array(fell)
-    out["bucket_height_target"] = np.array(info["bucket_height_target"])
+    out["fell"] = np.array(terminated)
+    return out
+
+
+def lift_rollout(seconds: float, **kwargs) -> dict[str, np.ndarray]:
+    """A scripted Lift-v0 rollout: bucket, lift force, COP, COM and tilt over time."""
+    env = gym.make("dbfc_gym/Lift-v0", max_episode_steps=10**6, **kwargs)
+    keys = ("time", "bucket_height", "lift_force", "cop", "com", "torso_tilt", "bucket_height_target")
+    out = record_rollout(env, seconds, keys, "lift")
+    out["bucket_height_target"] = out["bucket_height_target"][-1]
     out["centre_x"] = np.array(env.unwrapped._support_centre_plant()[0])
+    env.close()
     return out
 
 
@@ -184,24 +191,12 @@ def fig11(out: Path) -> Path:
 
 
 def walk_rollout(seconds: float, speed: float = 0.5) -> dict[str, np.ndarray]:
-    """The scripted walker on Walk-v0 (zero ``dbfc_residual`` action), recorded every physics step."""
+    """The scripted walker on Walk-v0, recorded every physics step."""
     env = gym.make("dbfc_gym/Walk-v0", target_velocity=speed, control_frequency=500.0, max_episode_steps=10**6)
-    env.reset(seed=0)
     keys = ("time", "com", "com_reference", "com_velocity", "com_velocity_reference", "zmp_reference",
             "desired_wrenches", "measured_wrenches", "stance", "double_support")  # fmt: skip
-    series: dict[str, list] = {k: [] for k in keys}
-    soles = []
-    for _ in tqdm(range(round(seconds / env.unwrapped.dt)), desc=f"walk {speed} m/s", leave=False):
-        _, _, terminated, _, info = env.step(np.zeros(env.action_space.shape))
-        for k in keys:
-            series[k].append(info[k])
-        soles.append(env.unwrapped.plant.sole_positions())
-        if terminated:
-            break
+    out = record_rollout(env, seconds, keys, f"walk {speed} m/s")
     env.close()
-    out = {k: np.array(v) for k, v in series.items()}
-    out["soles"] = np.array(soles)
-    out["fell"] = np.array(terminated)
     return out
 
 
