@@ -23,9 +23,9 @@ import numpy as np
 from tqdm import tqdm
 
 import dbfc_gym  # noqa: F401
-from dbfc_gym.balance import BalanceController
-from dbfc_gym.controller import DBFCController
-from dbfc_gym.plant import Plant
+from dbfc_gym.laws.balance import BalanceController
+from dbfc_gym.dbfc.controller import DBFCController
+from dbfc_gym.sim.plant import Plant
 from dbfc_gym.spatial import cross
 
 

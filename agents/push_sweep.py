@@ -30,7 +30,7 @@ from scipy.spatial import ConvexHull
 from tqdm import tqdm
 
 import dbfc_gym  # noqa: F401
-from dbfc_gym.contact import FOOT_LENGTH, FOOT_WIDTH
+from dbfc_gym.dbfc.contact import FOOT_LENGTH, FOOT_WIDTH
 
 SETTLE_STEPS = 25
 RECOVER_STEPS = 150

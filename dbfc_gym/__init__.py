@@ -5,10 +5,10 @@ The DBFC layer (this package) turns a physical command (desired COM acceleration
 rate, virtual-model-control task wrenches) into joint torques for a MuJoCo humanoid.
 """
 
-from dbfc_gym.command import Command, TaskWrench
-from dbfc_gym.contact import ContactSurface, humanoid_feet
-from dbfc_gym.contact_qp import ContactPath, ContactSolution, ContactWrenchQP
-from dbfc_gym.controller import ControlOutput, DBFCController
+from dbfc_gym.dbfc.command import Command, TaskWrench
+from dbfc_gym.dbfc.contact import ContactSurface, humanoid_feet
+from dbfc_gym.dbfc.contact_qp import ContactPath, ContactSolution, ContactWrenchQP
+from dbfc_gym.dbfc.controller import ControlOutput, DBFCController
 from dbfc_gym.errors import (
     ConfigurationError,
     DBFCError,
@@ -16,8 +16,8 @@ from dbfc_gym.errors import (
     SimulationDivergedError,
     UnknownFrameError,
 )
-from dbfc_gym.plant import Plant, center_of_pressure
-from dbfc_gym.robot import HUMANOID_XML, RobotModel
+from dbfc_gym.sim.plant import Plant, center_of_pressure
+from dbfc_gym.model.robot import HUMANOID_XML, RobotModel
 
 __all__ = [
     "HUMANOID_XML",

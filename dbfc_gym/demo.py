@@ -15,10 +15,10 @@ from pathlib import Path
 
 import numpy as np
 
-from dbfc_gym.balance import BalanceController
-from dbfc_gym.controller import DBFCController
+from dbfc_gym.laws.balance import BalanceController
+from dbfc_gym.dbfc.controller import DBFCController
 from dbfc_gym.errors import SimulationDivergedError
-from dbfc_gym.plant import Plant
+from dbfc_gym.sim.plant import Plant
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -35,12 +35,12 @@ import gymnasium as gym
 import mujoco
 import numpy as np
 
-from dbfc_gym.command import Command
-from dbfc_gym.control_laws import angular_momentum_damping, com_pd
-from dbfc_gym.controller import ControlOutput, DBFCController
+from dbfc_gym.dbfc.command import Command
+from dbfc_gym.laws.feedback import angular_momentum_damping, com_pd
+from dbfc_gym.dbfc.controller import ControlOutput, DBFCController
 from dbfc_gym.errors import ConfigurationError, InvalidCommandError, SimulationDivergedError
-from dbfc_gym.plant import Plant, center_of_pressure
-from dbfc_gym.robot import HUMANOID_XML, RobotModel
+from dbfc_gym.sim.plant import Plant, center_of_pressure
+from dbfc_gym.model.robot import HUMANOID_XML, RobotModel
 
 ACTION_MODES = ("dbfc", "dbfc_residual", "torque", "pd")
 

@@ -62,7 +62,7 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from dbfc_gym.command import TaskWrench
+from dbfc_gym.dbfc.command import TaskWrench
 from dbfc_gym.errors import ConfigurationError
 from envs.base import CommandField, DBFCEnv
 

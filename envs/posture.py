@@ -24,8 +24,8 @@ import mujoco
 import numpy as np
 import pinocchio as pin
 
-from dbfc_gym.command import TaskWrench
-from dbfc_gym.control_laws import torso_posture_pd
+from dbfc_gym.dbfc.command import TaskWrench
+from dbfc_gym.laws.feedback import torso_posture_pd
 from envs.base import CommandField, DBFCEnv
 
 

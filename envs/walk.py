@@ -50,9 +50,9 @@ from typing import Any
 
 import numpy as np
 
-from dbfc_gym.command import Command
-from dbfc_gym.footsteps import yaw_matrix
-from dbfc_gym.walking import WalkingController, WalkingParameters
+from dbfc_gym.dbfc.command import Command
+from dbfc_gym.walking.footsteps import yaw_matrix
+from dbfc_gym.walking.walker import WalkingController, WalkingParameters
 from envs.base import DBFCEnv
 
 

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from dbfc_gym import DBFCController, Plant, SimulationDivergedError, center_of_pressure
-from dbfc_gym.balance import BalanceController
+from dbfc_gym.laws.balance import BalanceController
 
 
 def _simulate(plant: Plant, balance: BalanceController, seconds: float, push=None, record_from=None):

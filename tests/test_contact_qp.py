@@ -7,11 +7,11 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from dbfc_gym.centroidal import centroidal_matrix, centroidal_target
-from dbfc_gym.contact import ContactSurface, humanoid_feet
-from dbfc_gym.contact_qp import ContactPath, ContactWrenchQP
+from dbfc_gym.dbfc.centroidal import centroidal_matrix, centroidal_target
+from dbfc_gym.dbfc.contact import ContactSurface, humanoid_feet
+from dbfc_gym.dbfc.contact_qp import ContactPath, ContactWrenchQP
 from dbfc_gym.errors import ConfigurationError
-from dbfc_gym.plant import center_of_pressure
+from dbfc_gym.sim.plant import center_of_pressure
 
 MASS = 75.6
 GRAVITY = np.array([0.0, 0.0, -9.81])

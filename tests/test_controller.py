@@ -9,10 +9,10 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from dbfc_gym import Command, DBFCController, RobotModel, TaskWrench
-from dbfc_gym.contact_qp import ContactPath
+from dbfc_gym.dbfc.contact_qp import ContactPath
 from dbfc_gym.errors import ConfigurationError, InvalidCommandError, UnknownFrameError
-from dbfc_gym.inverse_dynamics import DBFCInverseDynamics
-from dbfc_gym.robot import quat_wxyz_to_matrix, velocity_map
+from dbfc_gym.dbfc.inverse_dynamics import DBFCInverseDynamics
+from dbfc_gym.model.robot import quat_wxyz_to_matrix, velocity_map
 
 
 def _standing_state(robot: RobotModel, rng: np.random.Generator, speed: float = 0.2):
@@ -208,7 +208,7 @@ def test_random_states_and_commands_never_give_nan(controller, seed, acc_scale, 
 
 def test_hand_contact_takes_part_of_the_load(robot: RobotModel) -> None:
     """Contacts are not limited to feet: a hand braced on a support (normal along the hand site's z)."""
-    from dbfc_gym.contact import ContactSurface, humanoid_feet
+    from dbfc_gym.dbfc.contact import ContactSurface, humanoid_feet
 
     qpos, qvel = robot.keyframes["stand"], np.zeros(robot.nv)
     robot.update_from_mujoco(qpos, qvel)

@@ -1,4 +1,4 @@
-"""Footstep planning (dbfc_gym.footsteps): plans for commanded velocities, the ZMP reference, support
+"""Footstep planning (dbfc_gym.walking.footsteps): plans for commanded velocities, the ZMP reference, support
 phases, and capture-point foot placement."""
 
 from __future__ import annotations
@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from dbfc_gym.errors import ConfigurationError, InvalidCommandError
-from dbfc_gym.footsteps import (
+from dbfc_gym.walking.footsteps import (
     Footstep,
     FootstepPlanner,
     StepLimits,

@@ -1,4 +1,4 @@
-"""Whole-body IK (dbfc_gym.ik) on the bundled humanoid: reaching COM / foot / torso targets from the
+"""Whole-body IK (dbfc_gym.walking.ik) on the bundled humanoid: reaching COM / foot / torso targets from the
 standing pose, the velocity map J v_des = ẋ_des (also against finite differences of the kinematics),
 conventions, and input checks."""
 
@@ -11,8 +11,8 @@ import pinocchio as pin
 import pytest
 
 from dbfc_gym.errors import ConfigurationError, InvalidCommandError
-from dbfc_gym.ik import IKTargets, IKWeights, WholeBodyIK, yaw_rotation
-from dbfc_gym.robot import RobotModel
+from dbfc_gym.walking.ik import IKTargets, IKWeights, WholeBodyIK, yaw_rotation
+from dbfc_gym.model.robot import RobotModel
 
 MM = 1e-3
 

@@ -1,4 +1,4 @@
-"""Kajita's ZMP preview controller (dbfc_gym.preview): gains, tracking of a footstep ZMP reference,
+"""Kajita's ZMP preview controller (dbfc_gym.walking.preview): gains, tracking of a footstep ZMP reference,
 equivalence with the incremental (Katayama) optimal law, origin invariance, restarts."""
 
 from __future__ import annotations
@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 from dbfc_gym.errors import ConfigurationError, InvalidCommandError
-from dbfc_gym.footsteps import Footstep, FootstepPlanner
-from dbfc_gym.preview import PreviewController
+from dbfc_gym.walking.footsteps import Footstep, FootstepPlanner
+from dbfc_gym.walking.preview import PreviewController
 
 Z_C = 0.92  # the bundled humanoid's standing COM height [m]
 VX = 0.3

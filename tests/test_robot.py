@@ -9,7 +9,7 @@ import pinocchio as pin
 import pytest
 
 from dbfc_gym.errors import InvalidCommandError, UnknownFrameError
-from dbfc_gym.robot import RobotModel, mujoco_to_pinocchio, quat_wxyz_to_matrix, velocity_map
+from dbfc_gym.model.robot import RobotModel, mujoco_to_pinocchio, quat_wxyz_to_matrix, velocity_map
 
 from .conftest import random_state
 

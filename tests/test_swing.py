@@ -1,4 +1,4 @@
-"""Minimum-jerk swing-foot trajectories (dbfc_gym.swing): boundary conditions, apex, derivatives
+"""Minimum-jerk swing-foot trajectories (dbfc_gym.walking.swing): boundary conditions, apex, derivatives
 against finite differences, clamping, yaw, and the link to planned footsteps."""
 
 from __future__ import annotations
@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 from dbfc_gym.errors import ConfigurationError, InvalidCommandError
-from dbfc_gym.footsteps import Footstep, FootstepPlanner
-from dbfc_gym.swing import SwingTrajectory, minimum_jerk
+from dbfc_gym.walking.footsteps import Footstep, FootstepPlanner
+from dbfc_gym.walking.swing import SwingTrajectory, minimum_jerk
 
 START = np.array([0.03, 0.09, 0.0])
 END = np.array([0.33, 0.12, 0.04])  # forward, a bit out, onto a 4 cm step

@@ -11,7 +11,7 @@ import pytest
 import dbfc_gym  # noqa: F401  (registers the ids)
 from agents.scripted import scripted_policy
 from dbfc_gym.errors import ConfigurationError
-from dbfc_gym.walking import WalkingParameters
+from dbfc_gym.walking.walker import WalkingParameters
 
 
 def walk(seconds: float, push: float = 0.0, push_time: float = 3.0, **kwargs) -> tuple[list[dict], bool, gym.Env]:

@@ -1,5 +1,5 @@
 """Footstep planning for walking (section V-E): footsteps for a commanded velocity, the ZMP reference
-that the preview controller (:mod:`dbfc_gym.preview`) tracks, and capture-point foot placement.
+that the preview controller (:mod:`dbfc_gym.walking.preview`) tracks, and capture-point foot placement.
 
 The paper plans footsteps 3 steps into the future and replans just after each touchdown; its foot
 placement is adaptive [13]. Here:
@@ -27,7 +27,7 @@ from typing import Literal, NamedTuple
 import numpy as np
 
 from dbfc_gym.errors import ConfigurationError, InvalidCommandError
-from dbfc_gym.preview import GRAVITY
+from dbfc_gym.walking.preview import GRAVITY
 from dbfc_gym.validation import positive
 
 Side = Literal["left", "right"]
@@ -249,7 +249,7 @@ class FootstepPlan:
 
     def zmp_reference(self, t_start: float, n_samples: int, dt: float) -> np.ndarray:
         """The sampled reference p_ref(t_start + k dt), k = 0..n_samples-1, (n_samples, 2) [m]: the
-        input of :meth:`dbfc_gym.preview.PreviewController.step` / ``rollout``."""
+        input of :meth:`dbfc_gym.walking.preview.PreviewController.step` / ``rollout``."""
         if n_samples < 1:
             raise InvalidCommandError(f"n_samples must be >= 1, got {n_samples}")
         dt = positive(dt, "dt")

@@ -16,9 +16,9 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from dbfc_gym.contact_qp import ContactPath, ContactSolution, ContactWrenchQP, contact_solution, equal_load_share
-from dbfc_gym.inverse_dynamics import InverseDynamicsSolution
-from dbfc_gym.qp_solvers import QPSolver, make_solver
+from dbfc_gym.dbfc.contact_qp import ContactPath, ContactSolution, ContactWrenchQP, contact_solution, equal_load_share
+from dbfc_gym.dbfc.inverse_dynamics import InverseDynamicsSolution
+from dbfc_gym.dbfc.qp_solvers import QPSolver, make_solver
 
 
 class WholeBodyQP:
@@ -67,7 +67,7 @@ class WholeBodyQP:
             M, N: mass matrix and bias forces.
             J_contact: stacked Jacobians of the supporting contacts (6n x nv), F's columns.
             J, drift, foot_acceleration: the foot constraints of eq (17) as in
-                :meth:`~dbfc_gym.inverse_dynamics.DBFCInverseDynamics.solve`.
+                :meth:`~dbfc_gym.dbfc.inverse_dynamics.DBFCInverseDynamics.solve`.
             task_force: Σ J_taskᵀ W_task (nv,).
             K, u, B, c, cones: the contact model as in :meth:`ContactWrenchQP.solve`.
         """

@@ -20,7 +20,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from dbfc_gym.qp_solvers import QPSolver, make_solver
+from dbfc_gym.dbfc.qp_solvers import QPSolver, make_solver
 
 
 class ContactPath(str, Enum):

@@ -25,7 +25,7 @@ from typing import NamedTuple
 import numpy as np
 
 from dbfc_gym.errors import ConfigurationError, InvalidCommandError
-from dbfc_gym.footsteps import SwingPhase
+from dbfc_gym.walking.footsteps import SwingPhase
 from dbfc_gym.validation import positive
 
 DEFAULT_APEX_HEIGHT = 0.05
@@ -118,7 +118,7 @@ class SwingTrajectory:
     def from_swing_phase(
         cls, phase: SwingPhase, apex_height: float = DEFAULT_APEX_HEIGHT, ground_height: float = 0.0
     ) -> SwingTrajectory:
-        """The swing of a planned step (:meth:`dbfc_gym.footsteps.FootstepPlan.swing_phases`), both
+        """The swing of a planned step (:meth:`dbfc_gym.walking.footsteps.FootstepPlan.swing_phases`), both
         footsteps at ``ground_height`` [m]."""
         return cls(
             phase.start.position3(ground_height),

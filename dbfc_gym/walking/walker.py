@@ -1,12 +1,12 @@
 """The scripted walking controller of section V-E: preview control + DBFC-VMC trajectory tracking.
 
 Per physics step the controller turns the commanded walking velocity into a DBFC
-:class:`~dbfc_gym.command.Command`:
+:class:`~dbfc_gym.dbfc.command.Command`:
 
-- footsteps (:mod:`dbfc_gym.footsteps`): ``n_steps`` (3) ahead of the stance foot, replanned just
+- footsteps (:mod:`dbfc_gym.walking.footsteps`): ``n_steps`` (3) ahead of the stance foot, replanned just
   after each touchdown from the measured feet, with capture-point foot placement (the next
   footstep moves by the deviation of the measured capture point ξ = C + Ċ/ω from the planned one);
-- preview control (:mod:`dbfc_gym.preview`), the Φ of eq (33): the COM trajectory C(t), Ċ(t), C̈(t)
+- preview control (:mod:`dbfc_gym.walking.preview`), the Φ of eq (33): the COM trajectory C(t), Ċ(t), C̈(t)
   that keeps the cart-table ZMP on the footstep plan's ZMP reference. It is re-initialised from
   the measured COM state at every touchdown (Φ maps the current C, Ċ and feet to the trajectory);
   between preview samples (``preview_dt``) C(t) follows the sample's constant jerk exactly;
@@ -18,11 +18,11 @@ Per physics step the controller turns the commanded walking velocity into a DBFC
   is bounded by f_min + β m g (1 - s) and that of the foot that just landed by f_min + β m g s
   (s: progress through the double support, β = ``load_transfer``), so the desired contact
   wrenches, and the torques, change continuously across touchdown and lift-off up to f_min;
-- swing foot (:mod:`dbfc_gym.swing`): minimum-jerk from its measured take-off pose to the
+- swing foot (:mod:`dbfc_gym.walking.swing`): minimum-jerk from its measured take-off pose to the
   footstep, 5 cm apex; its acceleration P̈(t) enters eq (35), with task-space PD feedback on the
   sole's position and orientation (kept flat, yaw interpolated) on top. A capture-point correction
   during the swing is blended in with a minimum-jerk profile, so P, Ṗ and P̈ stay continuous;
-- joint targets (:mod:`dbfc_gym.ik`): whole-body IK on C(t), both feet and an upright torso gives
+- joint targets (:mod:`dbfc_gym.walking.ik`): whole-body IK on C(t), both feet and an upright torso gives
   q_des and q̇_des for the low-gain joint PD (25), recomputed every ``ik_period`` and extrapolated
   with q̇_des in between.
 
@@ -40,14 +40,14 @@ from typing import NamedTuple
 import numpy as np
 import pinocchio as pin
 
-from dbfc_gym.command import Command, TaskWrench
-from dbfc_gym.control_laws import angular_momentum_damping, torso_posture_pd
+from dbfc_gym.dbfc.command import Command, TaskWrench
+from dbfc_gym.laws.feedback import angular_momentum_damping, torso_posture_pd
 from dbfc_gym.errors import ConfigurationError
-from dbfc_gym.footsteps import Footstep, FootstepPlan, FootstepPlanner, Side, StepLimits, other_side
-from dbfc_gym.ik import IKTargets, WholeBodyIK, yaw_rotation
-from dbfc_gym.preview import GRAVITY, PreviewController
-from dbfc_gym.robot import RobotModel
-from dbfc_gym.swing import SwingTrajectory, minimum_jerk
+from dbfc_gym.walking.footsteps import Footstep, FootstepPlan, FootstepPlanner, Side, StepLimits, other_side
+from dbfc_gym.walking.ik import IKTargets, WholeBodyIK, yaw_rotation
+from dbfc_gym.walking.preview import GRAVITY, PreviewController
+from dbfc_gym.model.robot import RobotModel
+from dbfc_gym.walking.swing import SwingTrajectory, minimum_jerk
 from dbfc_gym.validation import positive
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
@@ -88,7 +88,7 @@ class WalkingParameters:
             descending (at ``touchdown_speed`` [m/s]) to find the ground when the plant reports no
             contact [s]; 0 switches to double support at the planned time regardless.
         step_limits: kinematic limits of a footstep around the stance foot
-            (:class:`~dbfc_gym.footsteps.StepLimits`, or a dict of its fields).
+            (:class:`~dbfc_gym.walking.footsteps.StepLimits`, or a dict of its fields).
     """
 
     step_duration: float = 0.6

@@ -2,7 +2,7 @@
 
 C̈_des = K_p (C_des - C) - K_d Ċ        eq (24)
 L̇_des = -K_L L                           (Section VI)
-τ = τ_DBFC + K_p^q (q_des - q) - K_d^q q̇    eq (25), in :class:`~dbfc_gym.controller.DBFCController`
+τ = τ_DBFC + K_p^q (q_des - q) - K_d^q q̇    eq (25), in :class:`~dbfc_gym.dbfc.controller.DBFCController`
 """
 
 from __future__ import annotations
@@ -11,9 +11,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from dbfc_gym.command import Command
-from dbfc_gym.control_laws import angular_momentum_damping, com_pd
-from dbfc_gym.controller import ControlOutput, DBFCController
+from dbfc_gym.dbfc.command import Command
+from dbfc_gym.laws.feedback import angular_momentum_damping, com_pd
+from dbfc_gym.dbfc.controller import ControlOutput, DBFCController
 
 
 @dataclass

@@ -18,7 +18,7 @@ redundant directions. Velocities use the same weighted problem on task velocitie
     v_des = (Σ w_i J_iᵀ J_i + w_p SSᵀ + λ² I)⁻¹ Σ w_i J_iᵀ ẋ_i   at q_des.
 
 Pinocchio conventions throughout: q = [p, quaternion (x, y, z, w), joints], v = [pelvis linear and
-angular velocity in pelvis axes, joints] (see :mod:`dbfc_gym.robot`).
+angular velocity in pelvis axes, joints] (see :mod:`dbfc_gym.model.robot`).
 """
 
 from __future__ import annotations
@@ -31,7 +31,7 @@ import numpy as np
 import pinocchio as pin
 
 from dbfc_gym.errors import ConfigurationError, InvalidCommandError
-from dbfc_gym.robot import RobotModel, mujoco_to_pinocchio
+from dbfc_gym.model.robot import RobotModel, mujoco_to_pinocchio
 from dbfc_gym.validation import finite_vector, positive
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED

@@ -13,7 +13,7 @@ import mujoco
 import numpy as np
 
 from dbfc_gym.errors import SimulationDivergedError
-from dbfc_gym.robot import HUMANOID_XML
+from dbfc_gym.model.robot import HUMANOID_XML
 from dbfc_gym.spatial import cross
 
 DIVERGENCE_WARNINGS = (

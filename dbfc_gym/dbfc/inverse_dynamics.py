@@ -19,7 +19,7 @@ f_j the joint rows of f), so τ is eliminated exactly and q̈ solves the nv x nv
 (M_b = M[:6, :], f_b the base rows, f_c the foot rows): the same z as (20), about 4x cheaper.
 
 Sign of the task term: W_task is the wrench the robot exerts at the task point (see
-:class:`~dbfc_gym.command.TaskWrench`); the ground supplies it through eq (21), and its reaction
+:class:`~dbfc_gym.dbfc.command.TaskWrench`); the ground supplies it through eq (21), and its reaction
 -W_task acts on the robot, hence the minus. (The paper prints a plus, which contradicts eq (21):
 it would make the lifting controller of eq (31) push the bucket down.) The joints then produce
 +J_jointᵀ W_task, the Jacobian-transpose law of virtual model control.

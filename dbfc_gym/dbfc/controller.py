@@ -18,15 +18,15 @@ from typing import NamedTuple
 
 import numpy as np
 
-from dbfc_gym.centroidal import centroidal_matrix, centroidal_target
-from dbfc_gym.command import Command
-from dbfc_gym.contact import ContactSurface, humanoid_feet, rotate_rows
-from dbfc_gym.contact_qp import ContactSolution, ContactWrenchQP
-from dbfc_gym.control_laws import joint_feedback
+from dbfc_gym.dbfc.centroidal import centroidal_matrix, centroidal_target
+from dbfc_gym.dbfc.command import Command
+from dbfc_gym.dbfc.contact import ContactSurface, humanoid_feet, rotate_rows
+from dbfc_gym.dbfc.contact_qp import ContactSolution, ContactWrenchQP
+from dbfc_gym.laws.feedback import joint_feedback
 from dbfc_gym.errors import ConfigurationError, DBFCError, InvalidCommandError, UnknownFrameError
-from dbfc_gym.inverse_dynamics import DBFCInverseDynamics, InverseDynamicsSolution
-from dbfc_gym.robot import RobotModel
-from dbfc_gym.whole_body_qp import WholeBodyQP
+from dbfc_gym.dbfc.inverse_dynamics import DBFCInverseDynamics, InverseDynamicsSolution
+from dbfc_gym.model.robot import RobotModel
+from dbfc_gym.dbfc.whole_body_qp import WholeBodyQP
 
 METHODS = ("two_stage", "full_qp")
 """``two_stage``: contact QP then eq (20) (the paper's DBFC); ``full_qp``: eq (18)."""

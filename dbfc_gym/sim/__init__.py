@@ -1,0 +1,1 @@
+"""The plant: MuJoCo simulation, what its sensors measure (contact wrenches, COPs), pushes, falls."""
