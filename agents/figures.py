@@ -23,8 +23,8 @@ import numpy as np
 from tqdm import tqdm
 
 import dbfc_gym  # noqa: F401
-from dbfc_gym.laws.balance import BalanceController
 from dbfc_gym.dbfc.controller import DBFCController
+from dbfc_gym.laws.balance import BalanceController
 from dbfc_gym.sim.plant import Plant
 from dbfc_gym.spatial import cross
 
@@ -125,7 +125,7 @@ def lift_rollout(seconds: float, **kwargs) -> dict[str, np.ndarray]:
     keys = ("time", "bucket_height", "lift_force", "cop", "com", "torso_tilt", "bucket_height_target")
     out = record_rollout(env, seconds, keys, "lift")
     out["bucket_height_target"] = out["bucket_height_target"][-1]
-    out["centre_x"] = np.array(env.unwrapped._support_centre_plant()[0])
+    out["centre_x"] = np.array(env.unwrapped.cop_target()[0])
     env.close()
     return out
 

@@ -53,7 +53,7 @@ def support_polygon(env: gym.Env) -> np.ndarray:
     """Corners (k, 2) [m] of the convex hull of both foot soles, world xy."""
     unwrapped = env.unwrapped
     corners = []
-    for frame in unwrapped._sole_frames:
+    for frame in unwrapped.sole_frames:
         R = unwrapped.robot.frame_rotation(frame)[:2, :2]
         p = unwrapped.robot.frame_position(frame)[:2]
         for sx in (-0.5, 0.5):

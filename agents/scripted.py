@@ -5,7 +5,8 @@
     action, _ = pi.predict(obs, deterministic=True)
 
 The scripted policy is privileged: it reads the simulation state through ``env.unwrapped`` (the
-same state the DBFC layer reads), not only the observation. Per action mode:
+same state the DBFC layer reads), not only the observation. Per action mode (each mode class of
+:mod:`envs.actions` knows its scripted action):
 
 - ``dbfc_residual``: the zero action, i.e. the task's nominal command evaluated every physics step.
 - ``dbfc``: the nominal command (balance PD (24), L̇_des = -K L, the task's VMC law: torso PD (26),
@@ -22,13 +23,15 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
+from envs.base import DBFCEnv
+
 
 class ScriptedPolicy:
     """The task's scripted controller for ``env`` (any wrapper around a dbfc-gym env)."""
 
     def __init__(self, env: gym.Env) -> None:
         self.env = env.unwrapped
-        if not hasattr(self.env, "nominal_values"):
+        if not isinstance(self.env, DBFCEnv):
             raise TypeError(f"{type(self.env).__name__} is not a dbfc-gym environment")
         self.action_space = self.env.action_space
 
@@ -40,18 +43,7 @@ class ScriptedPolicy:
         deterministic: bool = True,
     ) -> tuple[np.ndarray, Any]:
         """The scripted action for the env's current state (``observation`` is not needed)."""
-        env = self.env
-        mode = env.action_mode
-        if mode in ("dbfc_residual", "pd"):
-            action = np.zeros(self.action_space.shape, dtype=np.float32)
-        else:
-            env.dbfc.update(*env.robot_state())
-            values = env.nominal_values()
-            if mode == "dbfc":
-                action = env.action_from_values(values)
-            else:
-                out = env.dbfc.solve(env.command_from_values(values))
-                action = env.action_from_values({"joint_torque": out.ctrl})
+        action = self.env.actions.scripted_action()
         return np.clip(action, -1.0, 1.0).astype(np.float32), state
 
 

@@ -18,9 +18,9 @@ import time
 import mujoco
 import numpy as np
 
-from dbfc_gym.laws.balance import BalanceController
 from dbfc_gym.dbfc.contact_qp import ContactWrenchQP
 from dbfc_gym.dbfc.controller import DBFCController
+from dbfc_gym.laws.balance import BalanceController
 from dbfc_gym.sim.plant import Plant
 
 

@@ -16,8 +16,8 @@ from dbfc_gym.errors import (
     SimulationDivergedError,
     UnknownFrameError,
 )
-from dbfc_gym.sim.plant import Plant, center_of_pressure
 from dbfc_gym.model.robot import HUMANOID_XML, RobotModel
+from dbfc_gym.sim.plant import Plant, center_of_pressure
 
 __all__ = [
     "HUMANOID_XML",

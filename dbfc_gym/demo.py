@@ -15,9 +15,9 @@ from pathlib import Path
 
 import numpy as np
 
-from dbfc_gym.laws.balance import BalanceController
 from dbfc_gym.dbfc.controller import DBFCController
 from dbfc_gym.errors import SimulationDivergedError
+from dbfc_gym.laws.balance import BalanceController
 from dbfc_gym.sim.plant import Plant
 
 

@@ -1,8 +1,13 @@
-"""Small spatial-algebra helpers."""
+"""Small spatial-algebra helpers, the yaw conventions and standard gravity."""
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
+
+GRAVITY = 9.81
+"""Standard gravity |g| [m/s²]: MJCF's and Pinocchio's default, for models that take a scalar g."""
 
 
 def skew(r: np.ndarray) -> np.ndarray:
@@ -13,3 +18,15 @@ def skew(r: np.ndarray) -> np.ndarray:
 def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """a × b of two 3-vectors; np.cross costs ~10x more on single vectors (axis handling)."""
     return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
+
+
+def yaw_rotation(yaw: float) -> np.ndarray:
+    """3 x 3 rotation by ``yaw`` [rad] about the world z axis; its top-left 2 x 2 block rotates the
+    horizontal plane."""
+    c, s = math.cos(yaw), math.sin(yaw)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def yaw_of(rotation: np.ndarray) -> float:
+    """Heading [rad] of a rotation matrix: the angle of its x axis projected on the horizontal."""
+    return math.atan2(rotation[1, 0], rotation[0, 0])

@@ -1,86 +1,57 @@
 """The shared base of the dbfc-gym environments: MuJoCo humanoid + DBFC layer + four action modes.
 
 The simulation runs at ``physics_frequency`` (500 Hz by default: one DBFC solve per 2 ms physics
-step) and the policy acts at ``control_frequency`` (50 Hz). Every task shares this class's
-action modes, observation, pushes, model error, rendering and per-step info; a task adds its VMC
-command fields, nominal (scripted) command, observation terms, reward and termination.
+step) and the policy acts at ``control_frequency`` (50 Hz). Every task shares this class's action
+modes (:mod:`envs.actions`), observation (:mod:`envs.observation`), pushes, model error, rendering
+and per-step info; a task adds its VMC command fields, nominal (scripted) command, observation
+terms, reward and termination through the task interface below.
 
-Action modes (``gym.make(id, action_mode=...)``); the action is always a flat ``Box(-1, 1)``,
-clipped to that range, with NaN/inf rejected by a ``ValueError``:
-
-- ``"dbfc"``: the DBFC command, absolute: C̈_des [m/s²], L̇_des [N·m] and the task's VMC fields.
-- ``"dbfc_residual"``: the same fields added to the task's scripted nominal command (the paper's
-  controller, re-evaluated every physics step); a zero action is the paper's controller.
-- ``"torque"``: joint torques, scaled by the actuator limits [N·m].
-- ``"pd"``: joint position targets around the standing pose [rad], tracked by a joint PD at the
-  physics rate.
-
-``env.unwrapped.action_layout`` maps every field name to an :class:`ActionField` (slice, unit,
-scale, offset): physical = offset + scale * action[slice]. :meth:`DBFCEnv.action_from_values` and
+The action is always a flat ``Box(-1, 1)``, clipped to that range, NaN/inf or a wrong shape
+rejected by a ``ValueError`` before anything is simulated. ``env.unwrapped.action_layout`` maps
+every field name to an :class:`~envs.actions.ActionField` (slice, unit, scale, offset): physical =
+offset + scale * action[slice]. :meth:`DBFCEnv.action_from_values` and
 :meth:`DBFCEnv.values_from_action` convert both ways.
 
-Observation (the same in every action mode; ``env.unwrapped.observation_layout`` names the slices):
-COM position relative to the centre of the feet [m] and velocity [m/s]; centroidal angular
-momentum / mass [m²/s]; gravity direction in the torso frame [-] and torso angular velocity
-[rad/s]; joint angles relative to the standing pose [rad] and velocities [rad/s]; measured foot
-wrenches / (m g) [-]; the measured COP of each foot in its sole frame [m]; then task terms.
+Construction happens in one order: the plant (with the task's scene edits), the controller's model
+and the DBFC layer, the task state (:meth:`DBFCEnv._bind_task`), then the action mode and the
+observation layout (whose task terms are declared, not probed).
+
+The task interface (override in a task file; every hook has a neutral default):
+
+- ``task_fields`` (class): the VMC command fields after C̈_des and L̇_des;
+- ``task_observation_sizes`` (class): name -> size of the task's observation terms;
+- :meth:`_edit_scene` (plant-only objects), :meth:`_bind_task` (their ids, task state),
+  :meth:`_reset_task`, :meth:`_after_physics_step`;
+- :meth:`com_target`, :meth:`_nominal_task_values` (the scripted VMC law), :meth:`_task_wrenches`
+  (command fields -> TaskWrenches); :meth:`nominal_values` / :meth:`command_from_values` when a task
+  replaces the standing balance law itself (walking);
+- :meth:`_task_observation`, :meth:`_motion_reward`, :meth:`_task_reward`, :meth:`_task_info`,
+  :meth:`_controller_options`.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from typing import Any, ClassVar
 
 import gymnasium as gym
 import mujoco
 import numpy as np
 
-from dbfc_gym.dbfc.command import Command
-from dbfc_gym.laws.feedback import angular_momentum_damping, com_pd
+from dbfc_gym.dbfc.command import Command, TaskWrench
 from dbfc_gym.dbfc.controller import ControlOutput, DBFCController
 from dbfc_gym.errors import ConfigurationError, InvalidCommandError, SimulationDivergedError
-from dbfc_gym.sim.plant import Plant, center_of_pressure
+from dbfc_gym.laws.balance import BalanceGains, balance_command, support_center
 from dbfc_gym.model.robot import HUMANOID_XML, RobotModel
+from dbfc_gym.sim.plant import Plant
+from dbfc_gym.sim.pushes import PushSchedule, RandomPushes
+from envs.actions import ACTION_MODES, ActionField, CommandField, DBFCMode, make_action_mode
+from envs.observation import base_observation, observation_layout
 
-ACTION_MODES = ("dbfc", "dbfc_residual", "torque", "pd")
-
-
-@dataclass(frozen=True)
-class ActionField:
-    """One named part of the action vector: physical = offset + scale * action[slice]."""
-
-    slice: slice
-    unit: str
-    scale: np.ndarray
-    offset: np.ndarray
-    description: str
-
-
-@dataclass(frozen=True)
-class CommandField:
-    """A physical DBFC command field of a task: name, unit, scale of one unit of action, meaning."""
-
-    name: str
-    unit: str
-    scale: np.ndarray
-    description: str
-
-
-@dataclass
-class Push:
-    """A world-frame force [N] on ``body`` from ``start`` for ``duration`` [s] of simulated time."""
-
-    force: np.ndarray
-    start: float
-    duration: float
-    body: str = "torso"
-
-    def active(self, t: float) -> bool:
-        return self.start <= t < self.start + self.duration
+__all__ = ["ACTION_MODES", "ActionField", "CommandField", "DBFCEnv"]
 
 
 class DBFCEnv(gym.Env):
-    """Base environment; see the module docstring. Task subclasses set the hooks below.
+    """Base environment; see the module docstring. Task subclasses implement the task interface.
 
     Args:
         action_mode: one of ``ACTION_MODES``.
@@ -103,15 +74,13 @@ class DBFCEnv(gym.Env):
     metadata: ClassVar[dict[str, Any]] = {"render_modes": ["human", "rgb_array"], "render_fps": 50}
     task_fields: ClassVar[tuple[CommandField, ...]] = ()
     """The task's VMC command fields, after C̈_des and L̇_des."""
+    task_observation_sizes: ClassVar[dict[str, int]] = {}
+    """The task's observation terms (name -> size), after the shared ones."""
     default_push_body: ClassVar[str] = "torso"
     keyframe: ClassVar[str] = "stand"
     """MJCF keyframe of the initial state; its joint angles are q_des of eq (25) and the PD offset."""
-    com_kp: ClassVar[float] = 40.0
-    """K_p of the nominal COM PD (24) [1/s²]."""
-    com_kd: ClassVar[float] = float(2.0 * np.sqrt(40.0))
-    """K_d of the nominal COM PD (24) [1/s]."""
-    angular_gain: ClassVar[float] = 5.0
-    """K of L̇_des = -K L [1/s]."""
+    balance_gains: ClassVar[BalanceGains] = BalanceGains()
+    """Gains of the nominal standing law (COM PD (24), L̇_des = -K L)."""
 
     def __init__(
         self,
@@ -140,57 +109,60 @@ class DBFCEnv(gym.Env):
         substeps = physics_frequency / control_frequency
         if control_frequency <= 0 or abs(substeps - round(substeps)) > 1e-9 or substeps < 1:
             raise ConfigurationError("physics_frequency must be a positive multiple of control_frequency")
-        self.action_mode = action_mode
         self.n_substeps = round(substeps)
         self.dt = 1.0 / control_frequency
-        self.random_pushes = random_pushes
-        self.push_force_range = tuple(push_force)
-        self.push_duration = float(push_duration)
-        self.push_interval = tuple(push_interval)
-        self.push_body = push_body or self.default_push_body
         self.reset_noise_scale = float(reset_noise_scale)
         self.tilt_limit = float(tilt_limit)
+        self.pd_gain, self.pd_damping = float(pd_gain), float(pd_damping)
         self.render_mode = render_mode
         self.metadata = {**self.metadata, "render_fps": round(control_frequency)}
 
+        # 1. The plant, with the task's plant-only objects, and model error in the plant only.
         spec = mujoco.MjSpec.from_file(str(HUMANOID_XML))
-        self._edit_spec(spec)
+        self._edit_scene(spec)
         model = spec.compile()
         model.opt.timestep = 1.0 / physics_frequency
-        self._apply_mass_scale(model, mass_scale)
+        _apply_mass_scale(model, mass_scale)
         self.plant = Plant(model=model)
-        self.robot = RobotModel()
-        self._nominal_q = self.robot.keyframes[self.keyframe][7:].copy()
-        self.dbfc = DBFCController(
-            self.robot, solver=solver, default_posture=self._nominal_q, **self._controller_options()
-        )
-        self._torso = self.plant.model.body("torso").id
-        self._pelvis = self.plant.model.body("pelvis").id
-        self._sole_frames = [self.robot.frame_id(s.frame) for s in self.dbfc.contacts.values()]
-        self._bind_plant()
-        limit = self.robot.torque_limit
-        self._pd_kp = pd_gain * limit
-        self._pd_kd = pd_damping * self._pd_kp
+        self.push_body = push_body or self.default_push_body
+        pushes = RandomPushes(tuple(push_force), float(push_duration), tuple(push_interval), self.push_body)
+        self.pushes = PushSchedule(model, pushes if random_pushes else None)
 
-        self.action_layout = self._build_action_layout()
-        size = max(f.slice.stop for f in self.action_layout.values())
-        self.action_space = gym.spaces.Box(-1.0, 1.0, shape=(size,), dtype=np.float32)
-        self.observation_layout = self._build_observation_layout()
+        # 2. The controller's model and the DBFC layer.
+        self.robot = RobotModel()
+        self.nominal_joint_positions: np.ndarray = self.robot.keyframes[self.keyframe][7:].copy()
+        """q_des of eq (25) and the PD-mode offset: the keyframe's joint angles [rad]."""
+        self.dbfc = DBFCController(
+            self.robot, solver=solver, default_posture=self.nominal_joint_positions, **self._controller_options()
+        )
+        self.torso_body = self.plant.model.body("torso").id
+        self.sole_frames: list[int] = [self.robot.frame_id(s.frame) for s in self.dbfc.contacts.values()]
+        """Controller-model frames of the feet, in the order of the per-foot arrays."""
+        self.plant.reset(self.keyframe)
+        self.robot.update_from_mujoco(*self.robot_state())
+        self.com_height = float(self.robot.com[2])
+        """COM height of the keyframe [m]: the height of the nominal C_des."""
+
+        # 3. The task state.
+        self._bind_task()
+
+        # 4. The spaces.
+        self.actions = make_action_mode(action_mode, self)
+        """The :class:`~envs.actions.ActionMode`: layout and action -> torques."""
+        self.action_space = gym.spaces.Box(-1.0, 1.0, shape=(self.actions.size,), dtype=np.float32)
+        self.observation_layout = observation_layout(self.robot.na, len(self.sole_frames), self.task_observation_sizes)
         obs_size = max(s.stop for s in self.observation_layout.values())
         self.observation_space = gym.spaces.Box(-np.inf, np.inf, shape=(obs_size,), dtype=np.float32)
 
-        self._pushes: list[Push] = []
-        self._next_random_push = np.inf
         self._renderer: mujoco.Renderer | None = None
         self._viewer = None
         self._camera = mujoco.MjvCamera()
-        self._camera.trackbodyid = self._pelvis
+        self._camera.trackbodyid = self.plant.model.body("pelvis").id
         self._camera.type = mujoco.mjtCamera.mjCAMERA_TRACKING
         self._camera.distance, self._camera.azimuth, self._camera.elevation = 3.2, 120.0, -12.0
         self._width, self._height = width, height
-        self._last_output: ControlOutput | None = None
-        self._last_ctrl = np.zeros(self.plant.model.nu)
-        self._measured = np.zeros((len(self._sole_frames), 6))
+        self.measured_wrenches = np.zeros((len(self.sole_frames), 6))
+        """The plant's foot wrenches at the last observation (n_feet, 6) [N, N·m]."""
 
     # ----------------------------------------------------------------------- Gymnasium-style access
     @property
@@ -203,16 +175,45 @@ class DBFCEnv(gym.Env):
         """The plant's MjData (like Gymnasium's MujocoEnv)."""
         return self.plant.data
 
+    @property
+    def action_mode(self) -> str:
+        """The action mode's name (one of ``ACTION_MODES``)."""
+        return self.actions.name
+
+    @property
+    def action_layout(self) -> dict[str, ActionField]:
+        """Field name -> :class:`~envs.actions.ActionField` of the action vector."""
+        return self.actions.layout
+
+    @property
+    def last_output(self) -> ControlOutput | None:
+        """The DBFC layer's output of the last physics step (None outside the dbfc modes)."""
+        return self.actions.last_output if isinstance(self.actions, DBFCMode) else None
+
+    @property
+    def last_command_values(self) -> dict[str, np.ndarray] | None:
+        """The physical command fields the DBFC layer executed last (None outside the dbfc modes)."""
+        return self.actions.last_values if isinstance(self.actions, DBFCMode) else None
+
     def robot_state(self) -> tuple[np.ndarray, np.ndarray]:
         """The humanoid's own (qpos, qvel): the first entries, before any task object's joints."""
         return self.data.qpos[: self.robot.nq], self.data.qvel[: self.robot.nv]
 
+    def action_from_values(self, values: dict[str, np.ndarray]) -> np.ndarray:
+        """The normalised action for physical field ``values`` (missing fields: offset), unclipped."""
+        return self.actions.action_from_values(values)
+
+    def values_from_action(self, action: np.ndarray) -> dict[str, np.ndarray]:
+        """Physical field values of a (clipped) normalised action."""
+        return self.actions.values_from_action(action)
+
     # -------------------------------------------------------------------------------- task hooks
-    def _edit_spec(self, spec: mujoco.MjSpec) -> None:
+    def _edit_scene(self, spec: mujoco.MjSpec) -> None:
         """Add task objects to the plant's MJCF before compiling (the controller never sees them)."""
 
-    def _bind_plant(self) -> None:
-        """Look up the task objects' ids in the compiled plant (before the layouts are built)."""
+    def _bind_task(self) -> None:
+        """Task state and the task objects' ids in the compiled plant (plant, robot and DBFC layer
+        exist; the plant is at the keyframe)."""
 
     def _after_physics_step(self) -> None:
         """Advance task state (e.g. the COP integrator of eq 32) after every physics step."""
@@ -220,7 +221,7 @@ class DBFCEnv(gym.Env):
     def _reset_task(self) -> None:
         """Task state at reset (after the robot is placed)."""
 
-    def _task_command(self, values: dict[str, np.ndarray]) -> tuple:
+    def _task_wrenches(self, values: dict[str, np.ndarray]) -> tuple[TaskWrench, ...]:
         """VMC TaskWrenches for the task fields' physical ``values``."""
         return ()
 
@@ -229,133 +230,51 @@ class DBFCEnv(gym.Env):
         return {}
 
     def _task_observation(self) -> dict[str, np.ndarray]:
-        """Task observation terms by name (fixed sizes)."""
+        """Task observation terms by name (sizes as declared in ``task_observation_sizes``)."""
         return {}
 
     def _task_reward(self, info: dict[str, Any]) -> dict[str, float]:
         """Task reward terms by name (summed into the reward)."""
         return {}
 
+    def _task_info(self) -> dict[str, Any]:
+        """Task entries of ``info``."""
+        return {}
+
+    def _controller_options(self) -> dict[str, Any]:
+        """Extra keyword arguments of the task's :class:`DBFCController` (e.g. the gains of eq 25)."""
+        return {}
+
     def com_target(self) -> np.ndarray:
         """C_des of the nominal COM PD (24) [m]: above the centre of the feet by default."""
-        return np.array([*self._support_center()[:2], self._com_height])
+        return np.array([*self.support_center()[:2], self.com_height])
 
-    # ------------------------------------------------------------------------------ layouts
-    def _command_fields(self) -> tuple[CommandField, ...]:
+    # ------------------------------------------------------------------------------- commands
+    def command_fields(self) -> tuple[CommandField, ...]:
+        """C̈_des, L̇_des and the task's VMC fields, with the scale of one unit of action."""
         return (
             CommandField("com_acceleration", "m/s²", np.array([4.0, 4.0, 3.0]), "desired COM acceleration C̈_des"),
             CommandField("angular_momentum_rate", "N·m", np.full(3, 40.0), "desired rate of change of L"),
             *self.task_fields,
         )
 
-    def _build_action_layout(self) -> dict[str, ActionField]:
-        layout: dict[str, ActionField] = {}
-        if self.action_mode in ("dbfc", "dbfc_residual"):
-            start = 0
-            for f in self._command_fields():
-                n = len(f.scale)
-                desc = f.description + (
-                    " (added to the scripted nominal)" if self.action_mode == "dbfc_residual" else ""
-                )
-                layout[f.name] = ActionField(slice(start, start + n), f.unit, f.scale, np.zeros(n), desc)
-                start += n
-        elif self.action_mode == "torque":
-            limit = self.robot.torque_limit[self.robot.actuator_dofs]
-            layout["joint_torque"] = ActionField(slice(0, len(limit)), "N·m", limit, np.zeros(len(limit)),
-                                                 "joint torques in actuator order")  # fmt: skip
-        else:
-            nu = len(self.robot.actuator_dofs)
-            layout["joint_position"] = ActionField(slice(0, nu), "rad", np.full(nu, 0.5),
-                                                   self._nominal_q[self.robot.actuator_dofs],
-                                                   "joint position targets in actuator order")  # fmt: skip
-        return layout
-
-    def _build_observation_layout(self) -> dict[str, slice]:
-        sizes = {
-            "com_position": 3,
-            "com_velocity": 3,
-            "angular_momentum": 3,
-            "torso_gravity": 3,
-            "torso_angular_velocity": 3,
-            "joint_positions": self.robot.na,
-            "joint_velocities": self.robot.na,
-            "foot_wrenches": 6 * len(self._sole_frames),
-            "foot_cops": 2 * len(self._sole_frames),
-        }
-        self.plant.reset(self.keyframe)
-        self.robot.update_from_mujoco(*self.robot_state())
-        self._com_height = float(self.robot.com[2])
-        for name, value in self._task_observation().items():
-            sizes[name] = len(value)
-        layout, start = {}, 0
-        for name, n in sizes.items():
-            layout[name] = slice(start, start + n)
-            start += n
-        return layout
-
-    def action_from_values(self, values: dict[str, np.ndarray]) -> np.ndarray:
-        """The normalised action for physical field ``values`` (missing fields: offset), unclipped."""
-        action = np.zeros(self.action_space.shape, dtype=np.float32)
-        for name, field in self.action_layout.items():
-            if name in values:
-                action[field.slice] = (np.asarray(values[name]) - field.offset) / field.scale
-        return action
-
-    def values_from_action(self, action: np.ndarray) -> dict[str, np.ndarray]:
-        """Physical field values of a (clipped) normalised action."""
-        return {n: f.offset + f.scale * action[f.slice] for n, f in self.action_layout.items()}
-
-    def _controller_options(self) -> dict[str, Any]:
-        """Extra keyword arguments of the task's :class:`DBFCController` (e.g. the gains of eq 25)."""
-        return {}
-
-    # ------------------------------------------------------------------------------- nominal
     def nominal_values(self) -> dict[str, np.ndarray]:
         """The task's scripted command (the paper's controller) at the current model state."""
-        robot = self.robot
-        values = {
-            "com_acceleration": com_pd(robot.com, robot.com_velocity, self.com_target(), self.com_kp, self.com_kd),
-            "angular_momentum_rate": angular_momentum_damping(robot.angular_momentum, self.angular_gain),
-        }
-        values.update(self._nominal_task_values())
-        return values
+        acc, rate = balance_command(self.robot, self.com_target(), self.balance_gains)
+        return {"com_acceleration": acc, "angular_momentum_rate": rate, **self._nominal_task_values()}
 
     def command_from_values(self, values: dict[str, np.ndarray]) -> Command:
         """The DBFC :class:`Command` for physical command-field ``values``."""
-        return Command(values["com_acceleration"], values["angular_momentum_rate"], tasks=self._task_command(values))
+        return Command(values["com_acceleration"], values["angular_momentum_rate"], tasks=self._task_wrenches(values))
+
+    def support_center(self) -> np.ndarray:
+        """Centre of the sole frames [m] (controller model state)."""
+        return support_center(self.robot, self.sole_frames)
 
     # ----------------------------------------------------------------------------------- pushes
     def push(self, force: np.ndarray, duration: float, body: str | None = None) -> None:
         """Apply a world-frame ``force`` [N] on ``body`` (torso by default) for ``duration`` [s] from now."""
-        force = np.asarray(force, dtype=float)
-        if force.shape != (3,) or not np.all(np.isfinite(force)):
-            raise InvalidCommandError(f"push force must be a finite 3-vector, got {force}")
-        if not np.isfinite(duration) or duration <= 0:
-            raise InvalidCommandError(f"push duration must be positive, got {duration}")
-        body = body or self.push_body
-        self.model.body(body)  # raises KeyError for an unknown body before anything is scheduled
-        self._pushes.append(Push(force, self.data.time, float(duration), body))
-
-    def _schedule_random_push(self) -> None:
-        lo, hi = self.push_interval
-        self._next_random_push = self.data.time + self.np_random.uniform(lo, hi)
-
-    def _apply_pushes(self) -> np.ndarray:
-        t = self.data.time
-        if self.random_pushes and t >= self._next_random_push:
-            angle = self.np_random.uniform(-np.pi, np.pi)
-            magnitude = self.np_random.uniform(*self.push_force_range)
-            force = magnitude * np.array([np.cos(angle), np.sin(angle), 0.0])
-            self._pushes.append(Push(force, t, self.push_duration, self.push_body))
-            self._schedule_random_push()
-        self.data.xfrc_applied[:] = 0.0
-        total = np.zeros(3)
-        for push in self._pushes:
-            if push.active(t):
-                self.data.xfrc_applied[self.model.body(push.body).id, 0:3] += push.force
-                total += push.force
-        self._pushes = [p for p in self._pushes if t < p.start + p.duration]
-        return total
+        self.pushes.add(force, self.data.time, duration, body or self.push_body)
 
     # ----------------------------------------------------------------------------- gym API
     def reset(self, *, seed: int | None = None, options: dict | None = None):
@@ -364,16 +283,12 @@ class DBFCEnv(gym.Env):
         noise = self.np_random.normal(scale=self.reset_noise_scale, size=self.robot.na)
         self.data.qpos[7 : self.robot.nq] += noise
         mujoco.mj_forward(self.model, self.data)
-        self._pushes = []
-        self._next_random_push = np.inf
-        if self.random_pushes:
-            self._schedule_random_push()
+        self.pushes.reset(self.data.time, self.np_random)
         self._reset_task()
         mujoco.mj_forward(self.model, self.data)
         self.robot.update_from_mujoco(*self.robot_state())
-        self._measured = self.plant.foot_wrenches()
-        self._last_output = None
-        self._last_ctrl[:] = 0.0
+        self.measured_wrenches = self.plant.foot_wrenches()
+        self.actions.reset()
         info = self._info(np.zeros(3), diverged=False, fallen=False)
         return self._observation(), info
 
@@ -388,21 +303,22 @@ class DBFCEnv(gym.Env):
         diverged = fallen = False
         push_force = np.zeros(3)
         effort = 0.0
+        limit = self.robot.torque_limit[self.robot.actuator_dofs]
         for _ in range(self.n_substeps):
-            ctrl = self._control(values)
-            push_force = self._apply_pushes()
+            ctrl = self.actions.control(values)
+            push_force = self.pushes.apply(self.data)
             try:
                 self.plant.step(ctrl)
             except SimulationDivergedError:
                 diverged = True
                 break
             self._after_physics_step()
-            effort += float(np.mean((ctrl / self.robot.torque_limit[self.robot.actuator_dofs]) ** 2))
+            effort += float(np.mean((ctrl / limit) ** 2))
             if self.plant.has_fallen():
                 fallen = True
                 break
         self.robot.update_from_mujoco(*self.robot_state())
-        self._measured = self.plant.foot_wrenches()
+        self.measured_wrenches = self.plant.foot_wrenches()
         tilt = self.torso_tilt()
         terminated = diverged or fallen or tilt > self.tilt_limit
         info = self._info(push_force, diverged=diverged, fallen=fallen or tilt > self.tilt_limit)
@@ -414,85 +330,22 @@ class DBFCEnv(gym.Env):
             self.render()
         return self._observation(), reward, terminated, False, info
 
-    def _control(self, values: dict[str, np.ndarray]) -> np.ndarray:
-        """Actuator torques for one physics step from the action's field values."""
-        if self.action_mode == "torque":
-            ctrl = values["joint_torque"]
-        elif self.action_mode == "pd":
-            dofs = self.robot.actuator_dofs
-            q, qd = self.data.qpos[7 : self.robot.nq][dofs], self.data.qvel[6 : self.robot.nv][dofs]
-            kp, kd = self._pd_kp[dofs], self._pd_kd[dofs]
-            limit = self.robot.torque_limit[dofs]
-            ctrl = np.clip(kp * (values["joint_position"] - q) - kd * qd, -limit, limit)
-        else:
-            self.dbfc.update(*self.robot_state())
-            if self.action_mode == "dbfc_residual":
-                nominal = self.nominal_values()
-                values = {name: nominal[name] + values[name] for name in values}
-            out = self.dbfc.solve(self.command_from_values(values))
-            self._last_output = out
-            ctrl = out.ctrl
-        self._last_ctrl = ctrl
-        return ctrl
-
     # --------------------------------------------------------------------------- observation
-    def _support_center(self) -> np.ndarray:
-        """Centre of the sole sites [m] (controller model state)."""
-        total = np.zeros(3)
-        for frame in self._sole_frames:
-            total += self.robot.frame_position(frame)
-        return total / len(self._sole_frames)
-
     def torso_tilt(self) -> float:
         """Angle between the torso's z axis and the world vertical [rad]."""
-        z = self.data.xmat[self._torso].reshape(3, 3)[:, 2]
+        z = self.data.xmat[self.torso_body].reshape(3, 3)[:, 2]
         return float(np.arccos(np.clip(z[2], -1.0, 1.0)))
 
-    def measured_cops(self, wrenches: np.ndarray) -> np.ndarray:
-        """COP per foot in world coordinates [m]; a foot without contact (F_z < 1 N) reports its sole
-        centre, so that info stays NaN-free (comparable for determinism checks)."""
-        return self._cops(wrenches)
-
-    def _cops(self, wrenches: np.ndarray) -> np.ndarray:
-        soles = self.plant.sole_positions()
-        cops = np.array([center_of_pressure(w, p) for w, p in zip(wrenches, soles, strict=True)])
-        return np.where(np.isnan(cops), soles, cops)
-
     def _observation(self) -> np.ndarray:
-        robot, data = self.robot, self.data
-        R_torso = data.xmat[self._torso].reshape(3, 3)
-        torso_omega = np.zeros(6)
-        mujoco.mj_objectVelocity(self.model, data, mujoco.mjtObj.mjOBJ_BODY, self._torso, torso_omega, 1)
-        wrenches = self._measured
-        weight = robot.mass * 9.81
-        cops = []
-        for wrench, frame in zip(wrenches, self._sole_frames, strict=True):
-            local = np.zeros(2)
-            if wrench[2] > 1.0:
-                R = robot.frame_rotation(frame)
-                m_local = R.T @ wrench[3:6]
-                local = np.array([-m_local[1], m_local[0]]) / wrench[2]
-            cops.append(local)
-        parts = {
-            "com_position": robot.com - self._support_center(),
-            "com_velocity": robot.com_velocity,
-            "angular_momentum": robot.angular_momentum / robot.mass,
-            "torso_gravity": R_torso.T @ np.array([0.0, 0.0, -1.0]),
-            "torso_angular_velocity": torso_omega[0:3],
-            "joint_positions": robot.joint_positions - self._nominal_q,
-            "joint_velocities": robot.joint_velocities,
-            "foot_wrenches": wrenches.ravel() / weight,
-            "foot_cops": np.concatenate(cops),
-            **self._task_observation(),
-        }
+        parts = {**base_observation(self), **self._task_observation()}
         obs = np.empty(self.observation_space.shape, dtype=np.float32)
         for name, value in parts.items():
             obs[self.observation_layout[name]] = value
         return obs
 
     def _info(self, push_force: np.ndarray, diverged: bool, fallen: bool) -> dict[str, Any]:
-        measured = self._measured
-        out = self._last_output
+        measured = self.measured_wrenches
+        out = self.last_output
         desired = np.zeros_like(measured)  # per foot, zero for a foot not in support (in swing)
         if out is not None:
             names = list(self.dbfc.contacts)
@@ -502,8 +355,8 @@ class DBFCEnv(gym.Env):
             "desired_wrenches": desired,
             "measured_wrenches": measured,
             "foot_contact": measured[:, 2] > 1.0,
-            "desired_cops": self._cops(desired),
-            "measured_cops": self._cops(measured),
+            "desired_cops": self.plant.foot_cops(desired),
+            "measured_cops": self.plant.foot_cops(measured),
             "qp_path": out.contact.path.value if out is not None else "none",
             "qp_status": out.contact.status if out is not None else "none",
             "qp_residual": out.contact.residual if out is not None else 0.0,
@@ -515,12 +368,13 @@ class DBFCEnv(gym.Env):
             "diverged": diverged,
             "fallen": fallen,
             "time": float(self.data.time),
+            **self._task_info(),
         }
 
     # -------------------------------------------------------------------------------- reward
     def _motion_reward(self, info: dict[str, Any]) -> dict[str, float]:
         """The reward for where the body goes: standing tasks keep the COM over the support."""
-        com_error = np.linalg.norm(info["com"][:2] - self._support_center()[:2])
+        com_error = np.linalg.norm(info["com"][:2] - self.support_center()[:2])
         return {"com_over_support": 0.5 * float(np.exp(-((com_error / 0.05) ** 2)))}
 
     def _reward_terms(self, info: dict[str, Any]) -> dict[str, float]:
@@ -560,14 +414,16 @@ class DBFCEnv(gym.Env):
             self._viewer.close()
             self._viewer = None
 
-    # ------------------------------------------------------------------------------ helpers
-    @staticmethod
-    def _apply_mass_scale(model: mujoco.MjModel, mass_scale: float | dict[str, float]) -> None:
-        scales = mass_scale if isinstance(mass_scale, dict) else {None: mass_scale}
-        for name, factor in scales.items():
-            if not np.isfinite(factor) or factor <= 0:
-                raise ConfigurationError(f"mass_scale must be positive, got {factor}")
-            ids = range(1, model.nbody) if name is None else [model.body(name).id]
-            for i in ids:
-                model.body_mass[i] *= factor
-                model.body_inertia[i] *= factor
+
+def _apply_mass_scale(model: mujoco.MjModel, mass_scale: float | dict[str, float]) -> None:
+    """Model error in the plant: multiply masses and inertias of {body name: factor}, or of every
+    body of the robot (rooted at the pelvis; a task's objects keep theirs) by one factor."""
+    if not isinstance(mass_scale, dict):
+        root = model.body("pelvis").id
+        mass_scale = {model.body(i).name: mass_scale for i in range(1, model.nbody) if model.body_rootid[i] == root}
+    for name, factor in mass_scale.items():
+        if not np.isfinite(factor) or factor <= 0:
+            raise ConfigurationError(f"mass_scale must be positive, got {factor}")
+        i = model.body(name).id
+        model.body_mass[i] *= factor
+        model.body_inertia[i] *= factor

@@ -18,7 +18,7 @@ positive leans forward) and ``posture_gains`` (K_p [N·m/rad], K_d [N·m·s/rad]
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, ClassVar
 
 import mujoco
 import numpy as np
@@ -33,6 +33,7 @@ class PostureEnv(DBFCEnv):
     """Push recovery with a virtual torso torque holding the torso at θ_des."""
 
     task_fields = (CommandField("torso_torque", "N·m", np.full(3, 150.0), "virtual torso torque M_torso, eq (26)"),)
+    task_observation_sizes: ClassVar[dict[str, int]] = {"torso_orientation_error": 3}
 
     def __init__(
         self, torso_pitch_target: float = 0.0, posture_gains: tuple[float, float] = (150.0, 150.0), **kwargs: Any
@@ -44,9 +45,9 @@ class PostureEnv(DBFCEnv):
 
     def _torso_state(self) -> tuple[np.ndarray, np.ndarray]:
         """World rotation and angular velocity [rad/s] of the torso (plant state)."""
-        R = self.data.xmat[self._torso].reshape(3, 3)
+        R = self.data.xmat[self.torso_body].reshape(3, 3)
         vel = np.zeros(6)
-        mujoco.mj_objectVelocity(self.model, self.data, mujoco.mjtObj.mjOBJ_BODY, self._torso, vel, 0)
+        mujoco.mj_objectVelocity(self.model, self.data, mujoco.mjtObj.mjOBJ_BODY, self.torso_body, vel, 0)
         return R, vel[0:3]
 
     def orientation_error(self) -> np.ndarray:
@@ -58,7 +59,7 @@ class PostureEnv(DBFCEnv):
         R, omega = self._torso_state()
         return {"torso_torque": torso_posture_pd(R, omega, self._rotation_target, self.posture_kp, self.posture_kd)}
 
-    def _task_command(self, values: dict[str, np.ndarray]) -> tuple[TaskWrench, ...]:
+    def _task_wrenches(self, values: dict[str, np.ndarray]) -> tuple[TaskWrench, ...]:
         return (TaskWrench("torso", torque=values["torso_torque"]),)
 
     def _task_observation(self) -> dict[str, np.ndarray]:

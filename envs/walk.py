@@ -46,18 +46,26 @@ give (``benchmarks/walking.py``, 0.1 s lateral push of 150 N at t = 10 s, 5 seed
 from __future__ import annotations
 
 import math
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 
 from dbfc_gym.dbfc.command import Command
-from dbfc_gym.walking.footsteps import yaw_matrix
+from dbfc_gym.spatial import yaw_rotation
 from dbfc_gym.walking.walker import WalkingController, WalkingParameters
 from envs.base import DBFCEnv
 
 
 class WalkEnv(DBFCEnv):
     """Walk at a commanded velocity with the preview-control / DBFC-VMC walker of Section V-E."""
+
+    task_observation_sizes: ClassVar[dict[str, int]] = {
+        "commanded_velocity": 3,
+        "velocity_error": 2,
+        "gait_phase": 2,
+        "stance": 2,
+        "next_footstep": 2,
+    }
 
     def __init__(
         self,
@@ -82,12 +90,10 @@ class WalkEnv(DBFCEnv):
     def _controller_options(self) -> dict[str, Any]:
         return dict(self._controller_kwargs)
 
-    def _bind_plant(self) -> None:
+    def _bind_task(self) -> None:
         """Build the walker (it needs the controller's model) and start it at the keyframe."""
         f_min = max(surface.f_min for surface in self.dbfc.contacts.values())
         self.walker = WalkingController(self.robot, self.walking_params, tuple(self.velocity_command), f_min)
-        self.plant.reset(self.keyframe)
-        self.robot.update_from_mujoco(*self.robot_state())
         self.walker.reset(float(self.data.time), self.robot)
 
     def _reset_task(self) -> None:
@@ -133,14 +139,14 @@ class WalkEnv(DBFCEnv):
         return self.walker.heading
 
     def _velocity_error(self) -> np.ndarray:
-        R = yaw_matrix(self.heading())
+        R = yaw_rotation(self.heading())[:2, :2]
         return R.T @ self.robot.com_velocity[:2] - self.velocity_command[:2]
 
     def _task_observation(self) -> dict[str, np.ndarray]:
         walker = self.walker
         t = float(self.data.time)
         phase = walker.phase(t)
-        R = yaw_matrix(self.heading())
+        R = yaw_rotation(self.heading())[:2, :2]
         step = walker.next_footstep()
         return {
             "commanded_velocity": self.velocity_command.copy(),
@@ -155,20 +161,18 @@ class WalkEnv(DBFCEnv):
         error = float(np.linalg.norm(self._velocity_error()))
         return {"velocity": float(np.exp(-((error / 0.25) ** 2)))}
 
-    def _info(self, push_force: np.ndarray, diverged: bool, fallen: bool) -> dict[str, Any]:
-        info = super()._info(push_force, diverged=diverged, fallen=fallen)
+    def _task_info(self) -> dict[str, Any]:
         walker = self.walker
         t = float(self.data.time)
         com, vel, _ = walker.reference_com(t)
         phase = walker.phase(t)
-        info.update(
-            com_reference=com,
-            com_velocity=self.robot.com_velocity.copy(),
-            com_velocity_reference=vel,
-            zmp_reference=walker.plan.zmp_at(t),
-            velocity_command=yaw_matrix(self.heading()) @ self.velocity_command[:2],
-            double_support=phase.double_support,
-            stance=phase.stance,
-            steps_taken=dict(walker.n_steps_taken),
-        )
-        return info
+        return {
+            "com_reference": com,
+            "com_velocity": self.robot.com_velocity.copy(),
+            "com_velocity_reference": vel,
+            "zmp_reference": walker.plan.zmp_at(t),
+            "velocity_command": yaw_rotation(self.heading())[:2, :2] @ self.velocity_command[:2],
+            "double_support": phase.double_support,
+            "stance": phase.stance,
+            "steps_taken": dict(walker.n_steps_taken),
+        }

@@ -10,8 +10,8 @@ from hypothesis import strategies as st
 
 from dbfc_gym import Command, DBFCController, RobotModel, TaskWrench
 from dbfc_gym.dbfc.contact_qp import ContactPath
-from dbfc_gym.errors import ConfigurationError, InvalidCommandError, UnknownFrameError
 from dbfc_gym.dbfc.inverse_dynamics import DBFCInverseDynamics
+from dbfc_gym.errors import ConfigurationError, InvalidCommandError, UnknownFrameError
 from dbfc_gym.model.robot import quat_wxyz_to_matrix, velocity_map
 
 

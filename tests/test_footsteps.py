@@ -10,13 +10,13 @@ import numpy as np
 import pytest
 
 from dbfc_gym.errors import ConfigurationError, InvalidCommandError
+from dbfc_gym.spatial import yaw_rotation
 from dbfc_gym.walking.footsteps import (
     Footstep,
     FootstepPlanner,
     StepLimits,
     capture_point,
     other_side,
-    yaw_matrix,
 )
 
 T, T_DS, WIDTH = 0.6, 0.1, 0.18
@@ -31,7 +31,7 @@ def planner() -> FootstepPlanner:
 
 def _in_frame(step: Footstep, stance: Footstep) -> np.ndarray:
     """Offset of ``step`` in the frame of ``stance`` [m]."""
-    return yaw_matrix(stance.yaw).T @ (step.position - stance.position)
+    return yaw_rotation(stance.yaw)[:2, :2].T @ (step.position - stance.position)
 
 
 def test_forward_plan(planner: FootstepPlanner) -> None:
@@ -78,7 +78,7 @@ def test_turning_rotates_the_steps(planner: FootstepPlanner) -> None:
     for s in turn.steps:
         offset = s.position - centre
         assert np.linalg.norm(offset) == pytest.approx(WIDTH / 2)
-        normal = yaw_matrix(s.yaw) @ np.array([0.0, 1.0 if s.side == "left" else -1.0])
+        normal = yaw_rotation(s.yaw)[:2, :2] @ np.array([0.0, 1.0 if s.side == "left" else -1.0])
         assert offset / np.linalg.norm(offset) == pytest.approx(normal)
     assert turn.steps[-1].yaw == pytest.approx(-3 * 0.5 * T)
     # The turn rate per step is clamped.

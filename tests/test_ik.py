@@ -11,8 +11,9 @@ import pinocchio as pin
 import pytest
 
 from dbfc_gym.errors import ConfigurationError, InvalidCommandError
-from dbfc_gym.walking.ik import IKTargets, IKWeights, WholeBodyIK, yaw_rotation
 from dbfc_gym.model.robot import RobotModel
+from dbfc_gym.spatial import yaw_rotation
+from dbfc_gym.walking.ik import IKTargets, IKWeights, WholeBodyIK
 
 MM = 1e-3
 

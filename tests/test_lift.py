@@ -169,7 +169,7 @@ def test_total_cop_matches_the_foot_wrench_sensors() -> None:
     for _ in range(20):
         _, _, terminated, _, info = env.step(0.3 * rng.uniform(-1, 1, env.action_space.shape))
         wrenches = env.plant.foot_wrenches()
-        reference = wrenches[:, 2] @ env.measured_cops(wrenches) / wrenches[:, 2].sum()
+        reference = wrenches[:, 2] @ env.plant.foot_cops(wrenches) / wrenches[:, 2].sum()
         np.testing.assert_allclose(info["cop"][:2], reference[:2], atol=1e-3)
         if terminated:
             break
@@ -188,7 +188,7 @@ def test_same_seed_same_trajectory_with_random_drop_times() -> None:
             obs, _, _, _, info = env.step(0.3 * env.action_space.sample())
             trajectory.append(obs)
         env.close()
-        return np.array(trajectory), info["n_dropped"], env.unwrapped._drop_times.copy()
+        return np.array(trajectory), info["n_dropped"], env.unwrapped.drop_times()
 
     (a, dropped, times), (b, _, _) = rollout(123), rollout(123)
     np.testing.assert_array_equal(a, b)

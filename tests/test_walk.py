@@ -67,7 +67,7 @@ def test_weight_transfer_and_torques_are_continuous_at_touchdown_and_lift_off() 
         _, _, terminated, _, info = env.step(np.zeros(env.action_space.shape))
         assert not terminated
         fz.append(info["desired_wrenches"][:, 2])
-        tau.append(env.unwrapped._last_output.tau.copy())
+        tau.append(env.unwrapped.last_output.tau.copy())
         double.append(info["double_support"])
     fz, tau, double = np.array(fz), np.array(tau), np.array(double)
     f_min = env.unwrapped.walker.f_min

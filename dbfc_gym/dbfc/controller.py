@@ -22,11 +22,10 @@ from dbfc_gym.dbfc.centroidal import centroidal_matrix, centroidal_target
 from dbfc_gym.dbfc.command import Command
 from dbfc_gym.dbfc.contact import ContactSurface, humanoid_feet, rotate_rows
 from dbfc_gym.dbfc.contact_qp import ContactSolution, ContactWrenchQP
-from dbfc_gym.laws.feedback import joint_feedback
-from dbfc_gym.errors import ConfigurationError, DBFCError, InvalidCommandError, UnknownFrameError
 from dbfc_gym.dbfc.inverse_dynamics import DBFCInverseDynamics, InverseDynamicsSolution
-from dbfc_gym.model.robot import RobotModel
 from dbfc_gym.dbfc.whole_body_qp import WholeBodyQP
+from dbfc_gym.errors import ConfigurationError, DBFCError, InvalidCommandError, UnknownFrameError
+from dbfc_gym.model.robot import RobotModel
 
 METHODS = ("two_stage", "full_qp")
 """``two_stage``: contact QP then eq (20) (the paper's DBFC); ``full_qp``: eq (18)."""
@@ -34,6 +33,22 @@ FRICTION_MODELS = ("pyramid", "cone")
 """``pyramid``: eq (12)-(13); ``cone``: the exact cone (11) as a second-order cone."""
 _NORMAL_FORCE_ROW = np.array([[0.0, 0.0, 1.0, 0.0, 0.0, 0.0]])
 """F_z in the contact frame, the row of a :attr:`Command.normal_force_limits` bound."""
+
+
+def joint_feedback(
+    q: np.ndarray,
+    qd: np.ndarray,
+    q_target: np.ndarray,
+    qd_target: np.ndarray | None,
+    kp: float | np.ndarray,
+    kd: float | np.ndarray,
+) -> np.ndarray:
+    """τ_fb = K_p (q_des - q) + K_d (q̇_des - q̇) [N·m], eq (25); K_p [N·m/rad], K_d [N·m·s/rad].
+
+    Part of every DBFC step: it adds stiffness to the joints whose motion the centroidal model
+    does not determine (``q̇_des`` None: zero)."""
+    qd_err = -np.asarray(qd) if qd_target is None else np.asarray(qd_target) - qd
+    return kp * (np.asarray(q_target) - q) + kd * qd_err
 
 
 class DBFCProblem(NamedTuple):

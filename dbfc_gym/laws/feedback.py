@@ -1,9 +1,11 @@
 """The paper's feedback laws that generate DBFC commands.
 
-- :func:`com_pd`: COM PD, eq (24), with the feed-forward/trajectory terms of eq (34);
+- :func:`com_pd`: COM PD, eq (24), with the trajectory terms of eq (34);
 - :func:`angular_momentum_damping`: L̇_des = -K L (Section VI);
-- :func:`joint_feedback`: joint PD τ_fb, eq (25);
 - :func:`torso_posture_pd`: the virtual torso torque of eq (26).
+
+The joint feedback of eq (25) is part of the DBFC step itself
+(:func:`dbfc_gym.dbfc.controller.joint_feedback`).
 """
 
 from __future__ import annotations
@@ -35,30 +37,17 @@ def com_pd(
     Returns:
         C̈_des [m/s²].
     """
-    acc = kp * (np.asarray(com_target) - com) - kd * np.asarray(com_velocity)
-    if velocity_target is not None:
-        acc = acc + kd * np.asarray(velocity_target)
+    acc = kp * (np.asarray(com_target) - com)
     if acceleration_target is not None:
-        acc = acc + np.asarray(acceleration_target)
-    return acc
+        acc = np.asarray(acceleration_target) + acc
+    if velocity_target is None:
+        return acc - kd * np.asarray(com_velocity)
+    return acc + kd * (np.asarray(velocity_target) - com_velocity)
 
 
 def angular_momentum_damping(angular_momentum: np.ndarray, gain: float | np.ndarray) -> np.ndarray:
     """L̇_des = -K L [N·m] (Section VI): dissipates centroidal angular momentum L [N·m·s], K [1/s]."""
     return -np.asarray(gain) * np.asarray(angular_momentum)
-
-
-def joint_feedback(
-    q: np.ndarray,
-    qd: np.ndarray,
-    q_target: np.ndarray,
-    qd_target: np.ndarray | None,
-    kp: float | np.ndarray,
-    kd: float | np.ndarray,
-) -> np.ndarray:
-    """τ_fb = K_p (q_des - q) + K_d (q̇_des - q̇) [N·m], eq (25); K_p [N·m/rad], K_d [N·m·s/rad]."""
-    qd_err = -np.asarray(qd) if qd_target is None else np.asarray(qd_target) - qd
-    return kp * (np.asarray(q_target) - q) + kd * qd_err
 
 
 def torso_posture_pd(

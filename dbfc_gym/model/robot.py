@@ -84,6 +84,11 @@ class RobotModel:
         self.na: int = self.nv - 6
         self.mass: float = float(pin.computeTotalMass(self.model))
         self.gravity: np.ndarray = np.array(self.model.gravity.linear)
+        """g [m/s²], world (MJCF default (0, 0, -9.81))."""
+        self.gravity_magnitude: float = float(np.linalg.norm(self.gravity))
+        """|g| [m/s²]."""
+        self.weight: float = self.mass * self.gravity_magnitude
+        """m |g| [N]."""
         self.joint_names: list[str] = [self.model.names[i] for i in range(2, self.model.njoints)]
         self._damping = np.array(self.model.damping)
         self._zero_v = np.zeros(self.nv)
@@ -164,6 +169,12 @@ class RobotModel:
         """Actuated joint velocities [rad/s]."""
         return self.v[6:]
 
+    def com_at(self, q: np.ndarray) -> np.ndarray:
+        """COM [m] of Pinocchio configuration ``q``, without touching the cached state."""
+        data = self.model.createData()
+        pin.centerOfMass(self.model, data, finite_vector(q, self.nq, "q"))
+        return data.com[0].copy()
+
     # ---------------------------------------------------------------------------------- frames
     def frame_id(self, name: str) -> int:
         """Pinocchio frame index of an MJCF site or body ``name``; UnknownFrameError if absent."""
@@ -184,6 +195,10 @@ class RobotModel:
         """6 x nv Jacobian of ``frame``: [v_origin; ω] in world axes [m/s, rad/s per unit v]."""
         return pin.getFrameJacobian(self.model, self.data, frame, _LWA)
 
+    def frame_velocity(self, frame: int) -> np.ndarray:
+        """Twist of ``frame``: [v_origin; ω] in world axes (6,) [m/s, rad/s]."""
+        return pin.getFrameVelocity(self.model, self.data, frame, _LWA).vector
+
     def frame_bias_acceleration(self, frame: int) -> np.ndarray:
         """J̇q̇ of ``frame``: classical acceleration [a_origin; α] at q̈ = 0 [m/s², rad/s²]."""
         return pin.getFrameClassicalAcceleration(self.model, self.data, frame, _LWA).vector
@@ -202,6 +217,6 @@ class RobotModel:
         """J̇q̇ of a world point attached to ``frame``: a_p = a_o + α × r + ω × (ω × r)."""
         acc = self.frame_bias_acceleration(frame).copy()
         r = np.asarray(point, dtype=float) - self.frame_position(frame)
-        omega = pin.getFrameVelocity(self.model, self.data, frame, _LWA).angular
+        omega = self.frame_velocity(frame)[3:6]
         acc[0:3] += cross(acc[3:6], r) + cross(omega, cross(omega, r))
         return acc

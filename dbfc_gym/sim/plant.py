@@ -1,7 +1,8 @@
-"""The MuJoCo side: the simulated humanoid, its measured foot wrenches, falls and divergence.
+"""The MuJoCo side: the simulated humanoid, its measured foot wrenches and COPs, falls, divergence.
 
 The controller never reads anything here except qpos/qvel; this module is what a force/torque
-sensor under each foot and a fall detector would tell on the real robot.
+sensor under each foot and a fall detector would tell on the real robot. It is the one home of
+the centre-of-pressure computations (eq 9-10), measured or desired.
 """
 
 from __future__ import annotations
@@ -48,6 +49,7 @@ class Plant:
         self._foot_bodies = [int(self.model.site_bodyid[i]) for i in self._site_ids]
         self.floor_geom = self.model.geom(floor).id
         self._robot_root = self.model.body("pelvis").id
+        self._is_foot_geom = np.isin(self.model.geom_bodyid, self._foot_bodies)
         self._f6 = np.zeros(6)
 
     def reset(self, keyframe: str = "stand") -> None:
@@ -104,6 +106,44 @@ class Plant:
         """World positions of the sole sites (n_feet, 3) [m]."""
         return self.data.site_xpos[self._site_ids].copy()
 
+    def foot_cops(self, wrenches: np.ndarray) -> np.ndarray:
+        """COP per foot of foot ``wrenches`` (n_feet, 6) (measured, or desired in the same layout),
+        world [m]; a foot without load (F_z < 1 N) reports its sole centre, so the result is never
+        NaN."""
+        soles = self.sole_positions()
+        cops = np.array([center_of_pressure(w, p) for w, p in zip(wrenches, soles, strict=True)])
+        return np.where(np.isnan(cops), soles, cops)
+
+    def total_cop(self) -> np.ndarray:
+        """COP of all the foot-floor contact forces together, world [m]; NaN below 1 N of load.
+
+        The same point as the F_z-weighted mean of the per-foot COPs of :meth:`foot_wrenches`
+        (eq 9-10), from the contact normal forces directly: Σ f_z p / Σ f_z over the contact points
+        (flat floor, point contacts), vectorised because it can run every physics step.
+        """
+        d = self.data
+        if d.ncon == 0:
+            return np.full(3, np.nan)
+        con = d.contact
+        geom = con.geom
+        feet = self._is_foot_geom[geom].any(axis=1) & (geom == self.floor_geom).any(axis=1)
+        feet &= con.efc_address >= 0
+        if not np.any(feet):
+            return np.full(3, np.nan)
+        address = con.efc_address[feet]
+        if self.model.opt.cone == mujoco.mjtCone.mjCONE_ELLIPTIC:
+            normal = d.efc_force[address]
+        else:  # pyramidal: the normal force is the sum of the 2 (dim - 1) edge forces
+            rows = np.maximum(1, 2 * (con.dim[feet] - 1))
+            starts = np.cumsum(rows) - rows
+            index = np.repeat(address - starts, rows) + np.arange(rows.sum())
+            normal = np.add.reduceat(d.efc_force[index], starts)
+        fz = normal * np.abs(con.frame[feet, 2])
+        total = fz.sum()
+        if total < 1.0:
+            return np.full(3, np.nan)
+        return fz @ con.pos[feet] / total
+
     def has_fallen(self) -> bool:
         """True once any robot geom other than a foot touches the floor."""
         root = self.model.body_rootid
@@ -131,3 +171,12 @@ def center_of_pressure(wrench: np.ndarray, origin: np.ndarray, min_force: float 
     if fz < min_force:
         return np.full(3, np.nan)
     return np.asarray(origin) + np.array([-wrench[4] / fz, wrench[3] / fz, 0.0])
+
+
+def local_center_of_pressure(wrench: np.ndarray, rotation: np.ndarray, min_force: float = 1.0) -> np.ndarray:
+    """COP (x, y) of a wrench [F; M] (world axes, moment about a sole frame's origin) in that sole
+    frame of world ``rotation``, eq (9)-(10) [m]; zero where F_z <= ``min_force`` [N] (no contact)."""
+    if wrench[2] <= min_force:
+        return np.zeros(2)
+    m_local = rotation.T @ wrench[3:6]
+    return np.array([-m_local[1], m_local[0]]) / wrench[2]

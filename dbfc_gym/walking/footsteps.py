@@ -27,7 +27,7 @@ from typing import Literal, NamedTuple
 import numpy as np
 
 from dbfc_gym.errors import ConfigurationError, InvalidCommandError
-from dbfc_gym.walking.preview import GRAVITY
+from dbfc_gym.spatial import GRAVITY, yaw_rotation
 from dbfc_gym.validation import positive
 
 Side = Literal["left", "right"]
@@ -38,12 +38,6 @@ def other_side(side: Side) -> Side:
     """The opposite foot: ``"left"`` <-> ``"right"``."""
     _check_side(side)
     return "right" if side == "left" else "left"
-
-
-def yaw_matrix(yaw: float) -> np.ndarray:
-    """2 x 2 rotation by ``yaw`` [rad] about the vertical."""
-    c, s = math.cos(yaw), math.sin(yaw)
-    return np.array([[c, -s], [s, c]])
 
 
 def lateral_sign(side: Side) -> float:
@@ -118,7 +112,7 @@ class StepLimits:
 
     def clamp(self, position: np.ndarray, stance: Footstep, side: Side) -> np.ndarray:
         """``position`` (x, y) of a ``side`` footstep clamped into these limits around ``stance``."""
-        R = yaw_matrix(stance.yaw)
+        R = yaw_rotation(stance.yaw)[:2, :2]
         offset = R.T @ (np.asarray(position, dtype=float) - stance.position)
         offset[0] = np.clip(offset[0], -self.max_backward, self.max_forward)
         sign = lateral_sign(side)
@@ -339,17 +333,17 @@ class FootstepPlanner:
         previous = feet[stance]
         heading = previous.yaw
         half = 0.5 * self.step_width
-        centre = previous.position - yaw_matrix(heading) @ np.array([0.0, lateral_sign(stance) * half])
+        centre = previous.position - yaw_rotation(heading)[:2, :2] @ np.array([0.0, lateral_sign(stance) * half])
         side: Side = other_side(stance)
         steps = []
         for i in range(1, self.n_steps + 1):
-            centre = centre + yaw_matrix(heading + 0.5 * d_yaw) @ np.array([d_forward, d_lateral])
+            centre = centre + yaw_rotation(heading + 0.5 * d_yaw)[:2, :2] @ np.array([d_forward, d_lateral])
             heading += d_yaw
-            target = centre + yaw_matrix(heading) @ np.array([0.0, lateral_sign(side) * half])
+            target = centre + yaw_rotation(heading)[:2, :2] @ np.array([0.0, lateral_sign(side) * half])
             target = self.limits.clamp(target, previous, side)
             step = Footstep(float(target[0]), float(target[1]), heading, side, start_time + i * T)
             # Rebuild the centre from the (possibly clamped) footstep so later steps follow it.
-            centre = step.position - yaw_matrix(heading) @ np.array([0.0, lateral_sign(side) * half])
+            centre = step.position - yaw_rotation(heading)[:2, :2] @ np.array([0.0, lateral_sign(side) * half])
             steps.append(step)
             previous, side = step, other_side(side)
         if zmp_start is None:

@@ -37,12 +37,6 @@ from dbfc_gym.validation import finite_vector, positive
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
 
-def yaw_rotation(yaw: float) -> np.ndarray:
-    """3 x 3 rotation by ``yaw`` [rad] about the world z axis."""
-    c, s = math.cos(yaw), math.sin(yaw)
-    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
-
-
 @dataclass(frozen=True)
 class IKWeights:
     """Task weights w_i (on squared errors in m² or rad²) and regularisation of the IK.

@@ -43,10 +43,12 @@ import numpy as np
 import scipy.linalg
 
 from dbfc_gym.errors import ConfigurationError, InvalidCommandError
+from dbfc_gym.spatial import GRAVITY
 from dbfc_gym.validation import positive
 
-GRAVITY = 9.81
-"""Default gravitational acceleration g [m/s²] (the bundled MJCF uses 9.81)."""
+CLOCK_SLACK = 1e-6
+"""Slack on event and sample times [s]: the simulation clock accumulates 2 ms steps in floating
+point."""
 
 
 class CartTableState(NamedTuple):
@@ -267,6 +269,56 @@ class PreviewController:
         if len(ref) >= n:
             return ref[:n]
         return np.concatenate([ref, np.repeat(ref[-1:], n - len(ref), axis=0)])
+
+
+class PreviewTrack:
+    """A :class:`PreviewController` run along a footstep plan's ZMP reference one sample
+    (``dt``) at a time, and its cart-table state inside the current sample, where the jerk u_k is
+    constant: C(t) = X_k + Ẋ_k τ + Ẍ_k τ²/2 + u_k τ³/6, τ = t - t_k.
+
+    Args:
+        controller: the preview controller (its ``dt`` is the sample time).
+    """
+
+    def __init__(self, controller: PreviewController) -> None:
+        self.controller = controller
+        self.dt = controller.dt
+
+    def reset(self, t: float, plan, position: np.ndarray, velocity: np.ndarray) -> None:
+        """Start at time ``t`` [s] from a COM state (x, y) [m, m/s] at rest in acceleration, along
+        ``plan`` (anything with ``zmp_reference(t, n, dt)``, e.g. a FootstepPlan)."""
+        self.controller.reset(position, velocity)
+        self._start(t, plan)
+
+    def restart(self, t: float, plan, position: np.ndarray, velocity: np.ndarray, acceleration: np.ndarray) -> None:
+        """Re-initialise from a measured COM state at ``t`` with a new ``plan``, continuing the
+        integral action from the current sample's jerk (bumpless)."""
+        self.controller.reset(position, velocity, acceleration, self._u)
+        self._start(t, plan)
+
+    def advance(self, t: float, plan) -> None:
+        """Step the preview controller through every sample that starts before ``t`` [s]."""
+        while t >= self._t + self.dt - CLOCK_SLACK:
+            self._start(self._t + self.dt, plan)
+
+    def _start(self, t: float, plan) -> None:
+        """Preview sample k at time t: the state X_k and its jerk u_k (the preview steps once)."""
+        st = self.controller.state
+        self._t = t
+        self._X = np.stack([st.position, st.velocity, st.acceleration])
+        ref = plan.zmp_reference(t, self.controller.n_preview + 1, self.dt)
+        self._u = self.controller.step(ref).jerk
+
+    def evaluate(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """COM position, velocity, acceleration (x, y) [m, m/s, m/s²] at ``t`` inside the current
+        sample (held at its end after it)."""
+        tau = min(max(t - self._t, 0.0), self.dt)
+        x, v, a = self._X
+        u = self._u
+        pos = x + v * tau + 0.5 * a * tau * tau + u * tau**3 / 6.0
+        vel = v + a * tau + 0.5 * u * tau * tau
+        acc = a + u * tau
+        return pos, vel, acc
 
 
 def _preview_gains(

@@ -25,8 +25,8 @@ from typing import NamedTuple
 import numpy as np
 
 from dbfc_gym.errors import ConfigurationError, InvalidCommandError
-from dbfc_gym.walking.footsteps import SwingPhase
 from dbfc_gym.validation import positive
+from dbfc_gym.walking.footsteps import SwingPhase
 
 DEFAULT_APEX_HEIGHT = 0.05
 """Swing apex above the higher end point [m] (the paper's 5 cm)."""
@@ -180,3 +180,55 @@ def _point(value: object, name: str) -> np.ndarray:
     if arr.shape != (3,) or not np.isfinite(arr).all():
         raise InvalidCommandError(f"{name} must be a finite (x, y, z), got {value!r}")
     return arr.copy()
+
+
+class RetargetableSwing:
+    """A swing in progress: a :class:`SwingTrajectory` plus horizontal retargeting corrections
+    (capture-point foot placement), each blended in over [t_i, touchdown] by the minimum-jerk
+    profile so P, Ṗ and P̈ stay continuous; after the planned touchdown the foot keeps descending
+    at a constant speed until it finds the ground.
+
+    Args:
+        side: the swinging foot.
+        trajectory: its minimum-jerk swing from take-off.
+    """
+
+    def __init__(self, side: str, trajectory: SwingTrajectory) -> None:
+        self.side = side
+        self.trajectory = trajectory
+        self.corrections: list[tuple[float, np.ndarray]] = []
+        self.target = trajectory.end.copy()
+        """The current touchdown target (x, y, z) [m]."""
+
+    @property
+    def touchdown_time(self) -> float:
+        """Planned touchdown [s]."""
+        return self.trajectory.end_time
+
+    def retarget(self, t: float, target_xy: np.ndarray) -> None:
+        """Move the touchdown target to ``target_xy`` [m], blended in from ``t`` [s]."""
+        delta = np.asarray(target_xy, dtype=float) - self.target[:2]
+        if self.touchdown_time - t > 1e-3 and np.any(delta):
+            self.corrections.append((t, delta))
+            self.target[:2] += delta
+
+    def evaluate(self, t: float, touchdown_speed: float) -> SwingState:
+        """The desired sole motion at ``t`` [s]; past the planned touchdown, descending at
+        ``touchdown_speed`` [m/s] with zero acceleration (the search for the ground)."""
+        s = self.trajectory.evaluate(t)
+        pos, vel, acc = s.position.copy(), s.velocity.copy(), s.acceleration.copy()
+        for t0, delta in self.corrections:
+            T = self.touchdown_time - t0
+            tau = (t - t0) / T
+            if tau <= 0.0:
+                continue
+            h, dh, ddh = minimum_jerk(tau)
+            inside = float(tau < 1.0)
+            pos[:2] += delta * h
+            vel[:2] += delta * dh * inside / T
+            acc[:2] += delta * ddh * inside / (T * T)
+        if t > self.touchdown_time:
+            pos[2] -= touchdown_speed * (t - self.touchdown_time)
+            vel = np.array([0.0, 0.0, -touchdown_speed])
+            acc = np.zeros(3)
+        return SwingState(pos, vel, acc, s.yaw, s.yaw_rate, s.yaw_acceleration)

@@ -1,0 +1,225 @@
+"""Action modes: one class per action space (robosuite's controllers), each owning its layout and
+its action -> actuator-torque map.
+
+Every mode sees the same flat ``Box(-1, 1)`` action, named by its :attr:`ActionMode.layout`
+(physical = offset + scale * action[slice]):
+
+- :class:`DBFCMode` (``"dbfc"``): the DBFC command, absolute: C̈_des [m/s²], L̇_des [N·m] and the
+  task's VMC fields;
+- :class:`DBFCResidualMode` (``"dbfc_residual"``): the same fields added to the task's scripted
+  nominal command, re-evaluated every physics step; a zero action is the paper's controller;
+- :class:`TorqueMode` (``"torque"``): joint torques scaled by the actuator limits [N·m];
+- :class:`PDMode` (``"pd"``): joint position targets around the standing pose [rad], tracked by a
+  joint PD at the physics rate.
+
+A mode also knows its scripted action (:meth:`ActionMode.scripted_action`): what the paper's
+controller looks like in that action space (used by :mod:`agents.scripted`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, ClassVar
+
+import numpy as np
+
+from dbfc_gym.dbfc.controller import ControlOutput
+from dbfc_gym.errors import ConfigurationError
+
+if TYPE_CHECKING:
+    from envs.base import DBFCEnv
+
+
+@dataclass(frozen=True)
+class ActionField:
+    """One named part of the action vector: physical = offset + scale * action[slice]."""
+
+    slice: slice
+    unit: str
+    scale: np.ndarray
+    offset: np.ndarray
+    description: str
+
+
+@dataclass(frozen=True)
+class CommandField:
+    """A physical DBFC command field of a task: name, unit, scale of one unit of action, meaning."""
+
+    name: str
+    unit: str
+    scale: np.ndarray
+    description: str
+
+
+class ActionMode:
+    """How a normalised action drives the robot; subclasses set :attr:`name` and the hooks.
+
+    Args:
+        env: the environment (its plant, controller and task).
+    """
+
+    name: ClassVar[str]
+
+    def __init__(self, env: DBFCEnv) -> None:
+        self.env = env
+        self.layout: dict[str, ActionField] = self._layout()
+        self.size = max(f.slice.stop for f in self.layout.values())
+
+    def _layout(self) -> dict[str, ActionField]:
+        raise NotImplementedError
+
+    def control(self, values: dict[str, np.ndarray]) -> np.ndarray:
+        """Actuator torques [N·m] for one physics step from the action's physical field ``values``."""
+        raise NotImplementedError
+
+    def scripted_action(self) -> np.ndarray:
+        """The task's scripted controller expressed as an action of this mode (unclipped)."""
+        return np.zeros(self.size, dtype=np.float32)
+
+    def reset(self) -> None:
+        """Forget per-episode state (the last command applied)."""
+
+    # ------------------------------------------------------------------------- conversions
+    def action_from_values(self, values: dict[str, np.ndarray]) -> np.ndarray:
+        """The normalised action for physical field ``values`` (missing fields: offset), unclipped."""
+        action = np.zeros(self.size, dtype=np.float32)
+        for name, field in self.layout.items():
+            if name in values:
+                action[field.slice] = (np.asarray(values[name]) - field.offset) / field.scale
+        return action
+
+    def values_from_action(self, action: np.ndarray) -> dict[str, np.ndarray]:
+        """Physical field values of a (clipped) normalised action."""
+        return {n: f.offset + f.scale * action[f.slice] for n, f in self.layout.items()}
+
+
+class DBFCMode(ActionMode):
+    """The DBFC command, absolute (module docstring). :attr:`last_output` holds the last control
+    step's :class:`ControlOutput`, :attr:`last_values` the command fields it executed."""
+
+    name = "dbfc"
+    _description_suffix = ""
+
+    def __init__(self, env: DBFCEnv) -> None:
+        super().__init__(env)
+        self.last_output: ControlOutput | None = None
+        self.last_values: dict[str, np.ndarray] | None = None
+
+    def _layout(self) -> dict[str, ActionField]:
+        layout, start = {}, 0
+        for f in self.env.command_fields():
+            n = len(f.scale)
+            desc = f.description + self._description_suffix
+            layout[f.name] = ActionField(slice(start, start + n), f.unit, f.scale, np.zeros(n), desc)
+            start += n
+        return layout
+
+    def reset(self) -> None:
+        self.last_output = None
+        self.last_values = None
+
+    def _command_values(self, values: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+        return values
+
+    def control(self, values: dict[str, np.ndarray]) -> np.ndarray:
+        env = self.env
+        env.dbfc.update(*env.robot_state())
+        values = self._command_values(values)
+        self.last_values = values
+        self.last_output = env.dbfc.solve(env.command_from_values(values))
+        return self.last_output.ctrl
+
+    def scripted_action(self) -> np.ndarray:
+        env = self.env
+        env.dbfc.update(*env.robot_state())
+        return self.action_from_values(env.nominal_values())
+
+
+class DBFCResidualMode(DBFCMode):
+    """The DBFC command as a residual on the task's scripted nominal (module docstring)."""
+
+    name = "dbfc_residual"
+    _description_suffix = " (added to the scripted nominal)"
+
+    def _command_values(self, values: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+        nominal = self.env.nominal_values()
+        return {name: nominal[name] + values[name] for name in values}
+
+    def scripted_action(self) -> np.ndarray:
+        return np.zeros(self.size, dtype=np.float32)
+
+
+class TorqueMode(ActionMode):
+    """Joint torques in actuator order, scaled by the actuator limits."""
+
+    name = "torque"
+
+    def _layout(self) -> dict[str, ActionField]:
+        robot = self.env.robot
+        limit = robot.torque_limit[robot.actuator_dofs]
+        return {
+            "joint_torque": ActionField(
+                slice(0, len(limit)), "N·m", limit, np.zeros(len(limit)), "joint torques in actuator order"
+            )
+        }
+
+    def control(self, values: dict[str, np.ndarray]) -> np.ndarray:
+        return values["joint_torque"]
+
+    def scripted_action(self) -> np.ndarray:
+        """The DBFC torques of the nominal command at this state, held for the policy step (so
+        weaker than DBFC at the physics rate)."""
+        env = self.env
+        env.dbfc.update(*env.robot_state())
+        out = env.dbfc.solve(env.command_from_values(env.nominal_values()))
+        return self.action_from_values({"joint_torque": out.ctrl})
+
+
+class PDMode(ActionMode):
+    """Joint position targets around the standing pose (±0.5 rad), PD at the physics rate with
+    stiffness ``pd_gain`` x each joint's torque limit and damping ``pd_damping`` x the stiffness;
+    the scripted action (zero) holds the standing pose."""
+
+    name = "pd"
+
+    def __init__(self, env: DBFCEnv) -> None:
+        super().__init__(env)
+        robot = env.robot
+        dofs = robot.actuator_dofs
+        limit = robot.torque_limit
+        self._kp = (env.pd_gain * limit)[dofs]
+        self._kd = (env.pd_damping * (env.pd_gain * limit))[dofs]
+        self._limit = limit[dofs]
+        self._dofs = dofs
+
+    def _layout(self) -> dict[str, ActionField]:
+        env = self.env
+        nu = len(env.robot.actuator_dofs)
+        return {
+            "joint_position": ActionField(
+                slice(0, nu), "rad", np.full(nu, 0.5), env.nominal_joint_positions[env.robot.actuator_dofs],
+                "joint position targets in actuator order",
+            )
+        }  # fmt: skip
+
+    def control(self, values: dict[str, np.ndarray]) -> np.ndarray:
+        qpos, qvel = self.env.robot_state()
+        q, qd = qpos[7:][self._dofs], qvel[6:][self._dofs]
+        return np.clip(self._kp * (values["joint_position"] - q) - self._kd * qd, -self._limit, self._limit)
+
+
+ACTION_MODE_CLASSES: dict[str, type[ActionMode]] = {m.name: m for m in (DBFCMode, DBFCResidualMode, TorqueMode, PDMode)}
+"""Action-mode classes by name (``gym.make(id, action_mode=name)``)."""
+
+
+ACTION_MODES: tuple[str, ...] = tuple(ACTION_MODE_CLASSES)
+"""The action-mode names."""
+
+
+def make_action_mode(name: str, env: DBFCEnv) -> ActionMode:
+    """The action mode called ``name`` for ``env``; ConfigurationError for an unknown name."""
+    try:
+        cls = ACTION_MODE_CLASSES[name]
+    except KeyError:
+        raise ConfigurationError(f"unknown action_mode {name!r}; choose one of {ACTION_MODES}") from None
+    return cls(env)
