@@ -2,11 +2,12 @@
 
 The humanoid holds a bucket in front of its body with both hands (MJCF keyframe ``hold``: hand
 sites 0.35 m in front of the pelvis, 1.00 m high, 0.40 m apart; the scene: :mod:`envs.lift_scene`).
-The bucket (1.2 kg by default) hangs from the two hand sites by ball joints (MuJoCo ``connect`` equality constraints), so the
-hands carry only forces, as in the paper ("only a vertical force is required"). Masses (4.5 kg
-each by default) are dropped into it from 22 cm above its floor at random times; several in a row
-reproduce Fig. 11. The bucket and the masses exist in the MuJoCo plant only: the controller's
-Pinocchio model never sees them, so their weight is an unmodelled load on the hands.
+The bucket (1.2 kg by default) hangs from the two hand sites by ball joints (MuJoCo ``connect``
+equality constraints), so the hands carry only forces, as in the paper ("only a vertical force is
+required"). Masses (4.5 kg each by default) are dropped into it from 22 cm above its floor at
+random times; several in a row reproduce Fig. 11. The bucket and the masses exist in the MuJoCo
+plant only: the controller's Pinocchio model never sees them, so their weight is an unmodelled
+load on the hands.
 
 Action (``action_mode``, see :mod:`envs.base`): in ``dbfc``/``dbfc_residual`` the Balance fields
 plus ``lift_force`` (1) [N, scale 150], the vertical VMC force F_lift that the hands exert on the

@@ -14,7 +14,6 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from typing import NamedTuple
 
 import numpy as np
 
@@ -23,6 +22,7 @@ from dbfc_gym.dbfc.command import Command
 from dbfc_gym.dbfc.contact import ContactSurface, humanoid_feet, rotate_rows
 from dbfc_gym.dbfc.contact_qp import ContactSolution, ContactWrenchQP
 from dbfc_gym.dbfc.inverse_dynamics import DBFCInverseDynamics, InverseDynamicsSolution
+from dbfc_gym.dbfc.problem import DBFCProblem
 from dbfc_gym.dbfc.whole_body_qp import WholeBodyQP
 from dbfc_gym.errors import ConfigurationError, DBFCError, InvalidCommandError, UnknownFrameError
 from dbfc_gym.model.robot import RobotModel
@@ -49,31 +49,6 @@ def joint_feedback(
     does not determine (``q̇_des`` None: zero)."""
     qd_err = -np.asarray(qd) if qd_target is None else np.asarray(qd_target) - qd
     return kp * (np.asarray(q_target) - q) + kd * qd_err
-
-
-class DBFCProblem(NamedTuple):
-    """Everything the contact QP and the inverse dynamics need at one state (stage 1's output).
-
-    Attributes:
-        names: supporting contacts, in the order of F's blocks.
-        K, u: eq (5) with the task offsets (21).
-        B, c: eq (8); cones: (3 x 6n) rows of the exact friction cone (11), or empty.
-        J_contact: Jacobians of the supports (6n x nv), F̂'s generalised-force map J_cᵀ.
-        J, drift, foot_acceleration: every constrained foot of eq (19)/(35): J, J̇q̇, P̈_des.
-        task_force: Σ J_taskᵀ W_task (nv,).
-    """
-
-    names: tuple[str, ...]
-    K: np.ndarray
-    u: np.ndarray
-    B: np.ndarray
-    c: np.ndarray
-    cones: list[np.ndarray]
-    J_contact: np.ndarray
-    J: np.ndarray
-    drift: np.ndarray
-    foot_acceleration: np.ndarray
-    task_force: np.ndarray
 
 
 @dataclass(frozen=True)
@@ -197,11 +172,7 @@ class DBFCController:
             contact = self.contact_qp.solve(problem.K, problem.u, problem.B, problem.c, problem.cones)
             dynamics = self.inverse_dynamics_for(problem, contact)
         else:
-            robot = self.robot
-            contact, dynamics = self.whole_body_qp.solve(
-                robot.M, robot.N, problem.J_contact, problem.J, problem.drift, problem.foot_acceleration,
-                problem.task_force, problem.K, problem.u, problem.B, problem.c, problem.cones,
-            )  # fmt: skip
+            contact, dynamics = self.whole_body_qp.solve(self.robot.M, self.robot.N, problem)
         return self.finish(command, problem, contact, dynamics)
 
     def formulate(self, command: Command) -> DBFCProblem:

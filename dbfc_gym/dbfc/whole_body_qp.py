@@ -12,12 +12,11 @@ the two-stage DBFC (contact QP, then eq (20)) but it respects torque limits inst
 
 from __future__ import annotations
 
-from collections.abc import Sequence
-
 import numpy as np
 
 from dbfc_gym.dbfc.contact_qp import ContactPath, ContactSolution, ContactWrenchQP, contact_solution, equal_load_share
 from dbfc_gym.dbfc.inverse_dynamics import InverseDynamicsSolution
+from dbfc_gym.dbfc.problem import DBFCProblem
 from dbfc_gym.dbfc.qp_solvers import QPSolver, make_solver
 
 
@@ -47,30 +46,14 @@ class WholeBodyQP:
         self.tau_weight = tau_weight
 
     def solve(
-        self,
-        M: np.ndarray,
-        N: np.ndarray,
-        J_contact: np.ndarray,
-        J: np.ndarray,
-        drift: np.ndarray,
-        foot_acceleration: np.ndarray,
-        task_force: np.ndarray,
-        K: np.ndarray,
-        u: np.ndarray,
-        B: np.ndarray,
-        c: np.ndarray,
-        cones: Sequence[np.ndarray] = (),
+        self, M: np.ndarray, N: np.ndarray, problem: DBFCProblem
     ) -> tuple[ContactSolution, InverseDynamicsSolution]:
-        """Solve eq (18).
-
-        Args:
-            M, N: mass matrix and bias forces.
-            J_contact: stacked Jacobians of the supporting contacts (6n x nv), F's columns.
-            J, drift, foot_acceleration: the foot constraints of eq (17) as in
-                :meth:`~dbfc_gym.dbfc.inverse_dynamics.DBFCInverseDynamics.solve`.
-            task_force: Σ J_taskᵀ W_task (nv,).
-            K, u, B, c, cones: the contact model as in :meth:`ContactWrenchQP.solve`.
-        """
+        """Solve eq (18) for the mass matrix ``M``, bias forces ``N`` and the ``problem`` (its
+        contact model K, u, B, c, cones, the supports' Jacobians J_c, the foot constraints J, J̇q̇,
+        P̈_des of eq (17) and the task forces Σ J_taskᵀ W_task)."""
+        K, u, B, c, cones = problem.K, problem.u, problem.B, problem.c, problem.cones
+        J_contact, J, drift = problem.J_contact, problem.J, problem.drift
+        foot_acceleration, task_force = problem.foot_acceleration, problem.task_force
         nv = M.shape[0]
         na = nv - 6
         nf = K.shape[1]
