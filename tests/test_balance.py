@@ -59,10 +59,8 @@ def test_survives_200_N_push_from_behind(plant: Plant, balance: BalanceControlle
 
 
 def test_toppling_push_is_detected_as_a_fall(plant: Plant, balance: BalanceController) -> None:
-    try:
-        fell, _, _ = _simulate(plant, balance, 4.0, push=(np.array([1200.0, 0.0, 0.0]), 0.5, 0.1))
-    except SimulationDivergedError:
-        fell = True
+    # A fall, seen as a non-foot floor contact: not a divergence (which would raise) nor survival.
+    fell, _, _ = _simulate(plant, balance, 4.0, push=(np.array([1200.0, 0.0, 0.0]), 0.5, 0.1))
     assert fell
 
 

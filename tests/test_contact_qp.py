@@ -6,21 +6,18 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from scipy.optimize import linprog
 
 from dbfc_gym.dbfc.centroidal import centroidal_matrix, centroidal_target
 from dbfc_gym.dbfc.contact import ContactSurface, humanoid_feet
 from dbfc_gym.dbfc.contact_qp import ContactPath, ContactWrenchQP
 from dbfc_gym.errors import ConfigurationError
 from dbfc_gym.sim.plant import center_of_pressure
+from dbfc_gym.spatial import yaw_rotation
 
 MASS = 75.6
 GRAVITY = np.array([0.0, 0.0, -9.81])
 FEET = humanoid_feet()
-
-
-def _yaw(angle: float) -> np.ndarray:
-    c, s = np.cos(angle), np.sin(angle)
-    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
 
 def _problem(com, acc, ang, feet_xy, yaws, friction_cone=False, names=("left", "right")):
@@ -30,14 +27,14 @@ def _problem(com, acc, ang, feet_xy, yaws, friction_cone=False, names=("left", "
     n = len(names)
     B_rows, c_rows, cones = [], [], []
     for i, (name, yaw) in enumerate(zip(names, yaws, strict=True)):
-        B_i, c_i = FEET[name].inequalities(_yaw(yaw), friction_cone)
+        B_i, c_i = FEET[name].inequalities(yaw_rotation(yaw), friction_cone)
         B = np.zeros((len(c_i), 6 * n))
         B[:, 6 * i : 6 * i + 6] = B_i
         B_rows.append(B)
         c_rows.append(c_i)
         if friction_cone:
             A = np.zeros((3, 6 * n))
-            A[:, 6 * i : 6 * i + 6] = FEET[name].cone_rows(_yaw(yaw))
+            A[:, 6 * i : 6 * i + 6] = FEET[name].cone_rows(yaw_rotation(yaw))
             cones.append(A)
     return K, u, np.vstack(B_rows), np.concatenate(c_rows), cones
 
@@ -140,13 +137,40 @@ def test_random_problems_satisfy_constraints_or_report_fallback(com_xy, com_z, a
         [feet[s][1] for s in stance],
         names=stance,
     )
-    sol = ContactWrenchQP(solver).solve(K, u, B, c)
+    qp = ContactWrenchQP(solver)
+    sol = qp.solve(K, u, B, c)
     assert np.all(np.isfinite(sol.wrenches))
-    assert sol.path in tuple(ContactPath)
-    if sol.path is not ContactPath.FAILED:
-        assert sol.violation <= 1e-6 * max(1.0, np.abs(sol.wrenches).max())
+    # None of these problems is degenerate: every one has a solution and no solver may fail.
+    assert sol.path is not ContactPath.FAILED
+    assert sol.violation <= 1e-6 * max(1.0, np.abs(sol.wrenches).max())
+    # An independent oracle (HiGHS' LP feasibility) decides which branch is right, away from the
+    # boundary: K F = u holds exactly iff {K F = u, B F <= c} is feasible.
+    margin = 1e-4 * max(1.0, np.linalg.norm(u))
+    if _feasible(K, u, B, c - margin):
+        assert sol.path in (ContactPath.QP, ContactPath.DIRECT)
+    elif not _feasible(K, u, B, c + margin):
+        assert sol.path is ContactPath.LEAST_SQUARES
     if sol.path in (ContactPath.QP, ContactPath.DIRECT):
         assert sol.residual <= 1e-6 * max(1.0, np.linalg.norm(u))
+    else:
+        # Eq (14) is optimal: no feasible F has a lower cost, e.g. the equal vertical load share
+        # (feasible whenever each foot's share exceeds f_min).
+        F = sol.wrenches.ravel()
+        share = np.zeros_like(F)
+        share[2::6] = u[2] / len(stance)
+        if np.all(B @ share <= c):
+            assert _ls_cost(qp, K, u, F) <= _ls_cost(qp, K, u, share) + 1e-9 * max(1.0, u @ u)
+
+
+def _feasible(K: np.ndarray, u: np.ndarray, B: np.ndarray, c: np.ndarray) -> bool:
+    n = K.shape[1]
+    result = linprog(np.zeros(n), A_ub=B, b_ub=c, A_eq=K, b_eq=u, bounds=[(None, None)] * n, method="highs")
+    return result.status == 0
+
+
+def _ls_cost(qp: ContactWrenchQP, K: np.ndarray, u: np.ndarray, F: np.ndarray) -> float:
+    r = K @ F - u
+    return float(r @ (qp.residual_weights * r) + F @ (qp.weight_diagonal(len(F)) * F))
 
 
 def test_contact_surface_validation() -> None:
@@ -198,3 +222,22 @@ def test_centroidal_target_adds_task_wrenches_eq_21() -> None:
     u = centroidal_target(MASS, GRAVITY, com, np.array([0.1, 0.0, 0.0]), np.array([0.0, 2.0, 0.0]), [hand], [lift])
     np.testing.assert_allclose(u[0:3], [MASS * 0.1, 0.0, MASS * 9.81 + 50.0])
     np.testing.assert_allclose(u[3:6], [0.0, 2.0 - 0.4 * 50.0, 1.0])
+
+
+def test_yaw_rows_bound_the_yaw_moment_by_mu_times_arm_times_normal_force() -> None:
+    foot = FEET["left"]
+    B, c = foot.local_inequalities()
+    bound = foot.mu * foot.torsion_arm * 400.0
+    inside = np.array([0.0, 0.0, 400.0, 0.0, 0.0, 0.99 * bound])
+    outside = np.array([0.0, 0.0, 400.0, 0.0, 0.0, -1.01 * bound])
+    assert np.all(B @ inside <= c)
+    violated = B @ outside > c
+    assert violated.sum() == 1  # exactly one row: the yaw row of that sign
+    np.testing.assert_array_equal(B[violated][0], [0, 0, -foot.mu * foot.torsion_arm, 0, 0, -1])
+    # In the QP: a demanded yaw moment beyond both feet's bounds is not realised by opposite
+    # moments of any size; each foot stays within its own bound.
+    K, u, B2, c2, _ = _problem(np.array([0.03, 0.0, 0.9]), np.zeros(3), np.array([0.0, 0.0, 400.0]),
+                                [(0.03, 0.09), (0.03, -0.09)], [0.0, 0.0])  # fmt: skip
+    sol = ContactWrenchQP("daqp").solve(K, u, B2, c2)
+    for wrench in sol.wrenches:
+        assert abs(wrench[5]) <= foot.mu * foot.torsion_arm * wrench[2] + 1e-6

@@ -10,6 +10,7 @@ from hypothesis import strategies as st
 
 from dbfc_gym import Command, DBFCController, RobotModel, TaskWrench
 from dbfc_gym.dbfc.contact_qp import ContactPath
+from dbfc_gym.dbfc.controller import joint_feedback
 from dbfc_gym.dbfc.inverse_dynamics import DBFCInverseDynamics
 from dbfc_gym.errors import ConfigurationError, InvalidCommandError, UnknownFrameError
 from dbfc_gym.model.robot import quat_wxyz_to_matrix, velocity_map
@@ -247,3 +248,38 @@ def test_bad_normal_force_limits_raise(controller: DBFCController) -> None:
         Command(normal_force_limits={"left": float("nan")})
     with pytest.raises(UnknownFrameError):
         controller.compute(qpos, qvel, Command(contacts=("right",), normal_force_limits={"left": 50.0}))
+
+
+def test_joint_feedback_eq_25_stiffness_and_damping() -> None:
+    q, qd = np.array([0.1, -0.2]), np.array([0.5, -1.0])
+    q_des, qd_des = np.array([0.3, 0.0]), np.array([0.2, 0.4])
+    kp, kd = np.array([20.0, 10.0]), np.array([2.0, 3.0])
+    np.testing.assert_allclose(joint_feedback(q, qd, q_des, None, kp, kd), kp * (q_des - q) - kd * qd)
+    np.testing.assert_allclose(joint_feedback(q, qd, q_des, qd_des, kp, kd), kp * (q_des - q) + kd * (qd_des - qd))
+    np.testing.assert_allclose(joint_feedback(q_des, qd, q_des, None, kp, kd), -kd * qd)  # pure damping
+
+
+def test_controller_adds_joint_damping_of_eq_25() -> None:
+    robot = RobotModel()
+    controller = DBFCController(robot, joint_kp=20.0, joint_kd=2.0)
+    qpos, qvel = _standing_state(robot, np.random.default_rng(3), speed=0.5)
+    out = controller.compute(qpos, qvel, Command())
+    expected = 20.0 * (controller.default_posture - robot.joint_positions) - 2.0 * robot.joint_velocities
+    np.testing.assert_allclose(out.tau_fb, expected, atol=1e-12)
+    np.testing.assert_allclose(out.tau, np.clip(out.tau_ff + out.tau_fb, -robot.torque_limit, robot.torque_limit))
+
+
+def test_torques_beyond_the_actuator_limits_are_clipped_and_reported() -> None:
+    robot = RobotModel()
+    controller = DBFCController(robot)
+    qpos, qvel = _standing_state(robot, np.random.default_rng(4))
+    out = controller.compute(qpos, qvel, Command(com_acceleration=[0.0, 0.0, 40.0], tasks=LIFT))
+    raw = out.tau_ff + out.tau_fb
+    limit = robot.torque_limit
+    assert out.n_clipped > 0
+    np.testing.assert_array_equal(out.clipped, np.abs(raw) > limit + 1e-6)
+    np.testing.assert_array_equal(out.tau, np.minimum(np.maximum(raw, -limit), limit))
+    assert np.all(np.abs(out.tau) <= limit)
+    np.testing.assert_array_equal(out.ctrl, out.tau[robot.actuator_dofs])
+    ok = ~out.clipped
+    np.testing.assert_array_equal(out.tau[ok], raw[ok])

@@ -67,19 +67,27 @@ def test_action_layout_names_every_slice_with_units() -> None:
 def test_bad_actions_raise_and_out_of_range_is_clipped() -> None:
     env = gym.make("dbfc_gym/Balance-v0", action_mode="dbfc", random_pushes=False)
     env.reset(seed=0)
+    env.step(np.zeros(6))
+    data = env.unwrapped.data
+    qpos, qvel, time = data.qpos.copy(), data.qvel.copy(), data.time
     with pytest.raises(ValueError, match="finite"):
         env.step(np.full(6, np.nan))
     with pytest.raises(InvalidCommandError, match="shape"):
         env.step(np.zeros(5))
     with pytest.raises(ValueError, match="finite"):
         env.step(np.array([np.inf, 0, 0, 0, 0, 0]))
-    state = env.unwrapped.data.qpos.copy()  # nothing was simulated by the rejected actions
-    np.testing.assert_array_equal(state, env.unwrapped.data.qpos)
+    # Nothing was simulated by the rejected actions: the state is exactly the one before them.
+    np.testing.assert_array_equal(qpos, data.qpos)
+    np.testing.assert_array_equal(qvel, data.qvel)
+    assert data.time == time
     env.reset(seed=0)
     big, *_ = env.step(np.array([5.0, 0, 0, 0, 0, 0]))
     env.reset(seed=0)
     one, *_ = env.step(np.array([1.0, 0, 0, 0, 0, 0]))
-    np.testing.assert_array_equal(big, one)
+    env.reset(seed=0)
+    none, *_ = env.step(np.zeros(6))
+    np.testing.assert_array_equal(big, one)  # clipped to 1
+    assert not np.allclose(one, none)  # and the clipped action acts
 
 
 def test_push_is_applied_and_reported() -> None:
