@@ -11,13 +11,13 @@ import numpy as np
 import pytest
 from hypothesis import settings
 
+from dbfc_gym import DBFCController, Plant, RobotModel
+
 # The same examples on every run (CI and here): a failure found once is found again; set
 # HYPOTHESIS_PROFILE=explore to draw fresh examples.
 settings.register_profile("ci", derandomize=True, deadline=None)
 settings.register_profile("explore", deadline=None)
 settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "ci"))
-
-from dbfc_gym import DBFCController, Plant, RobotModel
 
 
 @pytest.fixture(scope="session")
