@@ -44,7 +44,7 @@ def fig3(out: Path, push: float = 200.0, duration: float = 0.1) -> Path:
     plant.reset()
     dbfc = DBFCController()
     balance = BalanceController.over_feet(dbfc, plant.data.qpos, plant.data.qvel)
-    torso = plant.model.body("torso").id
+    torso = plant.model.body(plant.spec.push_body).id
     t, desired, measured, com = [], [], [], []
     centre = plant.sole_positions().mean(axis=0)
     for _ in tqdm(range(int(3.0 / plant.model.opt.timestep)), desc="fig3", leave=False):

@@ -30,7 +30,6 @@ from scipy.spatial import ConvexHull
 from tqdm import tqdm
 
 import dbfc_gym  # noqa: F401
-from dbfc_gym.dbfc.contact import FOOT_LENGTH, FOOT_WIDTH
 
 SETTLE_STEPS = 25
 RECOVER_STEPS = 150
@@ -53,12 +52,12 @@ def support_polygon(env: gym.Env) -> np.ndarray:
     """Corners (k, 2) [m] of the convex hull of both foot soles, world xy."""
     unwrapped = env.unwrapped
     corners = []
-    for frame in unwrapped.sole_frames:
+    for frame, foot in zip(unwrapped.sole_frames, unwrapped.robot.spec.feet.values(), strict=True):
         R = unwrapped.robot.frame_rotation(frame)[:2, :2]
         p = unwrapped.robot.frame_position(frame)[:2]
         for sx in (-0.5, 0.5):
             for sy in (-0.5, 0.5):
-                corners.append(p + R @ np.array([sx * FOOT_LENGTH, sy * FOOT_WIDTH]))
+                corners.append(p + R @ np.array([sx * foot.length, sy * foot.width]))
     corners = np.array(corners)
     return corners[ConvexHull(corners).vertices]
 
@@ -79,7 +78,8 @@ def capture_point_bound(env: gym.Env, angle: float) -> float:
     """LIPM ankle-strategy bound m ω d [N·s] for a push at ``angle`` from the env's current state."""
     unwrapped = env.unwrapped
     robot = unwrapped.robot
-    omega = np.sqrt(9.81 / robot.com[2])
+    height = robot.com[2] - np.mean([robot.frame_position(f)[2] for f in unwrapped.sole_frames])
+    omega = np.sqrt(robot.gravity_magnitude / height)
     direction = np.array([np.cos(angle), np.sin(angle)])
     d = distance_to_edge(support_polygon(env), robot.com[:2], direction)
     return float(robot.mass * omega * d)

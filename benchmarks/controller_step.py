@@ -36,7 +36,7 @@ def main() -> None:
     full = DBFCController(dbfc.robot, method="full_qp", solver="clarabel")
     clarabel_qp = ContactWrenchQP("clarabel", dbfc.contact_qp.weights)
     balance = BalanceController.over_feet(dbfc, plant.data.qpos, plant.data.qvel)
-    torso = plant.model.body("torso").id
+    torso = plant.model.body(plant.spec.push_body).id
     m, d = plant.model, plant.data
 
     stages = ["model terms", "command (24)", "formulate K,u,B,c", "contact QP daqp", "inverse dynamics (20)",

@@ -6,7 +6,7 @@ rate, virtual-model-control task wrenches) into joint torques for a MuJoCo human
 """
 
 from dbfc_gym.dbfc.command import Command, TaskWrench
-from dbfc_gym.dbfc.contact import ContactSurface, humanoid_feet
+from dbfc_gym.dbfc.contact import ContactSurface, foot_contacts
 from dbfc_gym.dbfc.contact_qp import ContactPath, ContactSolution, ContactWrenchQP
 from dbfc_gym.dbfc.controller import ControlOutput, DBFCController
 from dbfc_gym.errors import (
@@ -16,11 +16,12 @@ from dbfc_gym.errors import (
     SimulationDivergedError,
     UnknownFrameError,
 )
-from dbfc_gym.model.robot import HUMANOID_XML, RobotModel
+from dbfc_gym.model.robot import RobotModel
+from dbfc_gym.model.robots import ROBOTS, FootSpec, RobotSpec, robot_spec
 from dbfc_gym.sim.plant import Plant, center_of_pressure
 
 __all__ = [
-    "HUMANOID_XML",
+    "ROBOTS",
     "Command",
     "ConfigurationError",
     "ContactPath",
@@ -30,14 +31,17 @@ __all__ = [
     "ControlOutput",
     "DBFCController",
     "DBFCError",
+    "FootSpec",
     "InvalidCommandError",
     "Plant",
     "RobotModel",
+    "RobotSpec",
     "SimulationDivergedError",
     "TaskWrench",
     "UnknownFrameError",
     "center_of_pressure",
-    "humanoid_feet",
+    "foot_contacts",
+    "robot_spec",
 ]
 __version__ = "0.1.0"
 

@@ -38,7 +38,7 @@ def main(argv: list[str] | None = None) -> int:
     dbfc = DBFCController(solver=args.solver)
     balance = BalanceController.over_feet(dbfc, plant.data.qpos, plant.data.qvel)
     robot = dbfc.robot
-    torso = plant.model.body("torso").id
+    torso = plant.model.body(plant.spec.push_body).id
     dt = plant.model.opt.timestep
     steps = round(args.seconds / dt)
     frame_every = max(1, round(1.0 / (args.fps * dt)))

@@ -31,6 +31,7 @@ The task interface (override in a task file; every hook has a neutral default):
 
 from __future__ import annotations
 
+import math
 from typing import Any, ClassVar
 
 import gymnasium as gym
@@ -41,11 +42,13 @@ from dbfc_gym.dbfc.command import Command, TaskWrench
 from dbfc_gym.dbfc.controller import ControlOutput, DBFCController
 from dbfc_gym.errors import ConfigurationError, InvalidCommandError, SimulationDivergedError
 from dbfc_gym.laws.balance import BalanceGains, balance_command, support_center
-from dbfc_gym.model.robot import HUMANOID_XML, RobotModel
+from dbfc_gym.model.robot import RobotModel
+from dbfc_gym.model.robots import RobotSpec, robot_spec
 from dbfc_gym.sim.plant import Plant
 from dbfc_gym.sim.pushes import PushSchedule, RandomPushes
 from envs.actions import ACTION_MODES, ActionField, CommandField, DBFCMode, make_action_mode
 from envs.observation import base_observation, observation_layout
+from envs.rendering import RENDER_MODES, PlantRenderer
 
 __all__ = ["ACTION_MODES", "ActionField", "CommandField", "DBFCEnv"]
 
@@ -54,36 +57,36 @@ class DBFCEnv(gym.Env):
     """Base environment; see the module docstring. Task subclasses implement the task interface.
 
     Args:
+        robot: ``"humanoid"`` (the bundled 75.6 kg humanoid) or ``"g1"`` (the Unitree G1), or a
+            :class:`~dbfc_gym.model.robots.RobotSpec`: names, feet, keyframes and default gains.
         action_mode: one of ``ACTION_MODES``.
         control_frequency: policy rate [Hz] (50).
         physics_frequency: physics and DBFC rate [Hz] (500); a multiple of control_frequency.
         random_pushes: apply random horizontal pushes; their size, duration, interval and body
             are set by ``push_force`` (min, max) [N], ``push_duration`` [s], ``push_interval``
-            (min, max) [s] between pushes and ``push_body``.
+            (min, max) [s] between pushes and ``push_body`` (the robot's push body by default).
         mass_scale: model error: the plant's masses and inertias are multiplied by this (a float,
             or {body name: factor}); the controller's Pinocchio model is left untouched.
         reset_noise_scale: std of the joint-angle noise at reset [rad].
         solver: contact-QP solver of the DBFC layer (``"daqp"``, ``"clarabel"``).
         tilt_limit: torso tilt from upright that ends an episode [rad].
         pd_gain: PD-mode stiffness as a multiple of each joint's torque limit [1/rad]; the
-            damping is ``pd_damping`` times the stiffness [s].
+            damping is ``pd_damping`` times the stiffness [s] (both the robot's by default).
         render_mode: ``"rgb_array"`` (headless, MUJOCO_GL=egl) or ``"human"`` (needs a display).
         width, height: rendered image size [px].
     """
 
-    metadata: ClassVar[dict[str, Any]] = {"render_modes": ["human", "rgb_array"], "render_fps": 50}
+    metadata: ClassVar[dict[str, Any]] = {"render_modes": list(RENDER_MODES), "render_fps": 50}
     task_fields: ClassVar[tuple[CommandField, ...]] = ()
-    """The task's VMC command fields, after C̈_des and L̇_des."""
+    """The task's VMC command fields, after C̈_des and L̇_des (scales for the humanoid)."""
     task_observation_sizes: ClassVar[dict[str, int]] = {}
     """The task's observation terms (name -> size), after the shared ones."""
-    default_push_body: ClassVar[str] = "torso"
-    keyframe: ClassVar[str] = "stand"
-    """MJCF keyframe of the initial state; its joint angles are q_des of eq (25) and the PD offset."""
-    balance_gains: ClassVar[BalanceGains] = BalanceGains()
-    """Gains of the nominal standing law (COM PD (24), L̇_des = -K L)."""
+    holds_object: ClassVar[bool] = False
+    """Start from the robot's lifting keyframe (both hands in front) instead of its standing one."""
 
     def __init__(
         self,
+        robot: str | RobotSpec = "humanoid",
         action_mode: str = "dbfc_residual",
         control_frequency: float = 50.0,
         physics_frequency: float = 500.0,
@@ -96,46 +99,53 @@ class DBFCEnv(gym.Env):
         reset_noise_scale: float = 0.01,
         solver: str = "daqp",
         tilt_limit: float = 1.0,
-        pd_gain: float = 5.0,
-        pd_damping: float = 0.05,
+        pd_gain: float | None = None,
+        pd_damping: float | None = None,
         render_mode: str | None = None,
         width: int = 640,
         height: int = 480,
     ) -> None:
         if action_mode not in ACTION_MODES:
             raise ConfigurationError(f"unknown action_mode {action_mode!r}; choose one of {ACTION_MODES}")
-        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+        if render_mode is not None and render_mode not in RENDER_MODES:
             raise ConfigurationError(f"unknown render_mode {render_mode!r}")
         substeps = physics_frequency / control_frequency
         if control_frequency <= 0 or abs(substeps - round(substeps)) > 1e-9 or substeps < 1:
             raise ConfigurationError("physics_frequency must be a positive multiple of control_frequency")
+        # Gymnasium owns ``self.spec`` (the EnvSpec): the robot description is ``self.robot.spec``.
+        spec = robot_spec(robot)
+        self.keyframe = spec.hold_keyframe if self.holds_object else spec.stand_keyframe
+        """MJCF keyframe of the initial state; its joint angles are q_des of eq (25) and the PD offset."""
+        self.balance_gains = BalanceGains.of(spec)
+        """Gains of the nominal standing law (COM PD (24), L̇_des = -K L)."""
         self.n_substeps = round(substeps)
         self.dt = 1.0 / control_frequency
         self.reset_noise_scale = float(reset_noise_scale)
         self.tilt_limit = float(tilt_limit)
-        self.pd_gain, self.pd_damping = float(pd_gain), float(pd_damping)
+        self.pd_gain = float(spec.pd_gain if pd_gain is None else pd_gain)
+        self.pd_damping = float(spec.pd_damping if pd_damping is None else pd_damping)
         self.render_mode = render_mode
         self.metadata = {**self.metadata, "render_fps": round(control_frequency)}
 
         # 1. The plant, with the task's plant-only objects, and model error in the plant only.
-        spec = mujoco.MjSpec.from_file(str(HUMANOID_XML))
-        self._edit_scene(spec)
-        model = spec.compile()
+        scene = mujoco.MjSpec.from_file(str(spec.xml_path))
+        self._edit_scene(scene, spec)
+        model = scene.compile()
         model.opt.timestep = 1.0 / physics_frequency
-        _apply_mass_scale(model, mass_scale)
-        self.plant = Plant(model=model)
-        self.push_body = push_body or self.default_push_body
+        _apply_mass_scale(model, mass_scale, spec.root_body)
+        self.plant = Plant(spec, model=model)
+        self.push_body = push_body or spec.push_body
         pushes = RandomPushes(tuple(push_force), float(push_duration), tuple(push_interval), self.push_body)
         self.pushes = PushSchedule(model, pushes if random_pushes else None)
 
         # 2. The controller's model and the DBFC layer.
-        self.robot = RobotModel()
+        self.robot = RobotModel(spec)
         self.nominal_joint_positions: np.ndarray = self.robot.keyframes[self.keyframe][7:].copy()
         """q_des of eq (25) and the PD-mode offset: the keyframe's joint angles [rad]."""
         self.dbfc = DBFCController(
             self.robot, solver=solver, default_posture=self.nominal_joint_positions, **self._controller_options()
         )
-        self.torso_body = self.plant.model.body("torso").id
+        self.torso_body = self.plant.model.body(spec.torso_body).id
         self.sole_frames: list[int] = [self.robot.frame_id(s.frame) for s in self.dbfc.contacts.values()]
         """Controller-model frames of the feet, in the order of the per-foot arrays."""
         self.plant.reset(self.keyframe)
@@ -154,15 +164,15 @@ class DBFCEnv(gym.Env):
         obs_size = max(s.stop for s in self.observation_layout.values())
         self.observation_space = gym.spaces.Box(-np.inf, np.inf, shape=(obs_size,), dtype=np.float32)
 
-        self._renderer: mujoco.Renderer | None = None
-        self._viewer = None
-        self._camera = mujoco.MjvCamera()
-        self._camera.trackbodyid = self.plant.model.body("pelvis").id
-        self._camera.type = mujoco.mjtCamera.mjCAMERA_TRACKING
-        self._camera.distance, self._camera.azimuth, self._camera.elevation = 3.2, 120.0, -12.0
-        self._width, self._height = width, height
+        self._renderer = None
+        if render_mode is not None:
+            root = self.plant.model.body(spec.root_body).id
+            self._renderer = PlantRenderer(
+                self.model, self.data, render_mode, root, width, height, spec.camera_distance
+            )
         self.measured_wrenches = np.zeros((len(self.sole_frames), 6))
         """The plant's foot wrenches at the last observation (n_feet, 6) [N, N·m]."""
+        self._inverse_ctrl_limit = 1.0 / self.robot.torque_limit[self.robot.actuator_dofs]
 
     # ----------------------------------------------------------------------- Gymnasium-style access
     @property
@@ -208,8 +218,9 @@ class DBFCEnv(gym.Env):
         return self.actions.values_from_action(action)
 
     # -------------------------------------------------------------------------------- task hooks
-    def _edit_scene(self, spec: mujoco.MjSpec) -> None:
-        """Add task objects to the plant's MJCF before compiling (the controller never sees them)."""
+    def _edit_scene(self, scene: mujoco.MjSpec, robot: RobotSpec) -> None:
+        """Add task objects to the plant's MJCF of ``robot`` before compiling (the controller never
+        sees them)."""
 
     def _bind_task(self) -> None:
         """Task state and the task objects' ids in the compiled plant (plant, robot and DBFC layer
@@ -251,11 +262,13 @@ class DBFCEnv(gym.Env):
 
     # ------------------------------------------------------------------------------- commands
     def command_fields(self) -> tuple[CommandField, ...]:
-        """C̈_des, L̇_des and the task's VMC fields, with the scale of one unit of action."""
+        """C̈_des, L̇_des and the task's VMC fields, with the scale of one unit of action; the
+        forces and torques scaled by the robot's ``wrench_scale`` (accelerations are not)."""
+        k = self.robot.spec.wrench_scale
         return (
             CommandField("com_acceleration", "m/s²", np.array([4.0, 4.0, 3.0]), "desired COM acceleration C̈_des"),
-            CommandField("angular_momentum_rate", "N·m", np.full(3, 40.0), "desired rate of change of L"),
-            *self.task_fields,
+            CommandField("angular_momentum_rate", "N·m", np.full(3, 40.0 * k), "desired rate of change of L"),
+            *(CommandField(f.name, f.unit, f.scale * k, f.description) for f in self.task_fields),
         )
 
     def nominal_values(self) -> dict[str, np.ndarray]:
@@ -303,7 +316,7 @@ class DBFCEnv(gym.Env):
         diverged = fallen = False
         push_force = np.zeros(3)
         effort = 0.0
-        limit = self.robot.torque_limit[self.robot.actuator_dofs]
+        inverse_limit = self._inverse_ctrl_limit
         for _ in range(self.n_substeps):
             ctrl = self.actions.control(values)
             push_force = self.pushes.apply(self.data)
@@ -313,7 +326,8 @@ class DBFCEnv(gym.Env):
                 diverged = True
                 break
             self._after_physics_step()
-            effort += float(np.mean((ctrl / limit) ** 2))
+            scaled = ctrl * inverse_limit
+            effort += float(scaled @ scaled)
             if self.plant.has_fallen():
                 fallen = True
                 break
@@ -321,8 +335,8 @@ class DBFCEnv(gym.Env):
         self.measured_wrenches = self.plant.foot_wrenches()
         tilt = self.torso_tilt()
         terminated = diverged or fallen or tilt > self.tilt_limit
-        info = self._info(push_force, diverged=diverged, fallen=fallen or tilt > self.tilt_limit)
-        info["effort"] = effort / self.n_substeps
+        info = self._info(push_force, diverged=diverged, fallen=fallen or tilt > self.tilt_limit, tilt=tilt)
+        info["effort"] = effort / (self.n_substeps * len(inverse_limit))
         reward_terms = self._reward_terms(info)
         info["reward_terms"] = reward_terms
         reward = float(sum(reward_terms.values()))
@@ -333,8 +347,8 @@ class DBFCEnv(gym.Env):
     # --------------------------------------------------------------------------- observation
     def torso_tilt(self) -> float:
         """Angle between the torso's z axis and the world vertical [rad]."""
-        z = self.data.xmat[self.torso_body].reshape(3, 3)[:, 2]
-        return float(np.arccos(np.clip(z[2], -1.0, 1.0)))
+        cos_tilt = float(self.data.xmat[self.torso_body, 8])  # R[2, 2]: z of the torso's z axis
+        return math.acos(min(1.0, max(-1.0, cos_tilt)))
 
     def _observation(self) -> np.ndarray:
         parts = {**base_observation(self), **self._task_observation()}
@@ -343,7 +357,7 @@ class DBFCEnv(gym.Env):
             obs[self.observation_layout[name]] = value
         return obs
 
-    def _info(self, push_force: np.ndarray, diverged: bool, fallen: bool) -> dict[str, Any]:
+    def _info(self, push_force: np.ndarray, diverged: bool, fallen: bool, tilt: float | None = None) -> dict[str, Any]:
         measured = self.measured_wrenches
         out = self.last_output
         desired = np.zeros_like(measured)  # per foot, zero for a foot not in support (in swing)
@@ -364,7 +378,7 @@ class DBFCEnv(gym.Env):
             "push_force": push_force,
             "com": self.robot.com.copy(),
             "com_target": self.com_target(),
-            "torso_tilt": self.torso_tilt(),
+            "torso_tilt": self.torso_tilt() if tilt is None else tilt,
             "diverged": diverged,
             "fallen": fallen,
             "time": float(self.data.time),
@@ -393,33 +407,20 @@ class DBFCEnv(gym.Env):
 
     # -------------------------------------------------------------------------------- render
     def render(self):
-        if self.render_mode == "rgb_array":
-            if self._renderer is None:
-                self._renderer = mujoco.Renderer(self.model, self._height, self._width)
-            self._renderer.update_scene(self.data, self._camera)
-            return self._renderer.render()
-        if self.render_mode == "human":
-            if self._viewer is None:
-                from mujoco import viewer  # needs a display: imported only for render_mode="human"
-
-                self._viewer = viewer.launch_passive(self.model, self.data)
-            self._viewer.sync()
-        return None
+        if self._renderer is None:
+            return None
+        return self._renderer.render()
 
     def close(self) -> None:
         if self._renderer is not None:
             self._renderer.close()
-            self._renderer = None
-        if self._viewer is not None:
-            self._viewer.close()
-            self._viewer = None
 
 
-def _apply_mass_scale(model: mujoco.MjModel, mass_scale: float | dict[str, float]) -> None:
+def _apply_mass_scale(model: mujoco.MjModel, mass_scale: float | dict[str, float], root_body: str) -> None:
     """Model error in the plant: multiply masses and inertias of {body name: factor}, or of every
-    body of the robot (rooted at the pelvis; a task's objects keep theirs) by one factor."""
+    body of the robot (rooted at ``root_body``; a task's objects keep theirs) by one factor."""
     if not isinstance(mass_scale, dict):
-        root = model.body("pelvis").id
+        root = model.body(root_body).id
         mass_scale = {model.body(i).name: mass_scale for i in range(1, model.nbody) if model.body_rootid[i] == root}
     for name, factor in mass_scale.items():
         if not np.isfinite(factor) or factor <= 0:

@@ -67,8 +67,13 @@ import numpy as np
 from dbfc_gym.dbfc.command import TaskWrench
 from dbfc_gym.errors import ConfigurationError
 from dbfc_gym.laws.lift import CopIntegrator, lift_force, lift_task_wrenches
+from dbfc_gym.model.robots import RobotSpec, robot_spec
 from envs.base import CommandField, DBFCEnv
-from envs.lift_scene import HANDS, LiftScene, add_bucket_and_masses
+from envs.lift_scene import LiftScene, add_bucket_and_masses
+
+LOADS = {"lift_kp": 1000.0, "bucket_mass": 1.2, "drop_mass": 4.5}
+"""Lift gain K_p [N/m], bucket and drop masses [kg] for the humanoid; a robot description's
+``lift`` overrides them."""
 
 
 class LiftEnv(DBFCEnv):
@@ -86,14 +91,14 @@ class LiftEnv(DBFCEnv):
         "com_shift": 2,
         "hand_load": 1,
     }
-    keyframe = "hold"
+    holds_object = True
     handle_damping: float = 1.0
     """Rotational damping of the bucket about its handle pivots [N·m·s/rad]: a swing of the bucket
     loaded with one mass decays with a damping ratio of about 0.5."""
 
     def __init__(
         self,
-        lift_kp: float = 1000.0,
+        lift_kp: float | None = None,
         lift_kd: float = 0.0,
         lift_feedforward_mass: float | None = None,
         feedforward_drops: bool = False,
@@ -101,9 +106,9 @@ class LiftEnv(DBFCEnv):
         cop_ki: float = 700.0,
         cop_t0: float = 700.0,
         com_shift_limit: float = 0.1,
-        bucket_mass: float = 1.2,
+        bucket_mass: float | None = None,
         n_masses: int = 1,
-        drop_mass: float = 4.5,
+        drop_mass: float | None = None,
         drop_height: float = 0.22,
         first_drop: tuple[float, float] = (1.0, 2.0),
         drop_interval: tuple[float, float] = (1.5, 2.5),
@@ -111,6 +116,11 @@ class LiftEnv(DBFCEnv):
         random_pushes: bool = False,
         **kwargs: Any,
     ) -> None:
+        # Loads and the lift gain scale with what the robot's arms hold (its description's lift).
+        loads = {**LOADS, **robot_spec(kwargs.get("robot", "humanoid")).lift}
+        lift_kp = loads["lift_kp"] if lift_kp is None else lift_kp
+        bucket_mass = loads["bucket_mass"] if bucket_mass is None else bucket_mass
+        drop_mass = loads["drop_mass"] if drop_mass is None else drop_mass
         if bucket_mass <= 0 or drop_mass <= 0 or n_masses < 0 or drop_height < 0 or cop_t0 <= 0:
             raise ConfigurationError("bucket_mass, drop_mass, cop_t0 must be positive; n_masses, drop_height >= 0")
         if drop_times is not None and len(drop_times) != n_masses:
@@ -128,14 +138,14 @@ class LiftEnv(DBFCEnv):
         super().__init__(random_pushes=random_pushes, **kwargs)
 
     # ------------------------------------------------------------------------------ the plant
-    def _edit_scene(self, spec: mujoco.MjSpec) -> None:
+    def _edit_scene(self, scene: mujoco.MjSpec, robot: RobotSpec) -> None:
         """Add the bucket (hung from the hand sites) and the drop masses (parked) after the robot."""
-        add_bucket_and_masses(spec, self.keyframe, self.bucket_mass, self.n_masses, self.drop_mass)
+        add_bucket_and_masses(scene, robot.hands, self.keyframe, self.bucket_mass, self.n_masses, self.drop_mass)
 
     def _bind_task(self) -> None:
         """The scene's addresses in the compiled plant, the keyframe's bucket height and the drop
         timing."""
-        self.scene = LiftScene(self.model, self.n_masses, self.handle_damping)
+        self.scene = LiftScene(self.model, self.robot.spec.hands, self.n_masses, self.handle_damping)
         self.plant.reset(self.keyframe)
         keyframe_height = self.scene.bucket_height(self.data)
         self.bucket_height_target = (
@@ -220,7 +230,7 @@ class LiftEnv(DBFCEnv):
         return {"lift_force": np.array([force])}
 
     def _task_wrenches(self, values: dict[str, np.ndarray]) -> tuple[TaskWrench, ...]:
-        return lift_task_wrenches(float(values["lift_force"][0]), HANDS)
+        return lift_task_wrenches(float(values["lift_force"][0]), self.robot.spec.hands)
 
     # ------------------------------------------------------------------------ observation, reward
     def _task_observation(self) -> dict[str, np.ndarray]:

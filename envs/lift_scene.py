@@ -12,8 +12,6 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
-HANDS = ("l_hand", "r_hand")
-"""The hand sites holding the bucket."""
 HALF_X, HALF_Y, WALL = 0.12, 0.165, 0.005
 """Bucket inner half-length, half-width and wall thickness [m]."""
 FLOOR_Z, RIM_Z = -0.20, -0.08
@@ -41,21 +39,21 @@ def park_position(i: int) -> np.ndarray:
 
 
 def add_bucket_and_masses(
-    spec: mujoco.MjSpec, keyframe: str, bucket_mass: float, n_masses: int, drop_mass: float
+    spec: mujoco.MjSpec, hands: tuple[str, str], keyframe: str, bucket_mass: float, n_masses: int, drop_mass: float
 ) -> None:
-    """Add the bucket, hung from the hand sites at their ``keyframe`` pose, and ``n_masses`` parked
-    masses after the robot; extend every keyframe with their states (the bucket at that keyframe's
-    hands)."""
+    """Add the bucket, hung from the two ``hands`` sites at their ``keyframe`` pose, and ``n_masses``
+    parked masses after the robot; extend every keyframe with their states (the bucket at that
+    keyframe's hands)."""
     robot_model = spec.compile()
     robot_data = mujoco.MjData(robot_model)
     handle_centres = {}
     for key in spec.keys:
         mujoco.mj_resetDataKeyframe(robot_model, robot_data, robot_model.key(key.name).id)
         mujoco.mj_kinematics(robot_model, robot_data)
-        hands = np.array([robot_data.site(h).xpos for h in HANDS])
-        handle_centres[key.name] = hands.mean(axis=0)
+        hand_positions = np.array([robot_data.site(h).xpos for h in hands])
+        handle_centres[key.name] = hand_positions.mean(axis=0)
         if key.name == keyframe:
-            handle_offsets = hands - hands.mean(axis=0)
+            handle_offsets = hand_positions - hand_positions.mean(axis=0)
 
     bucket = spec.worldbody.add_body(name="bucket", pos=handle_centres[keyframe])
     bucket.add_freejoint(name="bucket")
@@ -76,7 +74,7 @@ def add_bucket_and_masses(
     ]
     for name, pos, size in boxes:
         bucket.add_geom(name=name, type=mujoco.mjtGeom.mjGEOM_BOX, pos=pos, size=size, rgba=colour, **_OBJECT_BITS)
-    for hand, offset in zip(HANDS, handle_offsets, strict=True):
+    for hand, offset in zip(hands, handle_offsets, strict=True):
         site = f"bucket_{hand}le"
         bucket.add_site(name=site, pos=offset, size=[0.012, 0, 0], rgba=[0.2, 0.2, 0.2, 1])
         rim = np.array([0.0, np.sign(offset[1]) * (HALF_Y + WALL), RIM_Z])
@@ -121,11 +119,12 @@ class LiftScene:
 
     Args:
         model: the compiled plant with :func:`add_bucket_and_masses`'s objects.
+        hands: the hand sites holding the bucket.
         n_masses: how many masses it holds.
         handle_damping: rotational damping of the bucket about its handle pivots [N·m·s/rad].
     """
 
-    def __init__(self, model: mujoco.MjModel, n_masses: int, handle_damping: float) -> None:
+    def __init__(self, model: mujoco.MjModel, hands: tuple[str, str], n_masses: int, handle_damping: float) -> None:
         m = model
         self.bucket = m.body("bucket").id
         joint = m.joint("bucket").id
@@ -136,8 +135,8 @@ class LiftScene:
             joint = m.joint(f"drop_mass_{i}").id
             self.mass_qpos.append(int(m.jnt_qposadr[joint]))
             self.mass_dof.append(int(m.jnt_dofadr[joint]))
-        self.hand_sites = [m.site(h).id for h in HANDS]
-        self.handle_equalities = [m.equality(f"bucket_{h}le").id for h in HANDS]
+        self.hand_sites = [m.site(h).id for h in hands]
+        self.handle_equalities = [m.equality(f"bucket_{h}le").id for h in hands]
         self.slots = drop_slots(n_masses)
         # Friction in the handle pivots (not set on the freejoint in the spec, where it would also
         # drag the bucket's translation).

@@ -26,6 +26,7 @@ import pinocchio as pin
 
 from dbfc_gym.dbfc.command import TaskWrench
 from dbfc_gym.laws.feedback import torso_posture_pd
+from dbfc_gym.model.robots import robot_spec
 from envs.base import CommandField, DBFCEnv
 
 
@@ -36,9 +37,12 @@ class PostureEnv(DBFCEnv):
     task_observation_sizes: ClassVar[dict[str, int]] = {"torso_orientation_error": 3}
 
     def __init__(
-        self, torso_pitch_target: float = 0.0, posture_gains: tuple[float, float] = (150.0, 150.0), **kwargs: Any
+        self, torso_pitch_target: float = 0.0, posture_gains: tuple[float, float] | None = None, **kwargs: Any
     ) -> None:
         self.torso_pitch_target = float(torso_pitch_target)
+        if posture_gains is None:
+            spec = robot_spec(kwargs.get("robot", "humanoid"))
+            posture_gains = (spec.posture_kp, spec.posture_kd)
         self.posture_kp, self.posture_kd = (float(g) for g in posture_gains)
         self._rotation_target = pin.utils.rpyToMatrix(0.0, self.torso_pitch_target, 0.0)
         super().__init__(**kwargs)
@@ -60,7 +64,7 @@ class PostureEnv(DBFCEnv):
         return {"torso_torque": torso_posture_pd(R, omega, self._rotation_target, self.posture_kp, self.posture_kd)}
 
     def _task_wrenches(self, values: dict[str, np.ndarray]) -> tuple[TaskWrench, ...]:
-        return (TaskWrench("torso", torque=values["torso_torque"]),)
+        return (TaskWrench(self.robot.spec.torso_frame, torque=values["torso_torque"]),)
 
     def _task_observation(self) -> dict[str, np.ndarray]:
         return {"torso_orientation_error": self.orientation_error()}

@@ -51,6 +51,7 @@ from typing import Any, ClassVar
 import numpy as np
 
 from dbfc_gym.dbfc.command import Command
+from dbfc_gym.model.robots import robot_spec
 from dbfc_gym.spatial import yaw_rotation
 from dbfc_gym.walking.walker import WalkingController, WalkingParameters
 from envs.base import DBFCEnv
@@ -73,16 +74,18 @@ class WalkEnv(DBFCEnv):
         lateral_velocity: float = 0.0,
         turn_rate: float = 0.0,
         walking: WalkingParameters | dict[str, Any] | None = None,
-        joint_kp: float | np.ndarray = 20.0,
-        joint_kd: float | np.ndarray = 2.0,
+        joint_kp: float | np.ndarray | None = None,
+        joint_kd: float | np.ndarray | None = None,
         residual_weights: tuple[float, ...] = (1.0, 1.0, 1.0, 10.0, 10.0, 10.0),
         random_pushes: bool = False,
         **kwargs: Any,
     ) -> None:
         self.velocity_command = np.array([target_velocity, lateral_velocity, turn_rate], dtype=float)
-        if isinstance(walking, dict):
-            walking = WalkingParameters(**walking)
-        self.walking_params = walking if walking is not None else WalkingParameters()
+        if not isinstance(walking, WalkingParameters):
+            # The robot's own gait scale (step width, lengths, timing), then the user's fields.
+            defaults = robot_spec(kwargs.get("robot", "humanoid")).walking
+            walking = WalkingParameters(**{**defaults, **(walking or {})})
+        self.walking_params = walking
         self._controller_kwargs = {"joint_kp": joint_kp, "joint_kd": joint_kd, "residual_weights": residual_weights}
         super().__init__(random_pushes=random_pushes, **kwargs)
 

@@ -9,15 +9,16 @@ from hypothesis import strategies as st
 from scipy.optimize import linprog
 
 from dbfc_gym.dbfc.centroidal import centroidal_matrix, centroidal_target
-from dbfc_gym.dbfc.contact import ContactSurface, humanoid_feet
+from dbfc_gym.dbfc.contact import ContactSurface, foot_contacts
 from dbfc_gym.dbfc.contact_qp import ContactPath, ContactWrenchQP
 from dbfc_gym.errors import ConfigurationError
+from dbfc_gym.model.robots import HUMANOID
 from dbfc_gym.sim.plant import center_of_pressure
 from dbfc_gym.spatial import yaw_rotation
 
 MASS = 75.6
 GRAVITY = np.array([0.0, 0.0, -9.81])
-FEET = humanoid_feet()
+FEET = foot_contacts(HUMANOID)
 
 
 def _problem(com, acc, ang, feet_xy, yaws, friction_cone=False, names=("left", "right")):

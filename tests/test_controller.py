@@ -14,6 +14,7 @@ from dbfc_gym.dbfc.controller import joint_feedback
 from dbfc_gym.dbfc.inverse_dynamics import DBFCInverseDynamics
 from dbfc_gym.errors import ConfigurationError, InvalidCommandError, UnknownFrameError
 from dbfc_gym.model.robot import quat_wxyz_to_matrix, velocity_map
+from dbfc_gym.model.robots import HUMANOID
 
 
 def _standing_state(robot: RobotModel, rng: np.random.Generator, speed: float = 0.2):
@@ -209,11 +210,11 @@ def test_random_states_and_commands_never_give_nan(controller, seed, acc_scale, 
 
 def test_hand_contact_takes_part_of_the_load(robot: RobotModel) -> None:
     """Contacts are not limited to feet: a hand braced on a support (normal along the hand site's z)."""
-    from dbfc_gym.dbfc.contact import ContactSurface, humanoid_feet
+    from dbfc_gym.dbfc.contact import ContactSurface, foot_contacts
 
     qpos, qvel = robot.keyframes["stand"], np.zeros(robot.nv)
     robot.update_from_mujoco(qpos, qvel)
-    contacts = {**humanoid_feet(), "hand": ContactSurface.rectangle("l_hand", 0.08, 0.08, mu=0.8, f_min=0.0)}
+    contacts = {**foot_contacts(HUMANOID), "hand": ContactSurface.rectangle("l_hand", 0.08, 0.08, mu=0.8, f_min=0.0)}
     controller = DBFCController(robot, contacts=contacts)
     out = controller.compute(qpos, qvel, Command(com_acceleration=[0.0, 0.0, 0.0]))
     assert out.contact_names == ("left", "right", "hand")

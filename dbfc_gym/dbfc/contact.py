@@ -13,6 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from dbfc_gym.errors import ConfigurationError
+from dbfc_gym.model.robots import RobotSpec
 from dbfc_gym.validation import positive
 
 
@@ -121,19 +122,19 @@ def rotate_rows(B_local: np.ndarray, rotation: np.ndarray) -> np.ndarray:
     return np.concatenate([stacked[:rows], stacked[rows:]], axis=1)
 
 
-FOOT_LENGTH = 0.24
-"""Length of the bundled humanoid's feet [m]."""
-FOOT_WIDTH = 0.10
-"""Width of the bundled humanoid's feet [m]."""
+def foot_contacts(
+    robot: RobotSpec, mu: float | None = None, f_min: float | None = None, cop_margin: float | None = None
+) -> dict[str, ContactSurface]:
+    """The sole contacts of ``robot``, keyed ``"left"`` / ``"right"``.
 
-
-def humanoid_feet(mu: float = 0.8, f_min: float = 10.0, cop_margin: float = 0.01) -> dict[str, ContactSurface]:
-    """The two sole contacts of the bundled humanoid, keyed ``"left"`` / ``"right"``.
-
-    μ defaults below the simulated 1.0 and the COP is kept 1 cm inside the sole: margins that keep
-    the desired wrenches realisable by the soft MuJoCo contact.
+    μ, f_min and the COP margin default to the robot description's: μ below the simulated 1.0 and
+    the COP kept inside the sole, margins that keep the desired wrenches realisable by the soft
+    MuJoCo contact.
     """
+    mu = robot.friction if mu is None else mu
+    f_min = robot.f_min if f_min is None else f_min
+    cop_margin = robot.cop_margin if cop_margin is None else cop_margin
     return {
-        side: ContactSurface.rectangle(f"{side[0]}_sole", FOOT_LENGTH, FOOT_WIDTH, mu, f_min, cop_margin)
-        for side in ("left", "right")
+        side: ContactSurface.rectangle(foot.site, foot.length, foot.width, mu, f_min, cop_margin)
+        for side, foot in robot.feet.items()
     }

@@ -19,7 +19,7 @@ import numpy as np
 
 from dbfc_gym.dbfc.centroidal import centroidal_matrix, centroidal_target
 from dbfc_gym.dbfc.command import Command
-from dbfc_gym.dbfc.contact import ContactSurface, humanoid_feet, rotate_rows
+from dbfc_gym.dbfc.contact import ContactSurface, foot_contacts, rotate_rows
 from dbfc_gym.dbfc.contact_qp import ContactSolution, ContactWrenchQP
 from dbfc_gym.dbfc.inverse_dynamics import DBFCInverseDynamics, InverseDynamicsSolution
 from dbfc_gym.dbfc.problem import DBFCProblem
@@ -93,16 +93,17 @@ class DBFCController:
 
     Args:
         robot: the controller's Pinocchio model; the bundled humanoid by default.
-        contacts: contact surfaces by name; the humanoid's two feet (:func:`humanoid_feet`) by
+        contacts: contact surfaces by name; the robot's two feet (:func:`foot_contacts`) by
             default. Hands or other surfaces may be added.
         solver: QP back-end of the contact QP (``"daqp"``, ``"clarabel"``). With
             ``method="full_qp"`` the joint QP uses it too (clarabel if this is daqp and the friction
             model is the cone).
         method: ``"two_stage"`` or ``"full_qp"`` (:data:`METHODS`).
         friction: ``"pyramid"`` or ``"cone"`` (:data:`FRICTION_MODELS`); the cone needs clarabel.
-        joint_kp, joint_kd: gains of eq (25) [N·m/rad], [N·m·s/rad], scalar or (na,).
-        default_posture: q_des [rad] of eq (25) when the command gives none; the MJCF's ``stand``
-            keyframe by default.
+        joint_kp, joint_kd: gains of eq (25) [N·m/rad], [N·m·s/rad], scalar or (na,); the robot
+            description's by default.
+        default_posture: q_des [rad] of eq (25) when the command gives none; the robot's
+            standing keyframe by default.
         contact_weights: diagonal of W per contact in eq (6)/(14).
         residual_weights: diagonal of Q in eq (14) on the [force; moment] rows of K F - u: how the
             least-squares fallback trades COM acceleration against angular momentum rate.
@@ -116,8 +117,8 @@ class DBFCController:
         solver: str = "daqp",
         method: str = "two_stage",
         friction: str = "pyramid",
-        joint_kp: float | np.ndarray = 20.0,
-        joint_kd: float | np.ndarray = 2.0,
+        joint_kp: float | np.ndarray | None = None,
+        joint_kd: float | np.ndarray | None = None,
         default_posture: np.ndarray | None = None,
         contact_weights: Sequence[float] = (1e-4, 1e-4, 1e-4, 1e-3, 1e-3, 1e-3),
         residual_weights: Sequence[float] = (1.0, 1.0, 1.0, 1.0, 1.0, 1.0),
@@ -129,7 +130,8 @@ class DBFCController:
         if friction not in FRICTION_MODELS:
             raise ConfigurationError(f"unknown friction model {friction!r}; choose one of {FRICTION_MODELS}")
         self.robot = robot if robot is not None else RobotModel()
-        self.contacts: dict[str, ContactSurface] = dict(contacts if contacts is not None else humanoid_feet())
+        spec = self.robot.spec
+        self.contacts: dict[str, ContactSurface] = dict(contacts if contacts is not None else foot_contacts(spec))
         self._contact_frames = {name: self.robot.frame_id(s.frame) for name, s in self.contacts.items()}
         self.method = method
         self.friction_cone = friction == "cone"
@@ -140,10 +142,12 @@ class DBFCController:
         full_solver = solver if not (self.friction_cone and solver == "daqp") else "clarabel"
         self.whole_body_qp = WholeBodyQP(self.contact_qp, self.robot.torque_limit, full_solver)
         na = self.robot.na
+        joint_kp = spec.joint_kp if joint_kp is None else joint_kp
+        joint_kd = spec.joint_kd if joint_kd is None else joint_kd
         self.joint_kp = np.broadcast_to(np.asarray(joint_kp, dtype=float), (na,)).copy()
         self.joint_kd = np.broadcast_to(np.asarray(joint_kd, dtype=float), (na,)).copy()
         if default_posture is None:
-            default_posture = self.robot.keyframes["stand"][7:]
+            default_posture = self.robot.keyframes[spec.stand_keyframe][7:]
         self.default_posture = np.asarray(default_posture, dtype=float)
         self._task_frames: dict[str, int] = {}
         self._local_rows = {name: s.local_inequalities(self.friction_cone) for name, s in self.contacts.items()}

@@ -19,6 +19,7 @@ from dbfc_gym.dbfc.command import Command
 from dbfc_gym.dbfc.controller import ControlOutput, DBFCController
 from dbfc_gym.laws.feedback import angular_momentum_damping, com_pd
 from dbfc_gym.model.robot import RobotModel
+from dbfc_gym.model.robots import RobotSpec
 
 
 @dataclass(frozen=True)
@@ -34,6 +35,11 @@ class BalanceGains:
     com_kp: float = 40.0
     com_kd: float = float(2.0 * np.sqrt(40.0))
     angular_gain: float = 5.0
+
+    @classmethod
+    def of(cls, robot: RobotSpec) -> BalanceGains:
+        """The robot description's gains."""
+        return cls(robot.com_kp, robot.com_kd, robot.angular_gain)
 
 
 def balance_command(
@@ -78,7 +84,8 @@ class BalanceController:
         dbfc.update(qpos, qvel)
         robot = dbfc.robot
         centre = support_center(robot, [robot.frame_id(s.frame) for s in dbfc.contacts.values()])
-        return cls(dbfc, np.array([*centre[:2], robot.com[2]]), gains if gains is not None else BalanceGains())
+        gains = gains if gains is not None else BalanceGains.of(robot.spec)
+        return cls(dbfc, np.array([*centre[:2], robot.com[2]]), gains)
 
     def command(self) -> Command:
         """The command at the state of the DBFC layer's last update."""

@@ -27,11 +27,9 @@ import numpy as np
 import pinocchio as pin
 
 from dbfc_gym.errors import UnknownFrameError
+from dbfc_gym.model.robots import RobotSpec, robot_spec
 from dbfc_gym.spatial import cross, skew
 from dbfc_gym.validation import finite_vector
-
-HUMANOID_XML = Path(__file__).resolve().parent / "assets" / "humanoid.xml"
-"""Path of the bundled humanoid MJCF (75.6 kg, 1.61 m, 23 torque motors)."""
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
@@ -67,7 +65,12 @@ def velocity_map(qpos: np.ndarray, nv: int) -> np.ndarray:
 
 
 class RobotModel:
-    """Pinocchio model of the humanoid and the dynamic terms the DBFC layer needs.
+    """Pinocchio model of a robot and the dynamic terms the DBFC layer needs.
+
+    Args:
+        robot: a registered robot's name (:data:`~dbfc_gym.model.robots.ROBOTS`) or its
+            :class:`~dbfc_gym.model.robots.RobotSpec`.
+
 
     Call :meth:`update` (Pinocchio state) or :meth:`update_from_mujoco` once per control step, then
     read the cached terms: ``M``, ``N``, ``com``, ``com_velocity``, ``angular_momentum`` and the frame
@@ -75,8 +78,10 @@ class RobotModel:
     model's passive forces match the plant's.
     """
 
-    def __init__(self, xml_path: str | Path = HUMANOID_XML) -> None:
-        self.xml_path = Path(xml_path)
+    def __init__(self, robot: str | RobotSpec = "humanoid") -> None:
+        self.spec: RobotSpec = robot_spec(robot)
+        """The robot description (names, feet, keyframes, default gains)."""
+        self.xml_path = Path(self.spec.xml_path)
         self.model: pin.Model = pin.buildModelFromMJCF(str(self.xml_path))
         self.data: pin.Data = self.model.createData()
         self.nq: int = self.model.nq

@@ -7,15 +7,11 @@ the centre-of-pressure computations (eq 9-10), measured or desired.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
-from pathlib import Path
-
 import mujoco
 import numpy as np
 
 from dbfc_gym.errors import SimulationDivergedError
-from dbfc_gym.model.robot import HUMANOID_XML
-from dbfc_gym.spatial import cross
+from dbfc_gym.model.robots import RobotSpec, robot_spec
 
 DIVERGENCE_WARNINGS = (
     mujoco.mjtWarning.mjWARN_BADQACC,
@@ -23,37 +19,41 @@ DIVERGENCE_WARNINGS = (
     mujoco.mjtWarning.mjWARN_BADQVEL,
 )
 """MuJoCo warnings after which it has reset the state by itself: a divergence, never a success."""
+_IDENTITY = np.eye(3).ravel()
 
 
 class Plant:
-    """A MuJoCo model and data of the humanoid with contact sensing.
+    """A MuJoCo model and data of a robot with contact sensing.
 
     Args:
-        xml_path: the MJCF (the bundled humanoid by default), or pass ``model`` directly.
-        sole_sites: sites under which foot wrenches are measured.
-        floor: name of the floor geom.
-        model: an already compiled MjModel (e.g. with plant-only model error).
+        robot: the robot (a registered name or a :class:`~dbfc_gym.model.robots.RobotSpec`): its
+            MJCF, sole sites (where foot wrenches are measured), root body and floor geom.
+        model: an already compiled MjModel of that robot (e.g. with plant-only model error or
+            task objects), instead of the robot's MJCF.
     """
 
-    def __init__(
-        self,
-        xml_path: str | Path = HUMANOID_XML,
-        sole_sites: Sequence[str] = ("l_sole", "r_sole"),
-        floor: str = "floor",
-        model: mujoco.MjModel | None = None,
-    ) -> None:
-        self.model = model if model is not None else mujoco.MjModel.from_xml_path(str(xml_path))
+    def __init__(self, robot: str | RobotSpec = "humanoid", model: mujoco.MjModel | None = None) -> None:
+        self.spec = robot_spec(robot)
+        self.model = model if model is not None else mujoco.MjModel.from_xml_path(str(self.spec.xml_path))
         self.data = mujoco.MjData(self.model)
-        self.sole_sites = tuple(sole_sites)
+        self.sole_sites = self.spec.sole_sites
         self._site_ids = [self.model.site(s).id for s in self.sole_sites]
         self._foot_bodies = [int(self.model.site_bodyid[i]) for i in self._site_ids]
-        self.floor_geom = self.model.geom(floor).id
-        self._robot_root = self.model.body("pelvis").id
-        self._is_foot_geom = np.isin(self.model.geom_bodyid, self._foot_bodies)
-        self._f6 = np.zeros(6)
+        self._root = int(self.model.body(self.spec.root_body).id)
+        self.floor_geom = self.model.geom(self.spec.floor).id
+        m = self.model
+        robot = m.body_rootid[m.geom_bodyid] == self._root
+        self._is_foot_geom = np.isin(m.geom_bodyid, self._foot_bodies)
+        # Per-substep checks run on tiny arrays, where plain Python beats numpy's call overhead.
+        self._falls_on_touch: list[bool] = (robot & ~self._is_foot_geom).tolist()
+        """Per geom: a robot geom other than a foot (its floor contact is a fall)."""
+        self._warning_counts = self.data.warning.number  # a view into MjData: always current
+        self._divergence = [int(w) for w in DIVERGENCE_WARNINGS]
 
-    def reset(self, keyframe: str = "stand") -> None:
-        """Reset to a named keyframe, clear applied forces and warnings, and run mj_forward."""
+    def reset(self, keyframe: str | None = None) -> None:
+        """Reset to a named keyframe (the robot's standing one by default), clear applied forces and
+        warnings, and run mj_forward."""
+        keyframe = self.spec.stand_keyframe if keyframe is None else keyframe
         mujoco.mj_resetDataKeyframe(self.model, self.data, self.model.key(keyframe).id)
         mujoco.mj_forward(self.model, self.data)
 
@@ -72,6 +72,9 @@ class Plant:
 
     def check_divergence(self) -> None:
         """Raise SimulationDivergedError if MuJoCo recorded a divergence warning since reset."""
+        counts = self._warning_counts
+        if not any(counts[w] for w in self._divergence):
+            return
         for w in DIVERGENCE_WARNINGS:
             info = self.data.warning[w]
             if info.number > 0:
@@ -82,37 +85,45 @@ class Plant:
     def foot_wrenches(self) -> np.ndarray:
         """Measured contact wrench under each sole site, (n_feet, 6) [N, N·m].
 
-        Sums mj_contactForce over every contact of the foot's body with the floor: force on the
-        robot in world axes and moment about the sole site, in the layout of the QP's F̂.
+        The sum of every contact force on the foot's body (only the floor touches a foot: robot
+        geoms collide with the floor alone), as MuJoCo's mj_rnePostConstraint collects them in
+        ``cfrc_ext`` (equal to summing mj_contactForce over the contacts, to ~1e-14): force on the
+        robot in world axes and moment about the sole site, in the layout of the QP's F̂. A push
+        applied to a foot (``xfrc_applied``) is not a contact and is taken out again.
         """
         m, d = self.model, self.data
-        out = np.zeros((len(self._site_ids), 6))
-        for i, con, robot_geom, body in self._floor_contacts():
-            if body not in self._foot_bodies:
-                continue
-            k = self._foot_bodies.index(body)
-            mujoco.mj_contactForce(m, d, i, self._f6)
-            frame = con.frame.reshape(3, 3)
-            # mj_contactForce gives the force of geom1 on geom2 in the contact frame.
-            sign = 1.0 if con.geom2 == robot_geom else -1.0
-            force = sign * frame.T @ self._f6[0:3]
-            torque = sign * frame.T @ self._f6[3:6]
-            r = con.pos - d.site_xpos[self._site_ids[k]]
-            out[k, 0:3] += force
-            out[k, 3:6] += cross(r, force) + torque
+        mujoco.mj_rnePostConstraint(m, d)
+        com = d.subtree_com[self._root]
+        out = np.empty((len(self._foot_bodies), 6))
+        spatial = np.empty(6)
+        for k, (body, site) in enumerate(zip(self._foot_bodies, self._site_ids, strict=True)):
+            ext = d.cfrc_ext[body]  # [moment about the tree's COM; force], world axes
+            applied = d.xfrc_applied[body]
+            if applied.any():  # [force; torque] at the body's COM, included in cfrc_ext
+                pushed = np.empty(6)
+                mujoco.mju_transformSpatial(
+                    pushed, np.concatenate([applied[3:6], applied[0:3]]), 1, com, d.xipos[body], _IDENTITY
+                )
+                ext = ext - pushed
+            mujoco.mju_transformSpatial(spatial, ext, 1, d.site_xpos[site], com, _IDENTITY)
+            out[k, 0:3], out[k, 3:6] = spatial[3:6], spatial[0:3]
         return out
 
     def sole_positions(self) -> np.ndarray:
         """World positions of the sole sites (n_feet, 3) [m]."""
         return self.data.site_xpos[self._site_ids].copy()
 
-    def foot_cops(self, wrenches: np.ndarray) -> np.ndarray:
+    def foot_cops(self, wrenches: np.ndarray, min_force: float = 1.0) -> np.ndarray:
         """COP per foot of foot ``wrenches`` (n_feet, 6) (measured, or desired in the same layout),
-        world [m]; a foot without load (F_z < 1 N) reports its sole centre, so the result is never
-        NaN."""
-        soles = self.sole_positions()
-        cops = np.array([center_of_pressure(w, p) for w, p in zip(wrenches, soles, strict=True)])
-        return np.where(np.isnan(cops), soles, cops)
+        world [m], eq (9)-(10) as in :func:`center_of_pressure`; a foot without load
+        (F_z < ``min_force`` [N]) reports its sole centre, so the result is never NaN."""
+        cops = self.data.site_xpos[self._site_ids]  # a copy (fancy indexing)
+        for cop, w in zip(cops, wrenches.tolist(), strict=True):
+            fz = w[2]
+            if fz >= min_force:
+                cop[0] -= w[4] / fz
+                cop[1] += w[3] / fz
+        return cops
 
     def total_cop(self) -> np.ndarray:
         """COP of all the foot-floor contact forces together, world [m]; NaN below 1 N of load.
@@ -146,20 +157,14 @@ class Plant:
 
     def has_fallen(self) -> bool:
         """True once any robot geom other than a foot touches the floor."""
-        root = self.model.body_rootid
-        return any(
-            body not in self._foot_bodies and root[body] == self._robot_root for *_, body in self._floor_contacts()
-        )
-
-    def _floor_contacts(self):
-        """(index, contact, other geom, its body) for every active contact with the floor."""
-        d, floor = self.data, self.floor_geom
-        for i in range(d.ncon):
-            con = d.contact[i]
-            if con.geom1 == floor:
-                yield i, con, con.geom2, int(self.model.geom_bodyid[con.geom2])
-            elif con.geom2 == floor:
-                yield i, con, con.geom1, int(self.model.geom_bodyid[con.geom1])
+        d = self.data
+        if d.ncon == 0:
+            return False
+        floor, falls = self.floor_geom, self._falls_on_touch
+        for g1, g2 in d.contact.geom.tolist():
+            if (g1 == floor and falls[g2]) or (g2 == floor and falls[g1]):
+                return True
+        return False
 
 
 def center_of_pressure(wrench: np.ndarray, origin: np.ndarray, min_force: float = 1.0) -> np.ndarray:

@@ -18,7 +18,7 @@ class Push:
     force: np.ndarray
     start: float
     duration: float
-    body: str = "torso"
+    body: str
 
     def active(self, t: float) -> bool:
         return self.start <= t < self.start + self.duration
@@ -49,6 +49,7 @@ class PushSchedule:
         self.model = model
         self.random = random
         self._pushes: list[Push] = []
+        self._applied = False
         self._next_random = np.inf
         self._rng: np.random.Generator | None = None
         if random is not None:
@@ -57,6 +58,7 @@ class PushSchedule:
     def reset(self, t: float, rng: np.random.Generator) -> None:
         """Clear every push; the random process (if any) draws its first push time from ``rng``."""
         self._pushes = []
+        self._applied = True  # clear whatever a previous episode left in xfrc_applied
         self._next_random = np.inf
         self._rng = rng
         if self.random is not None:
@@ -86,11 +88,17 @@ class PushSchedule:
             force = magnitude * np.array([np.cos(angle), np.sin(angle), 0.0])
             self._pushes.append(Push(force, t, random.duration, random.body))
             self._schedule_random(t)
+        if not self._pushes:
+            if self._applied:  # the last push just ended
+                data.xfrc_applied[:] = 0.0
+                self._applied = False
+            return np.zeros(3)
         data.xfrc_applied[:] = 0.0
         total = np.zeros(3)
         for push in self._pushes:
             if push.active(t):
                 data.xfrc_applied[self.model.body(push.body).id, 0:3] += push.force
                 total += push.force
+        self._applied = True
         self._pushes = [p for p in self._pushes if t < p.start + p.duration]
         return total

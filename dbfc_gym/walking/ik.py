@@ -144,16 +144,17 @@ class IKSolution(NamedTuple):
 
 
 class WholeBodyIK:
-    """Damped weighted least-squares IK of the humanoid (see the module docstring).
+    """Damped weighted least-squares IK of a biped (see the module docstring).
 
     Uses its own ``pin.Data``, so it never disturbs the state cached in ``robot``.
 
     Args:
         robot: the controller's model.
-        nominal: nominal Pinocchio configuration for the posture term (nq,); default the MJCF
-            ``"stand"`` keyframe.
+        nominal: nominal Pinocchio configuration for the posture term (nq,); default the robot's
+            standing keyframe.
         weights: task weights (:class:`IKWeights`).
-        left_foot, right_foot: sole sites; torso: the torso body.
+        left_foot, right_foot: sole sites; torso: the torso frame (the robot description's by
+            default).
         tolerance: task error below which the iteration stops [m, rad].
         max_iterations: Gauss-Newton iteration limit.
         max_step: largest ||Δq|| per iteration [rad, m]; keeps far targets from overshooting.
@@ -164,25 +165,26 @@ class WholeBodyIK:
         robot: RobotModel,
         nominal: np.ndarray | None = None,
         weights: IKWeights | None = None,
-        left_foot: str = "l_sole",
-        right_foot: str = "r_sole",
-        torso: str = "torso",
+        left_foot: str | None = None,
+        right_foot: str | None = None,
+        torso: str | None = None,
         tolerance: float = 1e-5,
         max_iterations: int = 50,
         max_step: float = 0.5,
     ) -> None:
+        spec = robot.spec
         self.robot = robot
         self.model: pin.Model = robot.model
         self.data: pin.Data = self.model.createData()
         self.nq, self.nv = robot.nq, robot.nv
         if nominal is None:
-            if "stand" not in robot.keyframes:
-                raise ConfigurationError("no nominal pose given and the model has no 'stand' keyframe")
-            nominal, _ = mujoco_to_pinocchio(robot.keyframes["stand"], np.zeros(self.nv))
+            nominal, _ = mujoco_to_pinocchio(robot.keyframes[spec.stand_keyframe], np.zeros(self.nv))
         self.nominal = self._configuration(nominal, "nominal")
         self.weights = IKWeights() if weights is None else weights
+        left_foot = spec.feet["left"].site if left_foot is None else left_foot
+        right_foot = spec.feet["right"].site if right_foot is None else right_foot
         self.frames = {"left": robot.frame_id(left_foot), "right": robot.frame_id(right_foot)}
-        self.torso_frame = robot.frame_id(torso)
+        self.torso_frame = robot.frame_id(spec.torso_frame if torso is None else torso)
         self.tolerance = positive(tolerance, "tolerance")
         if int(max_iterations) != max_iterations or max_iterations < 1:
             raise ConfigurationError(f"max_iterations must be a positive integer, got {max_iterations}")

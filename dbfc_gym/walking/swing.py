@@ -43,6 +43,17 @@ def minimum_jerk(tau: float | np.ndarray) -> tuple[np.ndarray, np.ndarray, np.nd
     return s, ds, dds
 
 
+def _minimum_jerk_scalar(tau: float) -> tuple[float, float, float]:
+    """:func:`minimum_jerk` for one τ, in float arithmetic."""
+    tau = min(max(tau, 0.0), 1.0)
+    t2 = tau * tau
+    return (
+        t2 * tau * (10.0 - 15.0 * tau + 6.0 * t2),
+        30.0 * t2 * (1.0 - 2.0 * tau + t2),
+        60.0 * tau * (1.0 - 3.0 * tau + 2.0 * t2),
+    )
+
+
 class SwingState(NamedTuple):
     """The swing foot's desired motion at one time.
 
@@ -136,15 +147,36 @@ class SwingTrajectory:
         return self.start_time + self.duration
 
     def evaluate(self, t: float) -> SwingState:
-        """Desired sole position, velocity and acceleration at absolute time ``t`` [s]."""
+        """Desired sole position, velocity and acceleration at absolute time ``t`` [s].
+
+        The same numbers as :meth:`sample` at one time, in scalar arithmetic: the walker calls
+        this every physics step, where array set-up would cost more than the polynomial."""
         t = float(t)
         if not math.isfinite(t):
             raise InvalidCommandError(f"t must be finite, got {t}")
-        s = self.sample(np.array([t]))
+        T = self.duration
+        tau = (t - self.start_time) / T
+        inside = 0.0 < tau < 1.0
+        s, ds, dds = _minimum_jerk_scalar(tau)
+        ds, dds = (ds / T, dds / (T * T)) if inside else (0.0, 0.0)
+        x0, y0, z0 = self.start
+        dx, dy = self.end[0] - x0, self.end[1] - y0
+        # Vertical: up over [0, 1/2], down over [1/2, 1], each a minimum-jerk segment of T/2.
+        up = tau < 0.5
+        h, dh, ddh = _minimum_jerk_scalar(2.0 * tau if up else 2.0 * tau - 1.0)
+        z_from = z0 if up else self.apex
+        dz = self.apex - z0 if up else self.end[2] - self.apex
+        half = 0.5 * T
+        vz, az = (dz * dh / half, dz * ddh / (half * half)) if inside else (0.0, 0.0)
+        yaw = self.yaw_change
         return SwingState(
-            s.position[0], s.velocity[0], s.acceleration[0], float(s.yaw[0]), float(s.yaw_rate[0]),
-            float(s.yaw_acceleration[0]),
-        )  # fmt: skip
+            np.array([x0 + dx * s, y0 + dy * s, z_from + dz * h]),
+            np.array([dx * ds, dy * ds, vz]),
+            np.array([dx * dds, dy * dds, az]),
+            self.start_yaw + yaw * s,
+            yaw * ds,
+            yaw * dds,
+        )
 
     def sample(self, times: np.ndarray) -> SwingSamples:
         """:meth:`evaluate` at K absolute times at once (arrays (K, 3) and (K,))."""
@@ -222,7 +254,7 @@ class RetargetableSwing:
             tau = (t - t0) / T
             if tau <= 0.0:
                 continue
-            h, dh, ddh = minimum_jerk(tau)
+            h, dh, ddh = _minimum_jerk_scalar(tau)
             inside = float(tau < 1.0)
             pos[:2] += delta * h
             vel[:2] += delta * dh * inside / T

@@ -42,10 +42,7 @@ from dbfc_gym.walking.gait import Gait, GaitPhase, WalkingParameters, mean_angle
 from dbfc_gym.walking.ik import IKTargets, WholeBodyIK
 from dbfc_gym.walking.preview import CLOCK_SLACK, PreviewController, PreviewTrack
 
-SOLE_FRAMES: dict[Side, str] = {"left": "l_sole", "right": "r_sole"}
-"""The bundled humanoid's sole sites, named like the DBFC controller's contacts."""
-
-__all__ = ["SOLE_FRAMES", "GaitPhase", "WalkingController", "WalkingParameters", "WalkingReference"]
+__all__ = ["GaitPhase", "WalkingController", "WalkingParameters", "WalkingReference"]
 
 
 class WalkingReference(NamedTuple):
@@ -108,8 +105,9 @@ class WalkingController:
         self.preview = PreviewTrack(
             PreviewController(self.com_height, p.preview_dt, p.preview_horizon, 1.0, p.preview_r)
         )
-        self._frames = {side: robot.frame_id(name) for side, name in SOLE_FRAMES.items()}
-        self._torso = robot.frame_id("torso")
+        self._frames = {side: robot.frame_id(foot.site) for side, foot in robot.spec.feet.items()}
+        self._torso_frame = robot.spec.torso_frame
+        self._torso = robot.frame_id(self._torso_frame)
         self.com_kp = np.asarray(p.com_kp, dtype=float)
         self.com_kd = np.asarray(p.com_kd, dtype=float)
 
@@ -249,7 +247,7 @@ class WalkingController:
         q_des, qd_des = self.joint_targets(t)
         tasks = ()
         if self.params.torso_kp or self.params.torso_kd:
-            tasks = (TaskWrench("torso", torque=self.torso_torque(robot)),)
+            tasks = (TaskWrench(self._torso_frame, torque=self.torso_torque(robot)),)
         return Command(
             com_acceleration,
             angular_momentum_rate,
