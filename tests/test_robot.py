@@ -1,5 +1,5 @@
 """The controller's Pinocchio model against MuJoCo (after the convention conversion) and against
-finite differences, on random states: M, N, Jacobians, J̇q̇, COM, L, mass."""
+finite differences, on random states: M, N, Jacobians, J̇q̇, COM, L, mass; for every robot."""
 
 from __future__ import annotations
 
@@ -10,17 +10,28 @@ import pytest
 
 from dbfc_gym.errors import InvalidCommandError, UnknownFrameError
 from dbfc_gym.model.robot import RobotModel, mujoco_to_pinocchio, quat_wxyz_to_matrix, velocity_map
+from dbfc_gym.model.robots import ROBOTS
 
 from .conftest import random_state
 
-SITES = ("l_sole", "r_sole", "mid_torso", "l_hand", "r_hand", "head")
 TOL = 1e-8
 
 
+@pytest.fixture(scope="module", params=sorted(ROBOTS))
+def robot(request) -> RobotModel:
+    """Every robot the descriptions know (the tests below hold for each)."""
+    return RobotModel(request.param)
+
+
 @pytest.fixture(scope="module")
-def mj():
-    model = mujoco.MjModel.from_xml_path(str(RobotModel().xml_path))
+def mj(robot: RobotModel):
+    model = mujoco.MjModel.from_xml_path(str(robot.xml_path))
     return model, mujoco.MjData(model)
+
+
+def _sites(model: mujoco.MjModel) -> list[str]:
+    """Every site of the robot: soles, hands, torso, head, IMUs."""
+    return [model.site(i).name for i in range(model.nsite) if model.site(i).name]
 
 
 def _set_state(robot: RobotModel, model, data, qpos, qvel) -> None:
@@ -42,7 +53,7 @@ def test_dimensions_and_mass(robot: RobotModel, mj) -> None:
     model, _ = mj
     assert (robot.nq, robot.nv, robot.na) == (model.nq, model.nv, model.nu)
     assert robot.mass == pytest.approx(float(np.sum(model.body_mass)), abs=1e-12)
-    assert 70.0 <= robot.mass <= 95.0
+    assert 20.0 <= robot.mass <= 95.0
     assert robot.joint_names == [model.joint(i).name for i in range(1, model.njnt)]
     np.testing.assert_array_equal(robot.torque_limit[robot.actuator_dofs], np.abs(model.actuator_ctrlrange[:, 1]))
 
@@ -73,7 +84,7 @@ def test_site_jacobians_and_drift_match_mujoco(robot: RobotModel, mj, seed: int)
     _set_state(robot, model, data, qpos, qvel)
     T = velocity_map(qpos, model.nv)
     tdot_v = _tdot_v(qpos, robot.v)
-    for site in SITES:
+    for site in _sites(model):
         sid = model.site(site).id
         body = int(model.site_bodyid[sid])
         jacp, jacr = np.zeros((3, model.nv)), np.zeros((3, model.nv))
@@ -102,7 +113,7 @@ def test_jacobian_and_drift_against_finite_differences(robot: RobotModel, mj, se
         robot.update(q_at, v)
         return robot.frame_position(frame).copy(), robot.frame_rotation(frame).copy(), robot.frame_jacobian(frame) @ v
 
-    for site in SITES:
+    for site in _sites(model):
         frame = robot.frame_id(site)
         p_plus, R_plus, Jv_plus = kinematics(q_plus, frame)
         p_minus, R_minus, Jv_minus = kinematics(q_minus, frame)
@@ -120,9 +131,10 @@ def test_point_jacobian_and_drift_match_mujoco(robot: RobotModel, mj) -> None:
     model, data = mj
     qpos, qvel = random_state(model, np.random.default_rng(7))
     _set_state(robot, model, data, qpos, qvel)
-    frame = robot.frame_id("l_hand")
+    hand = robot.spec.hands[0]
+    frame = robot.frame_id(hand)
     point = robot.frame_position(frame) + np.array([0.1, 0.0, 0.0])
-    body = model.body("l_forearm").id
+    body = int(model.site_bodyid[model.site(hand).id])
     jacp, jacr = np.zeros((3, model.nv)), np.zeros((3, model.nv))
     mujoco.mj_jac(model, data, jacp, jacr, point, body)
     T = velocity_map(qpos, model.nv)
@@ -134,7 +146,7 @@ def test_point_jacobian_and_drift_match_mujoco(robot: RobotModel, mj) -> None:
 
 
 def test_bad_state_and_frame_raise(robot: RobotModel) -> None:
-    qpos = robot.keyframes["stand"].copy()
+    qpos = robot.keyframes[robot.spec.stand_keyframe].copy()
     qvel = np.zeros(robot.nv)
     qpos[9] = np.nan
     with pytest.raises(InvalidCommandError):

@@ -24,7 +24,7 @@ angular velocity in pelvis axes, joints] (see :mod:`dbfc_gym.model.robot`).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from typing import NamedTuple
 
 import numpy as np
@@ -58,12 +58,13 @@ class IKWeights:
     damping: float = 1e-8
 
     def __post_init__(self) -> None:
-        for name in ("foot", "com", "torso"):
-            positive(getattr(self, name), f"IK weight {name}")
-        for name in ("posture", "damping"):
-            value = float(getattr(self, name))
-            if not math.isfinite(value) or value < 0.0:
-                raise ConfigurationError(f"IK {name} must be a finite number >= 0, got {value}")
+        for f in fields(self):
+            value = float(getattr(self, f.name))
+            if f.name in ("posture", "damping"):  # may vanish; the task weights may not
+                if not math.isfinite(value) or value < 0.0:
+                    raise ConfigurationError(f"IK {f.name} must be a finite number >= 0, got {value}")
+            else:
+                positive(value, f"IK weight {f.name}")
 
 
 def _zeros3() -> np.ndarray:
