@@ -5,8 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from dbfc_gym import DBFCController, Plant, SimulationDivergedError, center_of_pressure
+from dbfc_gym import DBFCController, Plant, RobotModel, SimulationDivergedError, center_of_pressure
 from dbfc_gym.laws.balance import BalanceController
+from dbfc_gym.model.robots import ROBOTS
 
 
 def _simulate(plant: Plant, balance: BalanceController, seconds: float, push=None, record_from=None):
@@ -15,7 +16,7 @@ def _simulate(plant: Plant, balance: BalanceController, seconds: float, push=Non
     Returns (fell, desired, measured): per-step desired and measured foot wrenches after
     ``record_from`` seconds.
     """
-    torso = plant.model.body("torso").id
+    torso = plant.model.body(plant.spec.push_body).id
     desired, measured = [], []
     for _ in range(round(seconds / plant.model.opt.timestep)):
         out = balance.step(plant.data.qpos, plant.data.qvel)
@@ -36,7 +37,17 @@ def balance(plant: Plant, controller: DBFCController) -> BalanceController:
     return BalanceController.over_feet(controller, plant.data.qpos, plant.data.qvel)
 
 
-def test_stands_10_s_and_measured_wrenches_match_desired(plant: Plant, balance: BalanceController) -> None:
+@pytest.fixture(params=sorted(ROBOTS))
+def any_balance(request) -> tuple[Plant, BalanceController]:
+    """A standing plant and the paper's balance controller, for every robot."""
+    plant = Plant(request.param)
+    plant.reset()
+    controller = DBFCController(RobotModel(request.param))
+    return plant, BalanceController.over_feet(controller, plant.data.qpos, plant.data.qvel)
+
+
+def test_stands_10_s_and_measured_wrenches_match_desired(any_balance) -> None:
+    plant, balance = any_balance
     fell, desired, measured = _simulate(plant, balance, 10.0, record_from=9.0)
     assert not fell
     balance.dbfc.update(plant.data.qpos, plant.data.qvel)
@@ -48,11 +59,14 @@ def test_stands_10_s_and_measured_wrenches_match_desired(plant: Plant, balance: 
         cop_d = center_of_pressure(d[foot], soles[foot])
         cop_m = center_of_pressure(m[foot], soles[foot])
         assert np.linalg.norm(cop_d - cop_m) < 0.01
-    assert m[:, 2].sum() == pytest.approx(balance.dbfc.robot.mass * 9.81, rel=0.01)
+    assert m[:, 2].sum() == pytest.approx(balance.dbfc.robot.weight, rel=0.01)
 
 
-def test_survives_200_N_push_from_behind(plant: Plant, balance: BalanceController) -> None:
-    fell, _, _ = _simulate(plant, balance, 5.0, push=(np.array([200.0, 0.0, 0.0]), 1.0, 0.1))
+def test_survives_a_push_from_behind_of_a_quarter_of_its_weight(any_balance) -> None:
+    """200 N for 0.1 s on the humanoid's torso (0.27 m g), the same fraction of the G1's weight."""
+    plant, balance = any_balance
+    force = 0.27 * balance.dbfc.robot.weight
+    fell, _, _ = _simulate(plant, balance, 5.0, push=(np.array([force, 0.0, 0.0]), 1.0, 0.1))
     assert not fell
     balance.dbfc.update(plant.data.qpos, plant.data.qvel)
     assert np.linalg.norm(balance.dbfc.robot.com - balance.com_target) < 0.01
