@@ -8,6 +8,7 @@ import pytest
 
 import dbfc_gym  # noqa: F401
 from agents.scripted import scripted_policy
+from dbfc_gym.model.robots import ROBOTS
 from envs.base import ACTION_MODES
 
 
@@ -33,10 +34,12 @@ def test_balance_survives_150_N_pushes_in_random_directions() -> None:
     assert survived >= 19
 
 
-def _peak_torso_error(gains: tuple[float, float], force: float) -> tuple[float, bool]:
-    env = gym.make("dbfc_gym/Posture-v0", random_pushes=False, posture_gains=gains)
+def _peak_torso_error(robot: str, gains: tuple[float, float] | None, weights: float) -> tuple[float, bool]:
+    """Peak torso orientation error after a 0.1 s push of ``weights`` x m g at mid-torso."""
+    env = gym.make("dbfc_gym/Posture-v0", robot=robot, random_pushes=False, posture_gains=gains)
     env.reset(seed=0)
     unwrapped = env.unwrapped
+    force = weights * unwrapped.robot.weight
     peak, terminated = 0.0, False
     for k in range(150):
         if k == 10:
@@ -48,11 +51,13 @@ def _peak_torso_error(gains: tuple[float, float], force: float) -> tuple[float, 
     return peak, terminated
 
 
-@pytest.mark.parametrize("force", [100.0, 200.0])
-def test_posture_control_reduces_peak_torso_deviation(force: float) -> None:
-    """Fig. 5: without posture control the torso swings far more after a mid-torso push."""
-    with_posture, fell_with = _peak_torso_error((150.0, 150.0), force)
-    without, fell_without = _peak_torso_error((0.0, 0.0), force)
+@pytest.mark.parametrize("robot", sorted(ROBOTS))
+@pytest.mark.parametrize("weights", [0.135, 0.27])
+def test_posture_control_reduces_peak_torso_deviation(robot: str, weights: float) -> None:
+    """Fig. 5: without posture control the torso swings far more after a mid-torso push (100 and
+    200 N on the humanoid: 0.135 and 0.27 of its weight; the same fractions on the G1)."""
+    with_posture, fell_with = _peak_torso_error(robot, None, weights)
+    without, fell_without = _peak_torso_error(robot, (0.0, 0.0), weights)
     assert not fell_with and not fell_without
     assert with_posture < 0.5 * without
 

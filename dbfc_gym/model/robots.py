@@ -136,9 +136,11 @@ G1 = RobotSpec(
     # largest survived push.
     joint_kp=10.0,
     joint_kd=1.0,
-    # Its torso is light: the humanoid's 150 / 150 overshoots (0.14 rad peak standing still).
-    posture_kp=20.0,
-    posture_kd=10.0,
+    # Its torso is light: the humanoid's 150 / 150 overshoots (0.14 rad peak standing still, and
+    # falls with the command held for a policy step); 80 / 20 halves the torso's swing after a
+    # push of 0.27 m g (0.26 vs 0.84 rad without posture control).
+    posture_kp=80.0,
+    posture_kd=20.0,
     # Stiff enough to stand (the ankles must beat m g h ≈ 220 N·m/rad), damped little enough for
     # the small armature at 2 ms (0.05 x the stiffness chatters and falls).
     pd_gain=10.0,
