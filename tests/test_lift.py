@@ -18,7 +18,7 @@ NO_VMC = {"lift_kp": 0.0, "lift_feedforward_mass": 0.0}
 
 @cache
 def _rollout(seconds: float = 4.0, **kwargs) -> dict[str, np.ndarray]:
-    """The scripted controller (dbfc_residual, zero action), one 4.5 kg mass dropped at 1.0 s.
+    """The scripted controller (dbfc_residual, zero action), one mass dropped at 1.0 s.
 
     Returns per policy step: bucket height error [m], total COP and robot COM x relative to the
     centre of the soles [m], torso tilt [rad]; and whether the episode terminated.
@@ -109,24 +109,32 @@ def test_lift_field_is_split_between_the_hands_and_nominal_is_eq_29() -> None:
     assert env.nominal_values()["lift_force"][0] == pytest.approx(expected + 40.0, abs=0.5)
 
 
-def test_lift_vmc_keeps_bucket_height_and_balance_after_a_drop() -> None:
-    """Fig. 8: one 4.5 kg mass dropped from 22 cm into the bucket (at 1.0 s).
+UNPOWERED = {"humanoid": (-0.15, 0.3), "g1": (-0.12, 0.25)}
+"""Without the lift VMC: the least steady height loss [m] and torso tilt [rad] after the drop."""
 
-    With the VMC (K_p = 1000 N/m, bucket-mass feed-forward) the robot stays balanced and the bucket
-    settles about m g / K_p = 4 cm low. Without it (K_p = 0, no feed-forward) the simulated robot
-    does not topple (the DBFC balance law keeps its COM over the feet even with two or three
-    masses), but it loses the bucket height badly (18 cm) and folds forward at the waist (torso
-    tilt ~0.45 rad): the unmodelled load drags arms and torso down, the paper's "falls forward".
-    With the dropped mass also fed forward, the height error nearly vanishes.
+
+@pytest.mark.parametrize("robot", sorted(UNPOWERED))
+def test_lift_vmc_keeps_bucket_height_and_balance_after_a_drop(robot: str) -> None:
+    """Fig. 8: one mass dropped from 22 cm into the bucket (at 1.0 s): 4.5 kg for the humanoid,
+    2 kg for the G1 (its robot description's load, with K_p = 1000 and 500 N/m).
+
+    With the VMC (bucket-mass feed-forward) the robot stays balanced and the bucket settles about
+    m g / K_p = 4 cm low. Without it (K_p = 0, no feed-forward) the simulated robot does not
+    topple (the DBFC balance law keeps its COM over the feet even with two or three masses), but
+    it loses the bucket height badly (18 cm on the humanoid, 14 cm on the G1) and folds forward at
+    the waist (torso tilt ~0.45 and ~0.31 rad): the unmodelled load drags arms and torso down, the
+    paper's "falls forward". With the dropped mass also fed forward, the height error nearly
+    vanishes.
     """
-    vmc, off = _rollout(), _rollout(**NO_VMC)
+    vmc, off = _rollout(robot=robot), _rollout(robot=robot, **NO_VMC)
     assert not vmc["terminated"] and not off["terminated"]
     assert -0.05 < _steady(vmc, "height_error") < -0.02
     assert np.min(vmc["height_error"]) > -0.12
     assert np.max(vmc["tilt"]) < 0.15
-    assert _steady(off, "height_error") < -0.15
-    assert _steady(off, "tilt") > 0.3
-    feedforward = _rollout(feedforward_drops=True)
+    loss, tilt = UNPOWERED[robot]
+    assert _steady(off, "height_error") < loss
+    assert _steady(off, "tilt") > tilt
+    feedforward = _rollout(robot=robot, feedforward_drops=True)
     assert not feedforward["terminated"]
     assert abs(_steady(feedforward, "height_error")) < 0.015
 
