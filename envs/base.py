@@ -42,9 +42,9 @@ from dbfc_gym.dbfc.command import Command, TaskWrench
 from dbfc_gym.dbfc.controller import ControlOutput, DBFCController
 from dbfc_gym.errors import ConfigurationError, InvalidCommandError, SimulationDivergedError
 from dbfc_gym.laws.balance import BalanceGains, balance_command, support_center
-from dbfc_gym.model.robot import RobotModel
+from dbfc_gym.model.native import robot_model
 from dbfc_gym.model.robots import RobotSpec, robot_spec
-from dbfc_gym.sim.plant import Plant
+from dbfc_gym.sim.plant import Plant, scale_masses
 from dbfc_gym.sim.pushes import PushSchedule, RandomPushes
 from envs.actions import ACTION_MODES, ActionField, CommandField, DBFCMode, make_action_mode
 from envs.observation import base_observation, observation_layout
@@ -68,7 +68,9 @@ class DBFCEnv(gym.Env):
         mass_scale: model error: the plant's masses and inertias are multiplied by this (a float,
             or {body name: factor}); the controller's Pinocchio model is left untouched.
         reset_noise_scale: std of the joint-angle noise at reset [rad].
-        solver: contact-QP solver of the DBFC layer (``"daqp"``, ``"clarabel"``).
+        backend: where the DBFC layer runs: ``"native"`` (compiled, the default when installed),
+            ``"python"`` (the reference); see :mod:`dbfc_gym.model.native`.
+        solver: contact-QP solver of the python backend (``"daqp"``, ``"clarabel"``).
         tilt_limit: torso tilt from upright that ends an episode [rad].
         pd_gain: PD-mode stiffness as a multiple of each joint's torque limit [1/rad]; the
             damping is ``pd_damping`` times the stiffness [s] (both the robot's by default).
@@ -97,7 +99,8 @@ class DBFCEnv(gym.Env):
         push_body: str | None = None,
         mass_scale: float | dict[str, float] = 1.0,
         reset_noise_scale: float = 0.01,
-        solver: str = "daqp",
+        backend: str | None = None,
+        solver: str | None = None,
         tilt_limit: float = 1.0,
         pd_gain: float | None = None,
         pd_damping: float | None = None,
@@ -132,18 +135,22 @@ class DBFCEnv(gym.Env):
         self._edit_scene(scene, spec)
         model = scene.compile()
         model.opt.timestep = 1.0 / physics_frequency
-        _apply_mass_scale(model, mass_scale, spec.root_body)
+        scale_masses(model, mass_scale, spec.root_body)
         self.plant = Plant(spec, model=model)
         self.push_body = push_body or spec.push_body
         pushes = RandomPushes(tuple(push_force), float(push_duration), tuple(push_interval), self.push_body)
         self.pushes = PushSchedule(model, pushes if random_pushes else None)
 
         # 2. The controller's model and the DBFC layer.
-        self.robot = RobotModel(spec)
+        self.robot = robot_model(spec, backend)
         self.nominal_joint_positions: np.ndarray = self.robot.keyframes[self.keyframe][7:].copy()
         """q_des of eq (25) and the PD-mode offset: the keyframe's joint angles [rad]."""
         self.dbfc = DBFCController(
-            self.robot, solver=solver, default_posture=self.nominal_joint_positions, **self._controller_options()
+            self.robot,
+            solver=solver,
+            default_posture=self.nominal_joint_positions,
+            backend=backend,
+            **self._controller_options(),
         )
         self.torso_body = self.plant.model.body(spec.torso_body).id
         self.sole_frames: list[int] = [self.robot.frame_id(s.frame) for s in self.dbfc.contacts.values()]
@@ -414,17 +421,3 @@ class DBFCEnv(gym.Env):
     def close(self) -> None:
         if self._renderer is not None:
             self._renderer.close()
-
-
-def _apply_mass_scale(model: mujoco.MjModel, mass_scale: float | dict[str, float], root_body: str) -> None:
-    """Model error in the plant: multiply masses and inertias of {body name: factor}, or of every
-    body of the robot (rooted at ``root_body``; a task's objects keep theirs) by one factor."""
-    if not isinstance(mass_scale, dict):
-        root = model.body(root_body).id
-        mass_scale = {model.body(i).name: mass_scale for i in range(1, model.nbody) if model.body_rootid[i] == root}
-    for name, factor in mass_scale.items():
-        if not np.isfinite(factor) or factor <= 0:
-            raise ConfigurationError(f"mass_scale must be positive, got {factor}")
-        i = model.body(name).id
-        model.body_mass[i] *= factor
-        model.body_inertia[i] *= factor

@@ -12,6 +12,7 @@ import pytest
 from hypothesis import settings
 
 from dbfc_gym import DBFCController, Plant, RobotModel
+from dbfc_gym.model.native import BACKENDS, native_available, robot_model
 
 # The same examples on every run (CI and here): a failure found once is found again; set
 # HYPOTHESIS_PROFILE=explore to draw fresh examples.
@@ -20,9 +21,19 @@ settings.register_profile("explore", deadline=None)
 settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "ci"))
 
 
+AVAILABLE_BACKENDS = [b for b in BACKENDS if b != "native" or native_available()]
+"""The backends the physics tests run on: both wherever dbfc_native is installed (the README's
+commands install it; tests/test_native.py fails when it is missing unless DBFC_GYM_NO_NATIVE=1)."""
+
+
+@pytest.fixture(scope="session", params=AVAILABLE_BACKENDS)
+def backend(request) -> str:
+    return request.param
+
+
 @pytest.fixture(scope="session")
-def robot() -> RobotModel:
-    return RobotModel()
+def robot(backend: str) -> RobotModel:
+    return robot_model("humanoid", backend)
 
 
 @pytest.fixture(scope="session")

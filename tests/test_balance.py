@@ -5,9 +5,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from dbfc_gym import DBFCController, Plant, RobotModel, SimulationDivergedError, center_of_pressure
+from dbfc_gym import DBFCController, Plant, SimulationDivergedError, center_of_pressure
 from dbfc_gym.laws.balance import BalanceController
+from dbfc_gym.model.native import robot_model
 from dbfc_gym.model.robots import ROBOTS
+
+from .conftest import AVAILABLE_BACKENDS
 
 
 def _simulate(plant: Plant, balance: BalanceController, seconds: float, push=None, record_from=None):
@@ -37,12 +40,13 @@ def balance(plant: Plant, controller: DBFCController) -> BalanceController:
     return BalanceController.over_feet(controller, plant.data.qpos, plant.data.qvel)
 
 
-@pytest.fixture(params=sorted(ROBOTS))
+@pytest.fixture(params=[(r, b) for r in sorted(ROBOTS) for b in AVAILABLE_BACKENDS], ids=lambda p: "-".join(p))
 def any_balance(request) -> tuple[Plant, BalanceController]:
-    """A standing plant and the paper's balance controller, for every robot."""
-    plant = Plant(request.param)
+    """A standing plant and the paper's balance controller, for every robot on every backend."""
+    name, backend = request.param
+    plant = Plant(name)
     plant.reset()
-    controller = DBFCController(RobotModel(request.param))
+    controller = DBFCController(robot_model(name, backend))
     return plant, BalanceController.over_feet(controller, plant.data.qpos, plant.data.qvel)
 
 

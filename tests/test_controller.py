@@ -13,6 +13,7 @@ from dbfc_gym.dbfc.contact_qp import ContactPath
 from dbfc_gym.dbfc.controller import joint_feedback
 from dbfc_gym.dbfc.inverse_dynamics import DBFCInverseDynamics
 from dbfc_gym.errors import ConfigurationError, InvalidCommandError, UnknownFrameError
+from dbfc_gym.model.native import robot_model
 from dbfc_gym.model.robot import quat_wxyz_to_matrix, velocity_map
 from dbfc_gym.model.robots import HUMANOID
 
@@ -68,7 +69,7 @@ def test_torques_and_wrenches_satisfy_mujoco_inverse_dynamics(controller: DBFCCo
 
     external = np.zeros(robot.nv)
     for name, wrench in out.desired_wrenches.items():
-        external += robot.frame_jacobian(controller._contact_frames[name]).T @ wrench
+        external += robot.frame_jacobian(controller.contact_frame(name)).T @ wrench
     for task in command.tasks:
         external -= robot.frame_jacobian(robot.frame_id(task.frame)).T @ task.wrench
     expected = external.copy()
@@ -76,7 +77,7 @@ def test_torques_and_wrenches_satisfy_mujoco_inverse_dynamics(controller: DBFCCo
     np.testing.assert_allclose(generalized, expected, atol=5e-3 * np.abs(expected).max())
     # Supporting feet do not accelerate: J q̈ + J̇ q̇ = 0.
     for name in out.contact_names:
-        frame = controller._contact_frames[name]
+        frame = controller.contact_frame(name)
         acc = robot.frame_jacobian(frame) @ out.dynamics.qdd + robot.frame_bias_acceleration(frame)
         np.testing.assert_allclose(acc, 0.0, atol=1e-3)
 
@@ -103,7 +104,7 @@ def test_swing_foot_follows_desired_acceleration_eq_35(controller: DBFCControlle
     swing = np.array([0.5, 0.0, 2.0, 0.0, 0.0, 0.0])
     out = controller.compute(qpos, qvel, Command(contacts=("left",), swing_accelerations={"right": swing}))
     assert out.contact_names == ("left",)
-    frame = controller._contact_frames["right"]
+    frame = controller.contact_frame("right")
     acc = robot.frame_jacobian(frame) @ out.dynamics.qdd + robot.frame_bias_acceleration(frame)
     np.testing.assert_allclose(acc, swing, atol=1e-3)
 
@@ -122,8 +123,8 @@ def test_full_qp_agrees_with_two_stage_when_no_limit_binds(controller: DBFCContr
         assert b.dynamics.residual < 1e-5
 
 
-def test_full_qp_respects_torque_limits_that_two_stage_clips() -> None:
-    robot = RobotModel()
+def test_full_qp_respects_torque_limits_that_two_stage_clips(backend: str) -> None:
+    robot = robot_model("humanoid", backend)
     robot.torque_limit = robot.torque_limit * 0.12
     heavy = (TaskWrench("l_hand", force=[0.0, 0.0, 120.0]), TaskWrench("r_hand", force=[0.0, 0.0, 120.0]))
     command = Command(np.array([0.0, 0.0, 1.0]), tasks=heavy)
@@ -260,8 +261,8 @@ def test_joint_feedback_eq_25_stiffness_and_damping() -> None:
     np.testing.assert_allclose(joint_feedback(q_des, qd, q_des, None, kp, kd), -kd * qd)  # pure damping
 
 
-def test_controller_adds_joint_damping_of_eq_25() -> None:
-    robot = RobotModel()
+def test_controller_adds_joint_damping_of_eq_25(backend: str) -> None:
+    robot = robot_model("humanoid", backend)
     controller = DBFCController(robot, joint_kp=20.0, joint_kd=2.0)
     qpos, qvel = _standing_state(robot, np.random.default_rng(3), speed=0.5)
     out = controller.compute(qpos, qvel, Command())
@@ -270,8 +271,8 @@ def test_controller_adds_joint_damping_of_eq_25() -> None:
     np.testing.assert_allclose(out.tau, np.clip(out.tau_ff + out.tau_fb, -robot.torque_limit, robot.torque_limit))
 
 
-def test_torques_beyond_the_actuator_limits_are_clipped_and_reported() -> None:
-    robot = RobotModel()
+def test_torques_beyond_the_actuator_limits_are_clipped_and_reported(backend: str) -> None:
+    robot = robot_model("humanoid", backend)
     controller = DBFCController(robot)
     qpos, qvel = _standing_state(robot, np.random.default_rng(4))
     out = controller.compute(qpos, qvel, Command(com_acceleration=[0.0, 0.0, 40.0], tasks=LIFT))

@@ -9,18 +9,21 @@ import pinocchio as pin
 import pytest
 
 from dbfc_gym.errors import InvalidCommandError, UnknownFrameError
+from dbfc_gym.model.native import robot_model
 from dbfc_gym.model.robot import RobotModel, mujoco_to_pinocchio, quat_wxyz_to_matrix, velocity_map
 from dbfc_gym.model.robots import ROBOTS
 
-from .conftest import random_state
+from .conftest import AVAILABLE_BACKENDS, random_state
 
 TOL = 1e-8
 
 
-@pytest.fixture(scope="module", params=sorted(ROBOTS))
+@pytest.fixture(
+    scope="module", params=[(r, b) for r in sorted(ROBOTS) for b in AVAILABLE_BACKENDS], ids=lambda p: "-".join(p)
+)
 def robot(request) -> RobotModel:
-    """Every robot the descriptions know (the tests below hold for each)."""
-    return RobotModel(request.param)
+    """Every robot the descriptions know, on every backend (the tests below hold for each)."""
+    return robot_model(*request.param)
 
 
 @pytest.fixture(scope="module")
@@ -69,9 +72,10 @@ def test_dynamics_terms_match_mujoco(robot: RobotModel, mj, seed: int) -> None:
     v = robot.v
     np.testing.assert_allclose(robot.M, T.T @ M_mj @ T, atol=TOL, rtol=0)
     nle = T.T @ (data.qfrc_bias + M_mj @ _tdot_v(qpos, v))
-    np.testing.assert_allclose(robot.data.nle, nle, atol=TOL * 1e2, rtol=1e-10)
-    # N adds the joint damping that MuJoCo applies as a passive force.
-    np.testing.assert_allclose(robot.N - robot.data.nle, -T.T @ data.qfrc_damper, atol=TOL)
+    # N = nle + D v: the joint damping that MuJoCo applies as a passive force.
+    damping = -T.T @ data.qfrc_damper
+    np.testing.assert_allclose(robot.N - damping, nle, atol=TOL * 1e2, rtol=1e-10)
+    np.testing.assert_allclose(damping, np.asarray(robot.model.damping) * v, atol=TOL)
     np.testing.assert_allclose(robot.com, data.subtree_com[0], atol=TOL)
     np.testing.assert_allclose(robot.com_velocity, data.subtree_linvel[1], atol=TOL)
     np.testing.assert_allclose(robot.angular_momentum, data.subtree_angmom[1], atol=TOL)

@@ -13,7 +13,6 @@ One control step (Fig. 1 of the paper):
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
 
 import numpy as np
 
@@ -22,9 +21,12 @@ from dbfc_gym.dbfc.command import Command
 from dbfc_gym.dbfc.contact import ContactSurface, foot_contacts, rotate_rows
 from dbfc_gym.dbfc.contact_qp import ContactSolution, ContactWrenchQP
 from dbfc_gym.dbfc.inverse_dynamics import DBFCInverseDynamics, InverseDynamicsSolution
+from dbfc_gym.dbfc.native_step import NativeStep
+from dbfc_gym.dbfc.output import ControlOutput
 from dbfc_gym.dbfc.problem import DBFCProblem
 from dbfc_gym.dbfc.whole_body_qp import WholeBodyQP
 from dbfc_gym.errors import ConfigurationError, DBFCError, InvalidCommandError, UnknownFrameError
+from dbfc_gym.model.native import native_module, resolve_backend, robot_model
 from dbfc_gym.model.robot import RobotModel
 
 METHODS = ("two_stage", "full_qp")
@@ -51,53 +53,17 @@ def joint_feedback(
     return kp * (np.asarray(q_target) - q) + kd * qd_err
 
 
-@dataclass(frozen=True)
-class ControlOutput:
-    """Torques for the plant and what the DBFC layer computed on the way.
-
-    Attributes:
-        ctrl: torques in MuJoCo actuator order (nu,) [N·m], clipped: write to ``data.ctrl``.
-        tau: the same in joint order (na,) [N·m].
-        tau_ff: DBFC feed-forward torques of eq (20) or (18), before clipping [N·m].
-        tau_fb: joint feedback of eq (25) [N·m].
-        clipped: joints whose τ_ff + τ_fb exceeded the actuator limit (na,) bool.
-        contact: the contact-wrench solution (F̂, path, status, residual).
-        contact_names: the supporting contacts, in the row order of ``contact.wrenches``.
-        dynamics: q̈ and the residual of G z = f.
-        centroidal_target: u of eq (5)/(21) [N, N·m].
-    """
-
-    ctrl: np.ndarray
-    tau: np.ndarray
-    tau_ff: np.ndarray
-    tau_fb: np.ndarray
-    clipped: np.ndarray
-    contact: ContactSolution
-    contact_names: tuple[str, ...]
-    dynamics: InverseDynamicsSolution
-    centroidal_target: np.ndarray
-
-    @property
-    def desired_wrenches(self) -> dict[str, np.ndarray]:
-        """F̂ per supporting contact: name -> [F; M] (6,) world axes, moment about the sole."""
-        return dict(zip(self.contact_names, self.contact.wrenches, strict=True))
-
-    @property
-    def n_clipped(self) -> int:
-        """How many joint torques were clipped to their limits."""
-        return int(np.count_nonzero(self.clipped))
-
-
 class DBFCController:
     """Dynamic Balance Force Control with virtual model control tasks (DBFC-VMC).
 
     Args:
-        robot: the controller's Pinocchio model; the bundled humanoid by default.
+        robot: the controller's model (:func:`~dbfc_gym.model.native.robot_model`); the bundled
+            humanoid on ``backend`` by default.
         contacts: contact surfaces by name; the robot's two feet (:func:`foot_contacts`) by
             default. Hands or other surfaces may be added.
-        solver: QP back-end of the contact QP (``"daqp"``, ``"clarabel"``). With
-            ``method="full_qp"`` the joint QP uses it too (clarabel if this is daqp and the friction
-            model is the cone).
+        solver: QP back-end of the python backend's contact QP (``"daqp"`` by default,
+            ``"clarabel"``). With ``method="full_qp"`` the joint QP uses it too (clarabel if this is
+            daqp and the friction model is the cone). The native backend uses eiquadprog.
         method: ``"two_stage"`` or ``"full_qp"`` (:data:`METHODS`).
         friction: ``"pyramid"`` or ``"cone"`` (:data:`FRICTION_MODELS`); the cone needs clarabel.
         joint_kp, joint_kd: gains of eq (25) [N·m/rad], [N·m·s/rad], scalar or (na,); the robot
@@ -108,13 +74,17 @@ class DBFCController:
         residual_weights: diagonal of Q in eq (14) on the [force; moment] rows of K F - u: how the
             least-squares fallback trades COM acceleration against angular momentum rate.
         qdd_weight, tau_weight: regularisation W of eq (20).
+        backend: ``"native"`` (the compiled step, :mod:`dbfc_gym.model.native`) or ``"python"``
+            (the reference); by default native when it loads (else python, with one warning),
+            python for what only it does (``friction="cone"``, ``solver="clarabel"``) or when
+            ``robot`` is a python-backend model.
     """
 
     def __init__(
         self,
         robot: RobotModel | None = None,
         contacts: Mapping[str, ContactSurface] | None = None,
-        solver: str = "daqp",
+        solver: str | None = None,
         method: str = "two_stage",
         friction: str = "pyramid",
         joint_kp: float | np.ndarray | None = None,
@@ -124,12 +94,18 @@ class DBFCController:
         residual_weights: Sequence[float] = (1.0, 1.0, 1.0, 1.0, 1.0, 1.0),
         qdd_weight: float = 1e-6,
         tau_weight: float = 1e-8,
+        backend: str | None = None,
     ) -> None:
         if method not in METHODS:
             raise ConfigurationError(f"unknown method {method!r}; choose one of {METHODS}")
         if friction not in FRICTION_MODELS:
             raise ConfigurationError(f"unknown friction model {friction!r}; choose one of {FRICTION_MODELS}")
-        self.robot = robot if robot is not None else RobotModel()
+        self.backend = _choose_backend(backend, robot, friction, solver)
+        """``"native"`` or ``"python"``: where :meth:`update` and :meth:`solve` run."""
+        solver = "daqp" if solver is None else solver
+        self.robot = robot if robot is not None else robot_model("humanoid", self.backend)
+        if self.backend == "native" and self.robot.backend != "native":
+            raise ConfigurationError("backend='native' needs a native robot model: robot_model(robot, 'native')")
         spec = self.robot.spec
         self.contacts: dict[str, ContactSurface] = dict(contacts if contacts is not None else foot_contacts(spec))
         self._contact_frames = {name: self.robot.frame_id(s.frame) for name, s in self.contacts.items()}
@@ -140,7 +116,7 @@ class DBFCController:
             raise ConfigurationError(f"friction='cone' needs a conic solver, not {solver!r}: use 'clarabel'")
         self.inverse_dynamics = DBFCInverseDynamics(self.robot.nv, qdd_weight, tau_weight)
         full_solver = solver if not (self.friction_cone and solver == "daqp") else "clarabel"
-        self.whole_body_qp = WholeBodyQP(self.contact_qp, self.robot.torque_limit, full_solver)
+        self.whole_body_qp = WholeBodyQP(self.contact_qp, self.robot.torque_limit, full_solver, qdd_weight, tau_weight)
         na = self.robot.na
         joint_kp = spec.joint_kp if joint_kp is None else joint_kp
         joint_kd = spec.joint_kd if joint_kd is None else joint_kd
@@ -151,6 +127,7 @@ class DBFCController:
         self.default_posture = np.asarray(default_posture, dtype=float)
         self._task_frames: dict[str, int] = {}
         self._local_rows = {name: s.local_inequalities(self.friction_cone) for name, s in self.contacts.items()}
+        self._native = NativeStep(self, native_module()) if self.backend == "native" else None
 
     def compute(self, qpos: np.ndarray, qvel: np.ndarray, command: Command) -> ControlOutput:
         """Joint torques that realise ``command`` at the MuJoCo state (qpos, qvel).
@@ -171,6 +148,10 @@ class DBFCController:
 
     def solve(self, command: Command) -> ControlOutput:
         """Joint torques for ``command`` at the state of the last :meth:`update`."""
+        if self._native is not None:
+            names = self._supports(command)
+            self._joint_targets(command)
+            return self._native.solve(command, names)
         problem = self.formulate(command)
         if self.method == "two_stage":
             contact = self.contact_qp.solve(problem.K, problem.u, problem.B, problem.c, problem.cones)
@@ -183,20 +164,10 @@ class DBFCController:
         """Stage 1: the centroidal model (1)-(5), (21), contact constraints (8)-(13), foot and task
         Jacobians, for ``command`` at the last :meth:`update`."""
         robot = self.robot
-        names = tuple(self.contacts) if command.contacts is None else command.contacts
-        for name in (*names, *command.swing_accelerations):
-            if name not in self.contacts:
-                raise UnknownFrameError(f"unknown contact {name!r}; the controller has {sorted(self.contacts)}")
-        if not names:
-            raise InvalidCommandError("at least one supporting contact is needed")
-
+        names = self._supports(command)
         nc = len(names)
         rows = [self._local_rows[name] for name in names]
         for name, f_max in command.normal_force_limits.items():
-            if name not in names:
-                raise UnknownFrameError(f"normal force limit for {name!r}, which is not a supporting contact")
-            if f_max < self.contacts[name].f_min:
-                raise InvalidCommandError(f"normal force limit of {name} ({f_max} N) is below its f_min")
             B_local, c_local = self._local_rows[name]
             rows[names.index(name)] = (np.vstack([B_local, _NORMAL_FORCE_ROW]), np.append(c_local, f_max))
         n_rows = [len(c) for _, c in rows]
@@ -228,7 +199,7 @@ class DBFCController:
         task_points, task_wrenches = [], []
         task_force = np.zeros(robot.nv)
         for task in command.tasks:
-            frame = self._task_frame(task.frame)
+            frame = self.task_frame(task.frame)
             point = robot.frame_position(frame) if task.point is None else task.point
             wrench = task.wrench
             task_points.append(point)
@@ -272,12 +243,7 @@ class DBFCController:
     ) -> ControlOutput:
         """Stage 4: add the joint feedback (25), clip to the actuator limits, package diagnostics."""
         robot = self.robot
-        q_des = self.default_posture if command.joint_targets is None else command.joint_targets
-        if q_des.shape != (robot.na,):
-            raise InvalidCommandError(f"joint_targets must have shape ({robot.na},), got {q_des.shape}")
-        qd_des = command.joint_velocity_targets
-        if qd_des is not None and qd_des.shape != (robot.na,):
-            raise InvalidCommandError(f"joint_velocity_targets must have shape ({robot.na},), got {qd_des.shape}")
+        q_des, qd_des = self._joint_targets(command)
         tau_fb = joint_feedback(
             robot.joint_positions, robot.joint_velocities, q_des, qd_des, self.joint_kp, self.joint_kd
         )
@@ -299,8 +265,54 @@ class DBFCController:
             centroidal_target=problem.u,
         )
 
-    def _task_frame(self, name: str) -> int:
+    def contact_frame(self, name: str) -> int:
+        """The model frame of contact ``name``."""
+        return self._contact_frames[name]
+
+    def task_frame(self, name: str) -> int:
+        """The model frame of a task's site or body ``name`` (UnknownFrameError if absent)."""
         frame = self._task_frames.get(name)
         if frame is None:
             frame = self._task_frames[name] = self.robot.frame_id(name)
         return frame
+
+    def _supports(self, command: Command) -> tuple[str, ...]:
+        """The supporting contacts of ``command``, every contact name and force limit checked."""
+        names = tuple(self.contacts) if command.contacts is None else command.contacts
+        for name in (*names, *command.swing_accelerations):
+            if name not in self.contacts:
+                raise UnknownFrameError(f"unknown contact {name!r}; the controller has {sorted(self.contacts)}")
+        if not names:
+            raise InvalidCommandError("at least one supporting contact is needed")
+        for name, f_max in command.normal_force_limits.items():
+            if name not in names:
+                raise UnknownFrameError(f"normal force limit for {name!r}, which is not a supporting contact")
+            if f_max < self.contacts[name].f_min:
+                raise InvalidCommandError(f"normal force limit of {name} ({f_max} N) is below its f_min")
+        for task in command.tasks:
+            self.task_frame(task.frame)
+        return names
+
+    def _joint_targets(self, command: Command) -> tuple[np.ndarray, np.ndarray | None]:
+        """q_des, q̇_des of eq (25) for ``command``, their shapes checked."""
+        na = self.robot.na
+        q_des = self.default_posture if command.joint_targets is None else command.joint_targets
+        if q_des.shape != (na,):
+            raise InvalidCommandError(f"joint_targets must have shape ({na},), got {q_des.shape}")
+        qd_des = command.joint_velocity_targets
+        if qd_des is not None and qd_des.shape != (na,):
+            raise InvalidCommandError(f"joint_velocity_targets must have shape ({na},), got {qd_des.shape}")
+        return q_des, qd_des
+
+
+def _choose_backend(backend: str | None, robot: RobotModel | None, friction: str, solver: str | None) -> str:
+    """The backend of a controller (see :class:`DBFCController`'s ``backend``)."""
+    python_only = friction == "cone" or solver == "clarabel"
+    if backend is None:
+        if python_only or (robot is not None and robot.backend == "python"):
+            return "python"
+        return resolve_backend(None)
+    backend = resolve_backend(backend)
+    if backend == "native" and python_only:
+        raise ConfigurationError("the native backend has the friction pyramid and eiquadprog only: backend='python'")
+    return backend

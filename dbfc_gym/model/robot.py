@@ -54,6 +54,15 @@ def mujoco_to_pinocchio(qpos: np.ndarray, qvel: np.ndarray) -> tuple[np.ndarray,
     return q, v
 
 
+def pinocchio_to_mujoco(q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The inverse of :func:`mujoco_to_pinocchio`: (q, v) -> MuJoCo's (qpos, qvel)."""
+    qpos = np.array(q, dtype=float)
+    qpos[3:7] = q[[6, 3, 4, 5]]
+    qvel = np.array(v, dtype=float)
+    qvel[0:3] = quat_wxyz_to_matrix(qpos[3:7]) @ v[0:3]
+    return qpos, qvel
+
+
 def velocity_map(qpos: np.ndarray, nv: int) -> np.ndarray:
     """The matrix T with ``qvel_mujoco = T v_pinocchio``: blkdiag(R, I, I) [-].
 
@@ -67,16 +76,21 @@ def velocity_map(qpos: np.ndarray, nv: int) -> np.ndarray:
 class RobotModel:
     """Pinocchio model of a robot and the dynamic terms the DBFC layer needs.
 
+    This class is the Python reference (``backend = "python"``);
+    :class:`~dbfc_gym.model.native.NativeRobotModel` computes the same terms in C++.
+
     Args:
         robot: a registered robot's name (:data:`~dbfc_gym.model.robots.ROBOTS`) or its
             :class:`~dbfc_gym.model.robots.RobotSpec`.
-
 
     Call :meth:`update` (Pinocchio state) or :meth:`update_from_mujoco` once per control step, then
     read the cached terms: ``M``, ``N``, ``com``, ``com_velocity``, ``angular_momentum`` and the frame
     quantities. ``N`` is Pinocchio's nonlinear effects plus the MJCF joint damping D q̇, so that the
     model's passive forces match the plant's.
     """
+
+    backend = "python"
+    """Where the terms are computed (see :mod:`dbfc_gym.model.native`)."""
 
     def __init__(self, robot: str | RobotSpec = "humanoid") -> None:
         self.spec: RobotSpec = robot_spec(robot)
@@ -117,9 +131,7 @@ class RobotModel:
         """Selection matrix S = [0, I]ᵀ of eq (16): actuated dofs [-]."""
         self.S[6:, :] = np.eye(self.na)
 
-        self.q = pin.neutral(self.model)
-        self.v = np.zeros(self.nv)
-        self.update(self.q, self.v)
+        RobotModel._compute(self, pin.neutral(self.model), np.zeros(self.nv))
 
     # ----------------------------------------------------------------------------------- state
     def update(self, q: np.ndarray, v: np.ndarray) -> None:
@@ -133,11 +145,21 @@ class RobotModel:
         self._compute(*mujoco_to_pinocchio(qpos, qvel))
 
     def _compute(self, q: np.ndarray, v: np.ndarray) -> None:
-        self.q, self.v = q, v
+        self._q, self._v = q, v
         pin.computeAllTerms(self.model, self.data, q, v)
         # Classical accelerations with q̈ = 0 are the drift terms J̇q̇ of eq (17).
         pin.forwardKinematics(self.model, self.data, q, v, self._zero_v)
         pin.updateFramePlacements(self.model, self.data)
+
+    @property
+    def q(self) -> np.ndarray:
+        """Configuration q of the last update (Pinocchio convention, see the module docstring)."""
+        return self._q
+
+    @property
+    def v(self) -> np.ndarray:
+        """Velocity v of the last update (Pinocchio convention) [m/s, rad/s]."""
+        return self._v
 
     @property
     def M(self) -> np.ndarray:

@@ -10,7 +10,7 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
-from dbfc_gym.errors import SimulationDivergedError
+from dbfc_gym.errors import ConfigurationError, SimulationDivergedError
 from dbfc_gym.model.robots import RobotSpec, robot_spec
 
 DIVERGENCE_WARNINGS = (
@@ -185,3 +185,18 @@ def local_center_of_pressure(wrench: np.ndarray, rotation: np.ndarray, min_force
         return np.zeros(2)
     m_local = rotation.T @ wrench[3:6]
     return np.array([-m_local[1], m_local[0]]) / wrench[2]
+
+
+def scale_masses(model: mujoco.MjModel, mass_scale: float | dict[str, float], root_body: str) -> None:
+    """Model error in the plant only: multiply masses and inertias of {body name: factor}, or of
+    every body of the robot (rooted at ``root_body``; a task's objects keep theirs) by one factor.
+    The controller's model keeps the nominal values (the paper's discussion: model error)."""
+    if not isinstance(mass_scale, dict):
+        root = model.body(root_body).id
+        mass_scale = {model.body(i).name: mass_scale for i in range(1, model.nbody) if model.body_rootid[i] == root}
+    for name, factor in mass_scale.items():
+        if not np.isfinite(factor) or factor <= 0:
+            raise ConfigurationError(f"mass_scale must be positive, got {factor}")
+        i = model.body(name).id
+        model.body_mass[i] *= factor
+        model.body_inertia[i] *= factor

@@ -1,0 +1,383 @@
+// Python bindings (nanobind) of dbfc::RobotModel and dbfc::Controller.
+//
+// Arrays in: float64 numpy arrays (other dtypes and non-contiguous arrays are converted, lists
+// are not accepted), index lists as Python sequences of ints. Arrays out: numpy float64; the
+// model's cached terms and a result's fields are read-only views into the C++ object (zero
+// copy), frame quantities are fresh copies. Sizes are checked here (ValueError); NaN/inf in a
+// command is the Python caller's to reject, but the state is checked for finiteness.
+#include "controller.hpp"
+#include "robot_model.hpp"
+
+#include <nanobind/eigen/dense.h>
+#include <nanobind/nanobind.h>
+#include <nanobind/ndarray.h>
+#include <nanobind/stl/pair.h>
+#include <nanobind/stl/shared_ptr.h>
+#include <nanobind/stl/string.h>
+#include <nanobind/stl/unique_ptr.h>
+#include <nanobind/stl/vector.h>
+
+#include <cmath>
+#include <memory>
+#include <stdexcept>
+#include <string>
+
+namespace nb = nanobind;
+using namespace nb::literals;
+
+namespace dbfc {
+namespace {
+
+using DArray = nb::ndarray<const double, nb::c_contig, nb::device::cpu>;
+using ROArray = nb::ndarray<nb::numpy, const double>;
+using ROBoolArray = nb::ndarray<nb::numpy, const bool>;
+
+std::string shape_of(const DArray& a) {
+  std::string s = "(";
+  for (size_t i = 0; i < a.ndim(); ++i) s += std::to_string(a.shape(i)) + (a.ndim() == 1 || i + 1 < a.ndim() ? "," : "");
+  return s + ")";
+}
+
+// A 1-D argument of length n.
+const double* vector_arg(const DArray& a, size_t n, const char* name) {
+  if (!a.is_valid() || a.ndim() != 1 || a.shape(0) != n)
+    throw std::invalid_argument(std::string(name) + " must have shape (" + std::to_string(n) + ",), got " +
+                                (a.is_valid() ? shape_of(a) : std::string("None")));
+  return a.data();
+}
+
+// An (rows, cols) argument; with rows == 0, None or any empty array is accepted too.
+const double* matrix_arg(const DArray& a, size_t rows, size_t cols, const char* name) {
+  if (rows == 0 && (!a.is_valid() || a.size() == 0)) return nullptr;
+  if (!a.is_valid() || a.ndim() != 2 || a.shape(0) != rows || a.shape(1) != cols)
+    throw std::invalid_argument(std::string(name) + " must have shape (" + std::to_string(rows) + ", " +
+                                std::to_string(cols) + "), got " + (a.is_valid() ? shape_of(a) : std::string("None")));
+  return a.data();
+}
+
+// A length-na target, or None / empty = not given.
+const double* optional_vector_arg(const DArray& a, size_t n, const char* name) {
+  if (!a.is_valid() || a.size() == 0) return nullptr;
+  return vector_arg(a, n, name);
+}
+
+void check_finite(const double* x, size_t n, const char* name) {
+  for (size_t i = 0; i < n; ++i)
+    if (!std::isfinite(x[i])) throw std::invalid_argument(std::string(name) + " must be finite");
+}
+
+int frame_arg(const RobotModel& robot, int64_t fid) {
+  if (fid < 0 || fid >= robot.nframes())
+    throw std::invalid_argument("frame id " + std::to_string(fid) + " is out of range [0, " +
+                                std::to_string(robot.nframes()) + ")");
+  return static_cast<int>(fid);
+}
+
+Vector3 point_arg(const DArray& point) { return Eigen::Map<const Vector3>(vector_arg(point, 3, "point")); }
+
+// Read-only numpy views, kept alive by `owner`.
+ROArray view(const double* data, std::initializer_list<size_t> shape, nb::handle owner) {
+  return ROArray(data, shape, owner);
+}
+
+ROArray matrix_view(const Eigen::MatrixXd& m, nb::handle owner) {  // column-major storage
+  const int64_t strides[2] = {1, static_cast<int64_t>(m.rows())};
+  const size_t shape[2] = {static_cast<size_t>(m.rows()), static_cast<size_t>(m.cols())};
+  return ROArray(m.data(), 2, shape, owner, strides);
+}
+
+nb::ndarray<nb::numpy, double> copy_rowmajor(const Eigen::MatrixXd& m) {
+  auto* data = new double[static_cast<size_t>(m.size())];
+  Eigen::Map<Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(data, m.rows(), m.cols()) = m;
+  nb::capsule owner(data, [](void* p) noexcept { delete[] static_cast<double*>(p); });
+  return nb::ndarray<nb::numpy, double>(data, {static_cast<size_t>(m.rows()), static_cast<size_t>(m.cols())}, owner);
+}
+
+const char* path_name(ContactPath path) {
+  switch (path) {
+    case ContactPath::direct: return "single_support_direct";
+    case ContactPath::qp: return "qp";
+    case ContactPath::least_squares: return "least_squares";
+    case ContactPath::failed: return "failed";
+  }
+  return "failed";
+}
+
+// Controller.solve / solve_full_qp arguments -> StepCommand (views into the numpy arrays).
+struct CommandArgs {
+  StepCommand cmd;
+  std::vector<int64_t> contacts, task_frames, swing_contacts, force_limit_contacts;
+
+  CommandArgs(const Controller& ctl, std::vector<int64_t> contacts_, const DArray& com_acceleration,
+              const DArray& angular_momentum_rate, std::vector<int64_t> task_frames_, const DArray& task_points,
+              const DArray& task_wrenches, std::vector<int64_t> swing_contacts_, const DArray& swing_accelerations,
+              std::vector<int64_t> force_limit_contacts_, const DArray& force_limits, const DArray& joint_targets,
+              const DArray& joint_velocity_targets)
+      : contacts(std::move(contacts_)),
+        task_frames(std::move(task_frames_)),
+        swing_contacts(std::move(swing_contacts_)),
+        force_limit_contacts(std::move(force_limit_contacts_)) {
+    const size_t na = static_cast<size_t>(ctl.robot()->na());
+    cmd.contacts = contacts.data();
+    cmd.n_contacts = static_cast<int>(contacts.size());
+    cmd.com_acceleration = vector_arg(com_acceleration, 3, "com_acceleration");
+    cmd.angular_momentum_rate = vector_arg(angular_momentum_rate, 3, "angular_momentum_rate");
+    cmd.task_frames = task_frames.data();
+    cmd.n_tasks = static_cast<int>(task_frames.size());
+    cmd.task_points = matrix_arg(task_points, task_frames.size(), 3, "task_points");
+    cmd.task_wrenches = matrix_arg(task_wrenches, task_frames.size(), 6, "task_wrenches");
+    cmd.swing_contacts = swing_contacts.data();
+    cmd.n_swing = static_cast<int>(swing_contacts.size());
+    cmd.swing_accelerations = matrix_arg(swing_accelerations, swing_contacts.size(), 6, "swing_accelerations");
+    cmd.force_limit_contacts = force_limit_contacts.data();
+    cmd.n_force_limits = static_cast<int>(force_limit_contacts.size());
+    if (force_limit_contacts.empty() && (!force_limits.is_valid() || force_limits.size() == 0))
+      cmd.force_limits = nullptr;
+    else
+      cmd.force_limits = vector_arg(force_limits, force_limit_contacts.size(), "force_limits");
+    cmd.joint_targets = optional_vector_arg(joint_targets, na, "joint_targets");
+    cmd.joint_velocity_targets = optional_vector_arg(joint_velocity_targets, na, "joint_velocity_targets");
+    // A NaN would not crash the step but silently end on the equal-load-share fallback.
+    check_finite(cmd.com_acceleration, 3, "com_acceleration");
+    check_finite(cmd.angular_momentum_rate, 3, "angular_momentum_rate");
+    check_finite(cmd.task_wrenches, 6 * task_frames.size(), "task_wrenches");
+    check_finite(cmd.swing_accelerations, 6 * swing_contacts.size(), "swing_accelerations");
+    check_finite(cmd.force_limits, force_limit_contacts.size(), "force_limits");
+    if (cmd.joint_targets) check_finite(cmd.joint_targets, na, "joint_targets");
+    if (cmd.joint_velocity_targets) check_finite(cmd.joint_velocity_targets, na, "joint_velocity_targets");
+    for (size_t t = 0; t < task_frames.size(); ++t) {
+      const double* p = cmd.task_points + 3 * t;
+      if (!(std::isnan(p[0]) && std::isnan(p[1]) && std::isnan(p[2])))
+        check_finite(p, 3, "task_points (a row is either finite or all NaN = the frame origin)");
+    }
+  }
+};
+
+}  // namespace
+}  // namespace dbfc
+
+NB_MODULE(_core, m) {
+  using namespace dbfc;
+  m.doc() = "Compiled DBFC controller step (Stephens & Atkeson 2010) on Pinocchio and eiquadprog.";
+  m.attr("PINOCCHIO_VERSION") = DBFC_PINOCCHIO_VERSION;
+
+  nb::class_<RobotModel>(m, "RobotModel",
+                         "The humanoid's Pinocchio model built from its MJCF (free-flyer from <freejoint>),\n"
+                         "with the terms of eq (16)-(17) at the last update; frame ids are Pinocchio's, the same\n"
+                         "as pin.buildModelFromMJCF(xml_path) gives in Python.")
+      .def(nb::init<const std::string&>(), "xml_path"_a)
+      .def_prop_ro("xml_path", &RobotModel::xml_path)
+      .def_prop_ro("nq", &RobotModel::nq)
+      .def_prop_ro("nv", &RobotModel::nv)
+      .def_prop_ro("na", &RobotModel::na)
+      .def_prop_ro("nframes", &RobotModel::nframes)
+      .def_prop_ro("mass", &RobotModel::mass, "total mass m [kg]")
+      .def_prop_ro("gravity", [](const RobotModel& r) { return Eigen::Vector3d(r.gravity()); })
+      .def_prop_ro("damping", [](const RobotModel& r) { return Eigen::VectorXd(r.damping()); })
+      .def_prop_ro("frame_names", &RobotModel::frame_names)
+      .def_prop_ro("joint_names", &RobotModel::joint_names, "actuated joints in Pinocchio order")
+      .def(
+          "update_from_mujoco",
+          [](RobotModel& r, const DArray& qpos, const DArray& qvel) {
+            const double* p = vector_arg(qpos, static_cast<size_t>(r.nq()), "qpos");
+            const double* v = vector_arg(qvel, static_cast<size_t>(r.nv()), "qvel");
+            check_finite(p, static_cast<size_t>(r.nq()), "qpos");
+            check_finite(v, static_cast<size_t>(r.nv()), "qvel");
+            r.update_from_mujoco(p, v);
+          },
+          "qpos"_a, "qvel"_a,
+          "Convert a MuJoCo state (quaternion w,x,y,z; free-joint linear velocity in world axes) to\n"
+          "Pinocchio's (q, v) and compute M, N, COM, Ċ, L, Jacobians and J̇q̇.")
+      .def(
+          "update",
+          [](RobotModel& r, const DArray& q, const DArray& v) {
+            const double* qp = vector_arg(q, static_cast<size_t>(r.nq()), "q");
+            const double* vp = vector_arg(v, static_cast<size_t>(r.nv()), "v");
+            check_finite(qp, static_cast<size_t>(r.nq()), "q");
+            check_finite(vp, static_cast<size_t>(r.nv()), "v");
+            r.update(qp, vp);
+          },
+          "q"_a, "v"_a, "Compute every term at the Pinocchio state (q, v).")
+      .def_prop_ro("q", [](nb::handle self) {
+        const RobotModel& r = nb::cast<const RobotModel&>(self);
+        return view(r.q().data(), {static_cast<size_t>(r.nq())}, self);
+      })
+      .def_prop_ro("v", [](nb::handle self) {
+        const RobotModel& r = nb::cast<const RobotModel&>(self);
+        return view(r.v().data(), {static_cast<size_t>(r.nv())}, self);
+      })
+      .def_prop_ro(
+          "M", [](nb::handle self) { return matrix_view(nb::cast<const RobotModel&>(self).M(), self); },
+          "mass matrix of eq (16), nv x nv, symmetric (read-only view)")
+      .def_prop_ro(
+          "N",
+          [](nb::handle self) {
+            const RobotModel& r = nb::cast<const RobotModel&>(self);
+            return view(r.N().data(), {static_cast<size_t>(r.nv())}, self);
+          },
+          "bias of eq (16): nonlinear effects + joint damping q̇")
+      .def_prop_ro("com", [](nb::handle self) { return view(nb::cast<const RobotModel&>(self).com().data(), {3}, self); })
+      .def_prop_ro("com_velocity", [](nb::handle self) {
+        return view(nb::cast<const RobotModel&>(self).com_velocity().data(), {3}, self);
+      })
+      .def_prop_ro(
+          "angular_momentum",
+          [](nb::handle self) { return view(nb::cast<const RobotModel&>(self).angular_momentum().data(), {3}, self); },
+          "centroidal angular momentum L (world axes, about the COM)")
+      .def(
+          "frame_position",
+          [](const RobotModel& r, int64_t fid) { return Eigen::Vector3d(r.frame_position(frame_arg(r, fid))); },
+          "frame"_a)
+      .def(
+          "frame_rotation",
+          [](const RobotModel& r, int64_t fid) {
+            Eigen::MatrixXd R = r.frame_rotation(frame_arg(r, fid));
+            return copy_rowmajor(R);
+          },
+          "frame"_a)
+      .def(
+          "frame_jacobian",
+          [](const RobotModel& r, int64_t fid) {
+            Eigen::MatrixXd J(6, r.nv());
+            r.frame_jacobian(frame_arg(r, fid), J);
+            return copy_rowmajor(J);
+          },
+          "frame"_a, "6 x nv LOCAL_WORLD_ALIGNED Jacobian: rows [v_origin; ω] in world axes")
+      .def(
+          "frame_bias_acceleration",
+          [](const RobotModel& r, int64_t fid) { return Vector6(r.frame_bias_acceleration(frame_arg(r, fid))); },
+          "frame"_a, "J̇q̇ of eq (17): classical acceleration [a_origin; α] at q̈ = 0, world axes")
+      .def(
+          "frame_velocity",
+          [](const RobotModel& r, int64_t fid) { return Vector6(r.frame_velocity(frame_arg(r, fid))); }, "frame"_a,
+          "[v_origin; ω] in world axes")
+      .def(
+          "point_jacobian",
+          [](const RobotModel& r, int64_t fid, const DArray& point) {
+            Eigen::MatrixXd J(6, r.nv());
+            r.point_jacobian(frame_arg(r, fid), point_arg(point), J);
+            return copy_rowmajor(J);
+          },
+          "frame"_a, "point"_a, "Jacobian of a world point rigidly attached to the frame")
+      .def(
+          "point_bias_acceleration",
+          [](const RobotModel& r, int64_t fid, const DArray& point) {
+            return Vector6(r.point_bias_acceleration(frame_arg(r, fid), point_arg(point)));
+          },
+          "frame"_a, "point"_a, "J̇q̇ of a world point attached to the frame");
+
+  nb::class_<StepResult>(m, "SolveResult",
+                         "One controller step's torques and diagnostics; array fields are read-only views.")
+      .def_prop_ro("tau", [](nb::handle s) {
+        const auto& r = nb::cast<const StepResult&>(s);
+        return view(r.tau.data(), {static_cast<size_t>(r.tau.size())}, s);
+      }, "clipped torques in joint order (na,) [N·m]")
+      .def_prop_ro("ctrl", [](nb::handle s) {
+        const auto& r = nb::cast<const StepResult&>(s);
+        return view(r.ctrl.data(), {static_cast<size_t>(r.ctrl.size())}, s);
+      }, "clipped torques in actuator order (nu,): write to MjData.ctrl")
+      .def_prop_ro("tau_ff", [](nb::handle s) {
+        const auto& r = nb::cast<const StepResult&>(s);
+        return view(r.tau_ff.data(), {static_cast<size_t>(r.tau_ff.size())}, s);
+      }, "feed-forward torques of eq (20)/(18), before clipping")
+      .def_prop_ro("tau_fb", [](nb::handle s) {
+        const auto& r = nb::cast<const StepResult&>(s);
+        return view(r.tau_fb.data(), {static_cast<size_t>(r.tau_fb.size())}, s);
+      }, "joint feedback of eq (25)")
+      .def_prop_ro("clipped", [](nb::handle s) {
+        const auto& r = nb::cast<const StepResult&>(s);
+        return ROBoolArray(r.clipped.data(), {static_cast<size_t>(r.clipped.size())}, s);
+      })
+      .def_prop_ro("wrenches", [](nb::handle s) {
+        const auto& r = nb::cast<const StepResult&>(s);
+        return view(r.wrenches.data(), {static_cast<size_t>(r.n_contacts), 6}, s);
+      }, "F̂ (n_contacts, 6): [F; M] per supporting contact, world axes, moment about the contact frame")
+      .def_prop_ro("path", [](const StepResult& r) { return static_cast<int>(r.path); },
+                   "0 direct, 1 qp, 2 least_squares, 3 failed")
+      .def_prop_ro("path_name", [](const StepResult& r) { return std::string(path_name(r.path)); },
+                   "the ContactPath value: single_support_direct, qp, least_squares or failed")
+      .def_ro("status", &StepResult::status, "the QP solver's status (eiquadprog), or 'direct'")
+      .def_ro("residual", &StepResult::residual, "||K F̂ - u||")
+      .def_ro("violation", &StepResult::violation, "max(B F̂ - c, 0)")
+      .def_prop_ro("qdd", [](nb::handle s) {
+        const auto& r = nb::cast<const StepResult&>(s);
+        return view(r.qdd.data(), {static_cast<size_t>(r.qdd.size())}, s);
+      }, "q̈ (nv,) in Pinocchio's velocity convention")
+      .def_ro("dynamics_residual", &StepResult::dynamics_residual, "||G z - f|| of eq (19)/(20)")
+      .def_prop_ro("centroidal_target", [](nb::handle s) {
+        return view(nb::cast<const StepResult&>(s).centroidal_target.data(), {6}, s);
+      }, "u of eq (5)/(21)");
+
+  nb::class_<Controller>(m, "Controller",
+                         "DBFC with VMC tasks, compiled: the two-stage step (contact QP, eq 6-15, then eq 20)\n"
+                         "and the joint QP of eq (18), at the robot's last update.")
+      .def(
+          "__init__",
+          [](Controller* self, std::shared_ptr<RobotModel> robot, std::vector<int> contact_frames,
+             std::vector<std::pair<Eigen::MatrixXd, Eigen::VectorXd>> local_rows, const Vector6& contact_weights,
+             const Vector6& residual_weights, double tolerance, double qdd_weight, double tau_weight,
+             const Eigen::VectorXd& joint_kp, const Eigen::VectorXd& joint_kd, const Eigen::VectorXd& torque_limit,
+             std::vector<int> actuator_dofs, const Eigen::VectorXd& default_posture) {
+            ControllerConfig cfg;
+            cfg.contact_frames = std::move(contact_frames);
+            for (auto& rows : local_rows) cfg.local_rows.push_back(ContactRows{std::move(rows.first), std::move(rows.second)});
+            cfg.contact_weights = contact_weights;
+            cfg.residual_weights = residual_weights;
+            cfg.tolerance = tolerance;
+            cfg.qdd_weight = qdd_weight;
+            cfg.tau_weight = tau_weight;
+            cfg.joint_kp = joint_kp;
+            cfg.joint_kd = joint_kd;
+            cfg.torque_limit = torque_limit;
+            cfg.actuator_dofs = std::move(actuator_dofs);
+            cfg.default_posture = default_posture;
+            new (self) Controller(std::move(robot), std::move(cfg));
+          },
+          "robot"_a, "contact_frames"_a, "local_rows"_a, "contact_weights"_a, "residual_weights"_a, "tolerance"_a,
+          "qdd_weight"_a, "tau_weight"_a, "joint_kp"_a, "joint_kd"_a, "torque_limit"_a, "actuator_dofs"_a,
+          "default_posture"_a,
+          "contact_frames: Pinocchio frame ids of the contact surfaces; local_rows: per contact the rows\n"
+          "(B_local (k x 6), c_local (k,)) of B f <= c on its local wrench (ContactSurface.local_inequalities).")
+      .def_prop_ro("robot", &Controller::robot)
+      .def_prop_ro("contact_frames", [](const Controller& c) { return c.config().contact_frames; })
+      .def(
+          "solve",
+          [](Controller& ctl, std::vector<int64_t> contacts, const DArray& com_acceleration,
+             const DArray& angular_momentum_rate, std::vector<int64_t> task_frames, const DArray& task_points,
+             const DArray& task_wrenches, std::vector<int64_t> swing_contacts, const DArray& swing_accelerations,
+             std::vector<int64_t> force_limit_contacts, const DArray& force_limits, const DArray& joint_targets,
+             const DArray& joint_velocity_targets) {
+            CommandArgs args(ctl, std::move(contacts), com_acceleration, angular_momentum_rate, std::move(task_frames),
+                             task_points, task_wrenches, std::move(swing_contacts), swing_accelerations,
+                             std::move(force_limit_contacts), force_limits, joint_targets, joint_velocity_targets);
+            auto result = std::make_unique<StepResult>();
+            ctl.solve(args.cmd, *result);
+            return result;
+          },
+          "contacts"_a, "com_acceleration"_a, "angular_momentum_rate"_a, "task_frames"_a = std::vector<int64_t>(),
+          "task_points"_a.none() = nb::none(), "task_wrenches"_a.none() = nb::none(),
+          "swing_contacts"_a = std::vector<int64_t>(), "swing_accelerations"_a.none() = nb::none(),
+          "force_limit_contacts"_a = std::vector<int64_t>(), "force_limits"_a.none() = nb::none(),
+          "joint_targets"_a.none() = nb::none(), "joint_velocity_targets"_a.none() = nb::none(),
+          "The two-stage DBFC step: contact wrenches by eq (6)-(15), then eq (20), feedback (25), clipping.")
+      .def(
+          "solve_full_qp",
+          [](Controller& ctl, std::vector<int64_t> contacts, const DArray& com_acceleration,
+             const DArray& angular_momentum_rate, std::vector<int64_t> task_frames, const DArray& task_points,
+             const DArray& task_wrenches, std::vector<int64_t> swing_contacts, const DArray& swing_accelerations,
+             std::vector<int64_t> force_limit_contacts, const DArray& force_limits, const DArray& joint_targets,
+             const DArray& joint_velocity_targets) {
+            CommandArgs args(ctl, std::move(contacts), com_acceleration, angular_momentum_rate, std::move(task_frames),
+                             task_points, task_wrenches, std::move(swing_contacts), swing_accelerations,
+                             std::move(force_limit_contacts), force_limits, joint_targets, joint_velocity_targets);
+            auto result = std::make_unique<StepResult>();
+            ctl.solve_full_qp(args.cmd, *result);
+            return result;
+          },
+          "contacts"_a, "com_acceleration"_a, "angular_momentum_rate"_a, "task_frames"_a = std::vector<int64_t>(),
+          "task_points"_a.none() = nb::none(), "task_wrenches"_a.none() = nb::none(),
+          "swing_contacts"_a = std::vector<int64_t>(), "swing_accelerations"_a.none() = nb::none(),
+          "force_limit_contacts"_a = std::vector<int64_t>(), "force_limits"_a.none() = nb::none(),
+          "joint_targets"_a.none() = nb::none(), "joint_velocity_targets"_a.none() = nb::none(),
+          "The joint QP of eq (18): q̈, τ, F̂ together, torque limits as inequalities (pyramid friction).");
+}

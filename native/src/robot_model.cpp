@@ -1,0 +1,262 @@
+// Pinocchio side of dbfc::RobotModel. See robot_model.hpp.
+#include "robot_model.hpp"
+
+#include <pinocchio/algorithm/center-of-mass.hpp>
+#include <pinocchio/algorithm/frames.hpp>
+#include <pinocchio/multibody/data.hpp>
+#include <pinocchio/multibody/model.hpp>
+#include <pinocchio/multibody/visitor.hpp>
+#include <pinocchio/parsers/mjcf.hpp>
+
+#include <stdexcept>
+
+namespace dbfc {
+
+namespace pin = pinocchio;
+using pin::Data;
+using pin::JointIndex;
+using pin::Model;
+
+namespace {
+
+// One forward and one backward sweep that compute exactly what the DBFC step reads: joint
+// placements, spatial velocities, q̈ = 0 accelerations (the J̇q̇ drifts of eq 17), world joint
+// Jacobians, M (eq 16), nle, COM, Ċ and the centroidal momentum.
+//
+// The Python reference calls computeAllTerms then forwardKinematics(q, v, 0). These two structs
+// are Pinocchio 4.1's CATForwardStep / CATBackwardStep (compute-all-terms.hxx) with the terms
+// nobody reads removed (dJ, doYcrb, dAg, per-joint COM, energy, Jcom, g): every kept expression
+// is evaluated with the same operands in the same order, so the numbers are bit-identical to
+// the reference while one joint sweep (jmodel.calc once) replaces the 4 of the public
+// sequence forwardKinematics + crba + nonLinearEffects + computeCentroidalMomentum.
+// forwardKinematics(q, v, 0) computes a[i] = (S·0 + c) + v × v_J + liMi⁻¹ a[parent], the same
+// value as the sweep below.
+struct LeanForwardStep
+    : public pin::fusion::JointUnaryVisitorBase<LeanForwardStep> {
+  typedef boost::fusion::vector<const Model&, Data&, const Eigen::VectorXd&, const Eigen::VectorXd&>
+      ArgsType;
+
+  template <typename JointModel>
+  static void algo(const pin::JointModelBase<JointModel>& jmodel,
+                   pin::JointDataBase<typename JointModel::JointDataDerived>& jdata, const Model& model,
+                   Data& data, const Eigen::VectorXd& q, const Eigen::VectorXd& v) {
+    typedef typename pin::SizeDepType<JointModel::NV>::template ColsReturn<Data::Matrix6x>::Type ColsBlock;
+    const JointIndex i = jmodel.id();
+    const JointIndex parent = model.parents[i];
+
+    jmodel.calc(jdata.derived(), q, v);
+    data.liMi[i] = model.jointPlacements[i] * jdata.M();
+    data.v[i] = jdata.v();
+    if (parent > 0) {
+      data.oMi[i] = data.oMi[parent] * data.liMi[i];
+      data.v[i] += data.liMi[i].actInv(data.v[parent]);
+    } else {
+      data.oMi[i] = data.liMi[i];
+    }
+    data.oYcrb[i] = data.oMi[i].act(model.inertias[i]);
+
+    ColsBlock J_cols = jmodel.jointCols(data.J);
+    J_cols = data.oMi[i].act(jdata.S());
+
+    data.a_gf[i] = data.a[i] = jdata.c() + (data.v[i] ^ jdata.v());
+    if (parent > 0) data.a[i] += data.liMi[i].actInv(data.a[parent]);
+    data.a_gf[i] += data.liMi[i].actInv(data.a_gf[parent]);
+
+    data.h[i] = model.inertias[i] * data.v[i];
+    data.f[i] = model.inertias[i] * data.a_gf[i] + data.v[i].cross(data.h[i]);
+  }
+};
+
+struct LeanBackwardStep : public pin::fusion::JointUnaryVisitorBase<LeanBackwardStep> {
+  typedef boost::fusion::vector<const Model&, Data&> ArgsType;
+
+  template <typename JointModel>
+  static void algo(const pin::JointModelBase<JointModel>& jmodel,
+                   pin::JointDataBase<typename JointModel::JointDataDerived>& jdata, const Model& model,
+                   Data& data) {
+    typedef typename pin::SizeDepType<JointModel::NV>::template ColsReturn<Data::Matrix6x>::Type ColsBlock;
+    const JointIndex i = jmodel.id();
+    const JointIndex parent = model.parents[i];
+
+    ColsBlock J_cols = jmodel.jointCols(data.J);
+    ColsBlock Ag_cols = jmodel.jointCols(data.Ag);
+    pin::motionSet::inertiaAction(data.oYcrb[i], J_cols, Ag_cols);
+    // Upper triangle only, as in Pinocchio: M[i, subtree(i)] = Sᵢᵀ F[subtree(i)].
+    data.M.block(jmodel.idx_v(), jmodel.idx_v(), jmodel.nv(), data.nvSubtree[i]).noalias() =
+        J_cols.transpose() * data.Ag.middleCols(jmodel.idx_v(), data.nvSubtree[i]);
+    jmodel.jointVelocitySelector(data.nle) = jdata.S().transpose() * data.f[i];
+
+    data.oYcrb[parent] += data.oYcrb[i];
+    data.h[parent] += data.liMi[i].act(data.h[i]);
+    data.f[parent] += data.liMi[i].act(data.f[i]);
+  }
+};
+
+}  // namespace
+
+struct RobotModel::Impl {
+  Model model;
+  Data data;
+  Eigen::VectorXd q, v;  // Pinocchio state, contiguous for the joint visitors
+};
+
+RobotModel::RobotModel(const std::string& xml_path) : impl_(new Impl), xml_path_(xml_path) {
+  // Same as pin.buildModelFromMJCF(path) in Python: the MJCF's <freejoint> is the free-flyer.
+  pin::mjcf::buildModel(xml_path, impl_->model);
+  Model& model = impl_->model;
+  if (model.njoints < 2 || model.joints[1].nq() != 7 || model.joints[1].nv() != 6)
+    throw std::invalid_argument("the MJCF model must have a free joint at its root: " + xml_path);
+  if (!model.mimicking_joints.empty())
+    throw std::invalid_argument("mimic joints are not supported: " + xml_path);
+  impl_->data = Data(model);
+  nq_ = model.nq;
+  nv_ = model.nv;
+  mass_ = pin::computeTotalMass(model);
+  gravity_ = model.gravity.linear();
+  damping_ = model.damping;
+  q_ = pin::neutral(model);
+  v_ = Eigen::VectorXd::Zero(nv_);
+  N_ = Eigen::VectorXd::Zero(nv_);
+  impl_->q = q_;
+  impl_->v = v_;
+  update(q_.data(), v_.data());
+}
+
+RobotModel::~RobotModel() = default;
+
+int RobotModel::nframes() const { return static_cast<int>(impl_->model.nframes); }
+
+std::vector<std::string> RobotModel::frame_names() const {
+  std::vector<std::string> names;
+  for (const auto& frame : impl_->model.frames) names.push_back(frame.name);
+  return names;
+}
+
+std::vector<std::string> RobotModel::joint_names() const {
+  const Model& model = impl_->model;
+  return std::vector<std::string>(model.names.begin() + 2, model.names.end());
+}
+
+void RobotModel::update_from_mujoco(const double* qpos, const double* qvel) {
+  // mju_quat2Mat of qpos[3:7] = (w, x, y, z), written out term by term as MuJoCo does.
+  const double w = qpos[3], x = qpos[4], y = qpos[5], z = qpos[6];
+  Matrix3 R;
+  if (w == 1.0 && x == 0.0 && y == 0.0 && z == 0.0) {
+    R.setIdentity();
+  } else {
+    const double ww = w * w, wx = w * x, wy = w * y, wz = w * z;
+    const double xx = x * x, xy = x * y, xz = x * z, yy = y * y, yz = y * z, zz = z * z;
+    R << ww + xx - yy - zz, 2 * (xy - wz), 2 * (xz + wy),  //
+        2 * (xy + wz), ww - xx + yy - zz, 2 * (yz - wx),  //
+        2 * (xz - wy), 2 * (yz + wx), ww - xx - yy + zz;
+  }
+  Eigen::VectorXd& q = impl_->q;
+  Eigen::VectorXd& v = impl_->v;
+  std::copy(qpos, qpos + nq_, q.data());
+  q[3] = x;  // Pinocchio stores the quaternion as (x, y, z, w)
+  q[4] = y;
+  q[5] = z;
+  q[6] = w;
+  std::copy(qvel, qvel + nv_, v.data());
+  // The free joint's linear velocity is in world axes in MuJoCo, in pelvis axes in Pinocchio.
+  const Vector3 lin(qvel[0], qvel[1], qvel[2]);
+  v.head<3>().noalias() = R.transpose() * lin;
+  update(q.data(), v.data());
+}
+
+void RobotModel::update(const double* q_in, const double* v_in) {
+  const Model& model = impl_->model;
+  Data& data = impl_->data;
+  Eigen::VectorXd& q = impl_->q;
+  Eigen::VectorXd& v = impl_->v;
+  if (q_in != q.data()) std::copy(q_in, q_in + nq_, q.data());
+  if (v_in != v.data()) std::copy(v_in, v_in + nv_, v.data());
+
+  data.v[0].setZero();
+  data.a[0].setZero();
+  data.h[0].setZero();
+  data.a_gf[0] = -model.gravity;
+  data.oYcrb[0].setZero();
+  for (JointIndex i = 1; i < static_cast<JointIndex>(model.njoints); ++i)
+    LeanForwardStep::run(model.joints[i], data.joints[i], LeanForwardStep::ArgsType(model, data, q, v));
+  for (JointIndex i = static_cast<JointIndex>(model.njoints - 1); i > 0; --i)
+    LeanBackwardStep::run(model.joints[i], data.joints[i], LeanBackwardStep::ArgsType(model, data));
+
+  data.mass[0] = data.oYcrb[0].mass();
+  data.com[0] = data.oYcrb[0].lever();
+  data.vcom[0] = data.h[0].linear() / data.mass[0];
+  data.hg = data.h[0];
+  data.hg.angular() += data.hg.linear().cross(data.com[0]);
+  data.M.diagonal() += model.armature;
+  // The reference's M is symmetric (the Python binding mirrors the upper triangle).
+  data.M.triangularView<Eigen::StrictlyLower>() = data.M.transpose();
+
+  q_ = q;
+  v_ = v;
+  N_ = data.nle + damping_.cwiseProduct(v);
+  angular_momentum_ = data.hg.angular();
+}
+
+const Eigen::MatrixXd& RobotModel::M() const { return impl_->data.M; }
+const Vector3& RobotModel::com() const { return impl_->data.com[0]; }
+const Vector3& RobotModel::com_velocity() const { return impl_->data.vcom[0]; }
+
+void RobotModel::frame_placement(int fid, Matrix3& rotation, Vector3& position) const {
+  const pin::Frame& frame = impl_->model.frames[static_cast<size_t>(fid)];
+  const pin::SE3 oMf = impl_->data.oMi[frame.parentJoint] * frame.placement;
+  rotation = oMf.rotation();
+  position = oMf.translation();
+}
+
+Vector3 RobotModel::frame_position(int fid) const {
+  Matrix3 R;
+  Vector3 p;
+  frame_placement(fid, R, p);
+  return p;
+}
+
+Matrix3 RobotModel::frame_rotation(int fid) const {
+  Matrix3 R;
+  Vector3 p;
+  frame_placement(fid, R, p);
+  return R;
+}
+
+void RobotModel::frame_jacobian(int fid, Matrix6xRef J) const {
+  J.setZero();
+  pin::getFrameJacobian(impl_->model, impl_->data, static_cast<pin::FrameIndex>(fid),
+                        pin::LOCAL_WORLD_ALIGNED, J);
+}
+
+Vector6 RobotModel::frame_bias_acceleration(int fid) const {
+  return pin::getFrameClassicalAcceleration(impl_->model, impl_->data, static_cast<pin::FrameIndex>(fid),
+                                            pin::LOCAL_WORLD_ALIGNED)
+      .toVector();
+}
+
+Vector6 RobotModel::frame_velocity(int fid) const {
+  return pin::getFrameVelocity(impl_->model, impl_->data, static_cast<pin::FrameIndex>(fid),
+                               pin::LOCAL_WORLD_ALIGNED)
+      .toVector();
+}
+
+void RobotModel::point_jacobian(int fid, const Vector3& point, Matrix6xRef J) const {
+  frame_jacobian(fid, J);
+  const Vector3 r = point - frame_position(fid);
+  // J_lin -= r× J_ω, column by column: (r× ω) = r × ω.
+  for (Eigen::Index j = 0; j < J.cols(); ++j) {
+    const Vector3 w = J.col(j).tail<3>();
+    J.col(j).head<3>() -= r.cross(w);
+  }
+}
+
+Vector6 RobotModel::point_bias_acceleration(int fid, const Vector3& point) const {
+  Vector6 acc = frame_bias_acceleration(fid);
+  const Vector3 r = point - frame_position(fid);
+  const Vector3 omega = frame_velocity(fid).tail<3>();
+  const Vector3 alpha = acc.tail<3>();
+  acc.head<3>() += alpha.cross(r) + omega.cross(omega.cross(r));
+  return acc;
+}
+
+}  // namespace dbfc

@@ -1,0 +1,209 @@
+"""The compiled DBFC step against the Python reference: same τ, F̂ and path on random states and
+commands; same errors on bad input; a clear error or one warning when it is missing."""
+
+from __future__ import annotations
+
+import os
+import warnings
+
+import mujoco
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from dbfc_gym import Command, DBFCController, TaskWrench
+from dbfc_gym.dbfc.contact import ContactSurface, foot_contacts
+from dbfc_gym.errors import ConfigurationError, InvalidCommandError, UnknownFrameError
+from dbfc_gym.model import native
+from dbfc_gym.model.native import native_available, robot_model
+from dbfc_gym.model.robots import ROBOTS
+
+needs_native = pytest.mark.skipif(not native_available(), reason="dbfc_native is not installed")
+TOL = 1e-9
+"""Agreement of τ [N·m] and F̂ [N, N·m], relative to max(1, the largest entry)."""
+
+
+def test_native_backend_is_installed() -> None:
+    """The README's commands install dbfc_native: a missing one is a broken install, not a skip
+    (set DBFC_GYM_NO_NATIVE=1 on a machine without a C++ compiler)."""
+    if os.environ.get("DBFC_GYM_NO_NATIVE") == "1":
+        pytest.skip("DBFC_GYM_NO_NATIVE=1: the python backend only")
+    assert native_available(), native._load()[1]
+
+
+def _pair(robot: str, contacts: dict[str, ContactSurface] | None = None) -> tuple[DBFCController, DBFCController]:
+    return (
+        DBFCController(robot_model(robot, "python"), contacts=contacts),
+        DBFCController(robot_model(robot, "native"), contacts=contacts),
+    )
+
+
+def _state(robot, rng: np.random.Generator, spread: float, speed: float) -> tuple[np.ndarray, np.ndarray]:
+    qpos = robot.keyframes[robot.spec.stand_keyframe].copy()
+    qpos[7:] += rng.uniform(-spread, spread, size=robot.na)
+    quat = qpos[3:7] + rng.uniform(-spread, spread, size=4)
+    qpos[3:7] = quat / np.linalg.norm(quat)
+    return qpos, rng.normal(scale=speed, size=robot.nv)
+
+
+def _assert_agree(a, b) -> None:
+    assert a.contact.path is b.contact.path
+    assert a.contact_names == b.contact_names
+    F_scale = max(1.0, float(np.abs(a.contact.wrenches).max()))
+    np.testing.assert_allclose(b.contact.wrenches, a.contact.wrenches, atol=TOL * F_scale, rtol=0)
+    tau_scale = max(1.0, float(np.abs(a.tau_ff).max()))
+    np.testing.assert_allclose(b.tau_ff, a.tau_ff, atol=TOL * tau_scale, rtol=0)
+    np.testing.assert_allclose(b.tau, a.tau, atol=TOL * tau_scale, rtol=0)
+    np.testing.assert_array_equal(b.clipped, a.clipped)
+    np.testing.assert_allclose(b.centroidal_target, a.centroidal_target, atol=1e-9, rtol=1e-12)
+    assert np.all(np.isfinite(b.ctrl))
+
+
+@needs_native
+@settings(max_examples=int(os.environ.get("DBFC_NATIVE_EXAMPLES", 1000)), suppress_health_check=[HealthCheck.too_slow])
+@given(
+    seed=st.integers(0, 2**32 - 1),
+    setup=st.sampled_from(["humanoid", "g1", "humanoid+hand"]),
+    support=st.sampled_from(["both", "left", "right"]),
+    n_tasks=st.integers(0, 2),
+    spread=st.sampled_from([0.02, 0.1, 0.3]),
+    demand=st.sampled_from([0.3, 3.0, 30.0]),
+    limit=st.booleans(),
+)
+def test_native_step_equals_the_python_reference(seed, setup, support, n_tasks, spread, demand, limit) -> None:
+    """Random states and commands, every option of the step: τ and F̂ to 1e-9 (relative), same
+    contact path (direct, QP, least squares), same clipping."""
+    py, nat = pairs_cache()[setup]
+    rng = np.random.default_rng(seed)
+    robot = py.robot
+    qpos, qvel = _state(robot, rng, spread, 0.1 + spread)
+    names = list(py.contacts)
+    feet = ["left", "right"]
+    contacts = names if support == "both" else [support, *(n for n in names if n not in feet)]
+    swing = {} if support == "both" else {next(f for f in feet if f != support): rng.normal(scale=demand, size=6)}
+    frames = [*robot.spec.hands, robot.spec.torso_frame]
+    tasks = []
+    for k in range(n_tasks):
+        frame = frames[rng.integers(len(frames))]
+        point = None if k == 0 else robot.keyframes[robot.spec.stand_keyframe][0:3] + rng.uniform(-0.3, 0.3, 3)
+        tasks.append(TaskWrench(frame, rng.normal(scale=demand * 5, size=3), rng.normal(scale=demand, size=3), point))
+    limits = {contacts[0]: py.contacts[contacts[0]].f_min + rng.uniform(0.0, 400.0)} if limit else {}
+    command = Command(
+        rng.normal(scale=demand, size=3),
+        rng.normal(scale=demand * 3, size=3),
+        tasks=tasks,
+        contacts=contacts,
+        swing_accelerations=swing,
+        normal_force_limits=limits,
+        joint_targets=None if rng.random() < 0.5 else robot.keyframes[robot.spec.stand_keyframe][7:] + 0.1,
+        joint_velocity_targets=None if rng.random() < 0.5 else rng.normal(size=robot.na),
+    )
+    a, b = py.compute(qpos, qvel, command), nat.compute(qpos, qvel, command)
+    _assert_agree(a, b)
+
+
+_PAIRS: dict[str, tuple[DBFCController, DBFCController]] = {}
+
+
+def pairs_cache() -> dict[str, tuple[DBFCController, DBFCController]]:
+    """The controller pairs, built once (fixtures do not mix with @given): each robot on its feet,
+    and the humanoid with a hand as a third contact."""
+    if not _PAIRS:
+        _PAIRS.update({name: _pair(name) for name in ROBOTS})
+        spec = ROBOTS["humanoid"]
+        hand = ContactSurface.rectangle(spec.hands[0], 0.08, 0.08, mu=0.8, f_min=0.0)
+        _PAIRS["humanoid+hand"] = _pair("humanoid", {**foot_contacts(spec), "hand": hand})
+    return _PAIRS
+
+
+@needs_native
+def test_native_joint_qp_eq_18_equals_the_python_reference() -> None:
+    py = DBFCController(robot_model("humanoid", "python"), method="full_qp")
+    nat = DBFCController(robot_model("humanoid", "native"), method="full_qp")
+    rng = np.random.default_rng(0)
+    for _ in range(20):
+        qpos, qvel = _state(py.robot, rng, 0.1, 0.3)
+        command = Command(rng.normal(scale=2.0, size=3), rng.normal(scale=5.0, size=3))
+        a, b = py.compute(qpos, qvel, command), nat.compute(qpos, qvel, command)
+        assert a.contact.path is b.contact.path
+        np.testing.assert_allclose(b.contact.wrenches, a.contact.wrenches, atol=1e-6)
+        np.testing.assert_allclose(b.tau_ff, a.tau_ff, atol=1e-5)
+
+
+@needs_native
+def test_bad_input_gets_the_same_errors_on_both_backends() -> None:
+    py, nat = _pair("humanoid")
+    qpos, qvel = py.robot.keyframes["stand"].copy(), np.zeros(py.robot.nv)
+    bad_state = qpos.copy()
+    bad_state[10] = np.nan
+    cases = [
+        (lambda c: c.compute(bad_state, qvel, Command()), InvalidCommandError, "finite"),
+        (lambda c: c.compute(qpos[:-1], qvel, Command()), InvalidCommandError, "shape"),
+        (lambda c: c.compute(qpos, qvel, Command(tasks=[TaskWrench("no_such_site")])), UnknownFrameError, "no site"),
+        (lambda c: c.compute(qpos, qvel, Command(contacts=("middle",))), UnknownFrameError, "unknown contact"),
+        (lambda c: c.compute(qpos, qvel, Command(contacts=())), InvalidCommandError, "at least one"),
+        (lambda c: c.compute(qpos, qvel, Command(joint_targets=np.zeros(3))), InvalidCommandError, "joint_targets"),
+        (lambda c: c.compute(qpos, qvel, Command(normal_force_limits={"left": 1.0})), InvalidCommandError, "f_min"),
+    ]
+    for call, error, message in cases:
+        for controller in (py, nat):
+            with pytest.raises(error, match=message):
+                call(controller)
+    with pytest.raises(InvalidCommandError):
+        Command(com_acceleration=[np.inf, 0, 0])
+
+
+@needs_native
+def test_native_backend_stands_and_matches_python_over_a_pushed_rollout() -> None:
+    """Closed loop: the plant driven by the native torques; the reference computed on the same
+    states agrees at every step, through a push that takes the QP to its least-squares path."""
+    from dbfc_gym import Plant
+    from dbfc_gym.laws.balance import BalanceController
+
+    py, nat = _pair("humanoid")
+    plant = Plant("humanoid")
+    plant.reset()
+    balance = BalanceController.over_feet(nat, plant.data.qpos, plant.data.qvel)
+    torso = plant.model.body(plant.spec.push_body).id
+    paths = set()
+    for _ in range(1500):
+        d = plant.data
+        d.xfrc_applied[torso, 0] = 250.0 if 1.0 <= d.time < 1.1 else 0.0
+        nat.update(d.qpos, d.qvel)
+        command = balance.command()
+        b = nat.solve(command)
+        a = py.compute(d.qpos, d.qvel, command)
+        _assert_agree(a, b)
+        paths.add(b.contact.path.value)
+        plant.step(b.ctrl)
+    assert not plant.has_fallen()
+    assert {"qp", "least_squares"} <= paths
+
+
+def test_native_missing_is_a_clear_error_and_the_default_falls_back_with_one_warning(monkeypatch) -> None:
+    monkeypatch.setattr(native, "_load", lambda: (None, "No module named 'dbfc_native'"))
+    monkeypatch.setattr(native, "_warned", False)
+    with pytest.raises(ConfigurationError, match=r"pip install \./native"):
+        DBFCController(backend="native")
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        first, second = DBFCController(), DBFCController()
+    assert first.backend == second.backend == "python"
+    assert len([w for w in caught if "dbfc_native is not available" in str(w.message)]) == 1
+    with pytest.raises(ConfigurationError, match="unknown backend"):
+        DBFCController(backend="cuda")
+
+
+@needs_native
+def test_cone_and_clarabel_run_on_python_and_are_refused_by_native() -> None:
+    assert DBFCController(friction="cone", solver="clarabel").backend == "python"
+    with pytest.raises(ConfigurationError, match="backend='python'"):
+        DBFCController(backend="native", friction="cone", solver="clarabel")
+
+
+def test_native_model_has_mujocos_dimensions() -> None:
+    for name, spec in ROBOTS.items():
+        model = mujoco.MjModel.from_xml_path(str(spec.xml_path))
+        robot = robot_model(name)
+        assert (robot.nq, robot.nv) == (model.nq, model.nv)
