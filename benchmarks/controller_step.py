@@ -1,12 +1,18 @@
-"""Time one DBFC controller step by stage against a bare mj_step, measured in the same run.
+"""Time one DBFC controller step on both backends, by stage, against a bare mj_step, in one run.
 
-    python benchmarks/controller_step.py [--steps 3000]
+    python benchmarks/controller_step.py [--steps 2000] [--robots humanoid g1]
 
-The humanoid stands under the paper's balance controller and is pushed (200 N, 0.1 s) once, so the
-least-squares fallback is exercised too. Every stage is timed on every step with
-time.perf_counter_ns; medians are printed with the ratio controller / mj_step (target <= 2 with
-the fast solver). Clarabel's contact QP and the joint QP of eq (18) are then timed on states
-recorded during the run (separately, so their cache footprint does not slow the main loop).
+Per robot, the plant stands under the paper's balance controller (native torques), pushed once
+(0.27 m g for 0.1 s at t = 1 s: the contact QP then takes its least-squares path for a while). On
+every state both backends compute two scenarios, so both see identical problems:
+
+- ``standing``: that balance command on two feet;
+- ``single support``: the left foot only, the right one swinging (eq 35: P̈_des) and a hand task
+  (a VMC force on a hand, eq 21-23), the COM and L laws as standing.
+
+Every stage is timed on every step with time.perf_counter_ns; medians are printed with the ratios
+to mj_step measured in the same loop. Then, on states recorded along the way, the python contact
+QP with clarabel and the joint QP of eq (18) (python daqp and clarabel, native eiquadprog).
 """
 
 from __future__ import annotations
@@ -14,81 +20,150 @@ from __future__ import annotations
 import argparse
 import platform
 import time
+from collections.abc import Callable
 
 import mujoco
 import numpy as np
 
+from dbfc_gym import Command, DBFCController, Plant, TaskWrench
 from dbfc_gym.dbfc.contact_qp import ContactWrenchQP
-from dbfc_gym.dbfc.controller import DBFCController
 from dbfc_gym.laws.balance import BalanceController
-from dbfc_gym.sim.plant import Plant
+from dbfc_gym.model.native import native_available, robot_model
+
+PYTHON_STAGES = ("model terms", "command", "formulate K,u,B,c", "contact QP (daqp)", "inverse dynamics (20)",
+                 "feedback + clip")  # fmt: skip
+"""The python backend's stages; "command" is the balance law generating the command (not part of the
+DBFC layer's total)."""
+
+
+def _scenarios(balance: BalanceController, robot) -> dict[str, Callable[[], Command]]:
+    """The command of each scenario at the state of the last update."""
+    hand = TaskWrench(robot.spec.hands[0], force=[0.0, 0.0, 10.0])
+    swing = {"right": np.array([0.0, 0.0, 1.0, 0.0, 0.0, 0.0])}
+
+    def single_support() -> Command:
+        base = balance.command()
+        return Command(base.com_acceleration, base.angular_momentum_rate, tasks=(hand,), contacts=("left",),
+                       swing_accelerations=swing)  # fmt: skip
+
+    return {"standing": balance.command, "single support": single_support}
+
+
+def run(robot_name: str, steps: int) -> dict[str, dict[str, float]]:
+    """Median µs of every stage (both backends) and of mj_step, per scenario, for one robot."""
+    plant = Plant(robot_name)
+    plant.reset()
+    py = DBFCController(robot_model(robot_name, "python"), backend="python")
+    nat = DBFCController(robot_model(robot_name, "native"), backend="native") if native_available() else None
+    driver = nat or py
+    balance = BalanceController.over_feet(driver, plant.data.qpos, plant.data.qvel)
+    scenarios = _scenarios(balance, driver.robot)
+    py_scenarios = _scenarios(BalanceController(py, balance.com_target, balance.gains), py.robot)
+    m, d = plant.model, plant.data
+    push_body = m.body(plant.spec.push_body).id
+    push = 0.27 * py.robot.weight
+    clock = time.perf_counter_ns
+    times: dict[str, dict[str, list[int]]] = {name: {} for name in scenarios}
+    recorded = []
+    for k in range(steps):
+        for name in scenarios:
+            add = lambda stage, dt, name=name: times[name].setdefault(stage, []).append(dt)  # noqa: E731
+            t0 = clock()
+            py.update(d.qpos, d.qvel)
+            t1 = clock()
+            command = py_scenarios[name]()
+            t2 = clock()
+            problem = py.formulate(command)
+            t3 = clock()
+            contact = py.contact_qp.solve(problem.K, problem.u, problem.B, problem.c)
+            t4 = clock()
+            dynamics = py.inverse_dynamics_for(problem, contact)
+            t5 = clock()
+            out = py.finish(command, problem, contact, dynamics)
+            t6 = clock()
+            for stage, dt in zip(PYTHON_STAGES, (t1 - t0, t2 - t1, t3 - t2, t4 - t3, t5 - t4, t6 - t5), strict=True):
+                add(stage, dt)
+            if nat is not None:
+                t0 = clock()
+                nat.update(d.qpos, d.qvel)
+                t1 = clock()
+                command = scenarios[name]()
+                t2 = clock()
+                native_out = nat.solve(command)
+                t3 = clock()
+                add("native update", t1 - t0)
+                add("native solve", t3 - t2)
+                out = native_out if name == "standing" else out
+            if name == "standing":
+                drive = out
+                if k % 20 == 0:
+                    recorded.append((d.qpos.copy(), d.qvel.copy(), command, problem))
+        d.xfrc_applied[push_body, 0] = push if 1.0 <= d.time < 1.1 else 0.0
+        d.ctrl[:] = drive.ctrl
+        t0 = clock()
+        mujoco.mj_step(m, d)
+        dt = clock() - t0
+        for name in scenarios:
+            times[name].setdefault("mj_step", []).append(dt)
+        plant.check_divergence()
+    _time_alternatives(py, recorded, lambda stage, dt: times["standing"].setdefault(stage, []).append(dt))
+    return {name: {stage: float(np.median(v)) / 1e3 for stage, v in t.items()} for name, t in times.items()}
+
+
+def _time_alternatives(py: DBFCController, recorded: list, add: Callable[[str, int], None]) -> None:
+    """The clarabel contact QP and the joint QP of eq (18), on recorded states."""
+    clarabel_qp = ContactWrenchQP("clarabel", py.contact_qp.weights)
+    robot = py.robot
+    full = {
+        "joint QP (18), python daqp": DBFCController(robot, method="full_qp", backend="python"),
+        "joint QP (18), python clarabel": DBFCController(robot, method="full_qp", solver="clarabel"),
+    }
+    if native_available():
+        native_robot = robot_model(robot.spec, "native")
+        full["joint QP (18), native"] = DBFCController(native_robot, method="full_qp", backend="native")
+    clock = time.perf_counter_ns
+    for qpos, qvel, command, problem in recorded:
+        t0 = clock()
+        clarabel_qp.solve(problem.K, problem.u, problem.B, problem.c)
+        add("contact QP (clarabel)", clock() - t0)
+        for name, controller in full.items():
+            controller.update(qpos, qvel)
+            t0 = clock()
+            controller.solve(command)
+            add(name, clock() - t0)
+
+
+def report(robot: str, scenario: str, med: dict[str, float]) -> None:
+    mj = med["mj_step"]
+    python = sum(med[s] for s in PYTHON_STAGES if s != "command")  # the law is the policy's, not the layer's
+    print(f"\n{robot}, {scenario}: median µs (ratio to mj_step in the same loop)")
+    for name in PYTHON_STAGES:
+        print(f"  python {name:<26}{med[name]:>9.1f}")
+    print(f"  {'python controller total':<33}{python:>9.1f}   x{python / mj:.2f}   (update + solve, no command)")
+    if "native solve" in med:
+        native = med["native update"] + med["native solve"]
+        print(f"  {'native update (model terms)':<33}{med['native update']:>9.1f}")
+        print(f"  {'native solve (QP, (20), (25))':<33}{med['native solve']:>9.1f}")
+        ratio = f"x{native / mj:.2f}   (python / native {python / native:.1f})"
+        print(f"  {'native controller total':<33}{native:>9.1f}   {ratio}")
+    print(f"  {'mj_step':<33}{mj:>9.1f}")
+    for name in ("contact QP (clarabel)", "joint QP (18), python daqp", "joint QP (18), python clarabel",
+                 "joint QP (18), native"):  # fmt: skip
+        if name in med:
+            extra = med["native update"] if "native" in name else med["model terms"]
+            print(f"  {name:<33}{med[name]:>9.1f}   x{(med[name] + extra) / mj:.2f} with the model terms")
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--steps", type=int, default=3000)
-    parser.add_argument("--record-every", type=int, default=20, help="record a state every N steps")
+    parser.add_argument("--steps", type=int, default=2000)
+    parser.add_argument("--robots", nargs="+", default=["humanoid", "g1"])
     args = parser.parse_args()
-
-    plant = Plant()
-    plant.reset()
-    dbfc = DBFCController(solver="daqp")
-    full = DBFCController(dbfc.robot, method="full_qp", solver="clarabel")
-    clarabel_qp = ContactWrenchQP("clarabel", dbfc.contact_qp.weights)
-    balance = BalanceController.over_feet(dbfc, plant.data.qpos, plant.data.qvel)
-    torso = plant.model.body(plant.spec.push_body).id
-    m, d = plant.model, plant.data
-
-    stages = ["model terms", "command (24)", "formulate K,u,B,c", "contact QP daqp", "inverse dynamics (20)",
-              "feedback+clip", "mj_step", "contact QP clarabel", "joint QP (18) clarabel"]  # fmt: skip
-    times: dict[str, list[int]] = {s: [] for s in stages}
-    recorded = []
-    clock = time.perf_counter_ns
-    for k in range(args.steps):
-        t0 = clock()
-        dbfc.update(d.qpos, d.qvel)
-        t1 = clock()
-        command = balance.command()
-        t2 = clock()
-        problem = dbfc.formulate(command)
-        t3 = clock()
-        contact = dbfc.contact_qp.solve(problem.K, problem.u, problem.B, problem.c)
-        t4 = clock()
-        dynamics = dbfc.inverse_dynamics_for(problem, contact)
-        t5 = clock()
-        out = dbfc.finish(command, problem, contact, dynamics)
-        t6 = clock()
-        if k % args.record_every == 0:
-            recorded.append((d.qpos.copy(), d.qvel.copy(), command, problem))
-        d.xfrc_applied[torso, 0] = 200.0 if 1.0 <= d.time < 1.1 else 0.0
-        d.ctrl[:] = out.ctrl
-        t8 = clock()
-        mujoco.mj_step(m, d)
-        t9 = clock()
-        plant.check_divergence()
-        for name, dt in zip(stages, [t1 - t0, t2 - t1, t3 - t2, t4 - t3, t5 - t4, t6 - t5, t9 - t8], strict=False):
-            times[name].append(dt)
-    for qpos, qvel, command, problem in recorded:
-        t0 = clock()
-        clarabel_qp.solve(problem.K, problem.u, problem.B, problem.c)
-        t1 = clock()
-        full.compute(qpos, qvel, command)
-        t2 = clock()
-        times["contact QP clarabel"].append(t1 - t0)
-        times["joint QP (18) clarabel"].append(t2 - t1)
-
-    med = {name: float(np.median(v)) / 1e3 for name, v in times.items()}
-    controller = sum(med[s] for s in stages[:6])
-    print(f"dbfc-gym controller step, {args.steps} steps, {platform.processor() or platform.machine()}, "
-          f"python {platform.python_version()}, mujoco {mujoco.__version__}")  # fmt: skip
-    print(f"{'stage':<26}{'median µs':>10}")
-    for name in stages:
-        print(f"{name:<26}{med[name]:>10.1f}")
-    print(f"{'controller (daqp) total':<26}{controller:>10.1f}")
-    print(f"ratio controller / mj_step: {controller / med['mj_step']:.2f}  (target <= 2)")
-    with_clarabel = controller - med["contact QP daqp"] + med["contact QP clarabel"]
-    print(f"ratio with clarabel contact QP: {with_clarabel / med['mj_step']:.2f}")
-    print(f"ratio joint QP (18) / mj_step: {(controller + med['joint QP (18) clarabel']) / med['mj_step']:.2f}")
+    print(f"dbfc-gym controller step, {args.steps} steps, {platform.machine()}, python {platform.python_version()}, "
+          f"mujoco {mujoco.__version__}, native backend {'on' if native_available() else 'NOT INSTALLED'}")  # fmt: skip
+    for robot in args.robots:
+        for scenario, medians in run(robot, args.steps).items():
+            report(robot, scenario, medians)
 
 
 if __name__ == "__main__":

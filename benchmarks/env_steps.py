@@ -1,57 +1,167 @@
-"""Environment steps per second for each action mode, on one core, measured in one run.
+"""Environment step cost per action mode and backend, against the physics it drives, in one run.
 
-    python benchmarks/env_steps.py [--env dbfc_gym/Balance-v0] [--steps 300] [--rounds 5]
+    python benchmarks/env_steps.py [--envs Balance-v0 Walk-v0] [--robots humanoid g1]
+                                   [--backends native python] [--steps 300] [--rounds 3]
+                                   [--processes 1 2] [--memory 100000]
 
-Each mode gets its own env; the modes are timed round-robin in blocks of ``--steps`` policy steps
-(zero actions, pushes on, episodes reset when they end), so that machine noise hits them alike.
-Prints the median steps/s per mode, simulated-time speed (sim s per wall s) and the ratio
-dbfc / torque (cost of the DBFC layer relative to raw torques).
+For every env x robot x backend, each action mode gets its own env. The actions are the scripted
+policy's, recorded first (untimed) and then replayed in ``--rounds`` timed blocks of ``--steps``
+policy steps, round-robin over the modes so that machine noise hits them alike; episodes reset
+when they end. Every mj_step inside the env is timed too, so each mode's step is also reported as
+a multiple of its own physics (``x mj``: an env step over the mj_steps it ran). Printed: median µs
+per step, steps/s, ``x mj``, and each mode's time per step over the torque mode's.
+
+``--processes``: steps/s of ``gym.make_vec(..., vectorization_mode="async")`` with that many
+worker processes (dbfc and torque modes, zero actions). ``--memory N``: RSS growth over N dbfc-mode
+env steps (the memory of the compiled step and the env must stay flat).
 """
 
 from __future__ import annotations
 
 import argparse
 import os
+import platform
+import resource
 import time
 
 import gymnasium as gym
+import mujoco
 import numpy as np
 
 import dbfc_gym  # noqa: F401
-from envs.base import ACTION_MODES
+from agents.scripted import scripted_policy
+from dbfc_gym.model.native import native_available
+from dbfc_gym.sim.plant import Plant
+from envs.actions import ACTION_MODES
+
+_physics = [0.0]
+"""Seconds spent in mj_step since the last reset of the counter."""
+
+
+def _timed_step(self: Plant, ctrl: np.ndarray | None = None, n: int = 1) -> None:
+    """Plant.step with its mj_steps timed (the same work, two clock reads around the physics)."""
+    if ctrl is not None:
+        self.data.ctrl[:] = ctrl
+    start = time.perf_counter()
+    for _ in range(n):
+        mujoco.mj_step(self.model, self.data)
+    _physics[0] += time.perf_counter() - start
+    self.check_divergence()
+
+
+def _recorded_actions(env: gym.Env, steps: int, seed: int) -> list[np.ndarray]:
+    policy = scripted_policy(env)
+    obs, _ = env.reset(seed=seed)
+    actions = []
+    for _ in range(steps):
+        action, _ = policy.predict(obs)
+        actions.append(action)
+        obs, _, terminated, truncated, _ = env.step(action)
+        if terminated or truncated:
+            obs, _ = env.reset()
+    return actions
+
+
+def step_costs(env_id: str, robot: str, backend: str, steps: int, rounds: int) -> dict[str, tuple[float, float]]:
+    """Mode -> (median seconds per env step, median env step / its mj_steps)."""
+    envs = {mode: gym.make(env_id, robot=robot, backend=backend, action_mode=mode) for mode in ACTION_MODES}
+    actions = {mode: _recorded_actions(env, steps, seed=i) for i, (mode, env) in enumerate(envs.items())}
+    per_step: dict[str, list[float]] = {mode: [] for mode in envs}
+    per_physics: dict[str, list[float]] = {mode: [] for mode in envs}
+    for _ in range(rounds):
+        for i, (mode, env) in enumerate(envs.items()):
+            env.reset(seed=i)
+            elapsed = 0.0
+            _physics[0] = 0.0
+            for action in actions[mode]:
+                start = time.perf_counter()
+                _, _, terminated, truncated, _ = env.step(action)
+                elapsed += time.perf_counter() - start
+                if terminated or truncated:
+                    env.reset()
+            per_step[mode].append(elapsed / steps)
+            per_physics[mode].append(elapsed / _physics[0])
+    for env in envs.values():
+        env.close()
+    return {mode: (float(np.median(per_step[mode])), float(np.median(per_physics[mode]))) for mode in envs}
+
+
+def vector_rate(env_id: str, robot: str, backend: str, mode: str, processes: int, steps: int) -> float:
+    """Env steps per second of an async vector env with ``processes`` workers."""
+    vec = gym.make_vec(f"dbfc_gym:{env_id}", num_envs=processes, vectorization_mode="async",
+                       robot=robot, backend=backend, action_mode=mode)  # fmt: skip
+    vec.reset(seed=0)
+    action = np.zeros(vec.action_space.shape, dtype=np.float32)
+    for _ in range(10):
+        vec.step(action)
+    start = time.perf_counter()
+    for _ in range(steps):
+        vec.step(action)
+    rate = processes * steps / (time.perf_counter() - start)
+    vec.close()
+    return rate
+
+
+def rss_mb() -> float:
+    """Resident set size of this process [MB]."""
+    with open("/proc/self/statm") as f:
+        return int(f.read().split()[1]) * os.sysconf("SC_PAGE_SIZE") / 2**20
+
+
+def memory_growth(env_id: str, robot: str, backend: str, steps: int) -> tuple[float, float]:
+    """RSS after 1000 warm-up steps and its growth over ``steps`` more dbfc-mode steps [MB]."""
+    env = gym.make(env_id, robot=robot, backend=backend, action_mode="dbfc")
+    env.reset(seed=0)
+    action = np.zeros(env.action_space.shape, dtype=np.float32)
+
+    def run(n: int) -> None:
+        for _ in range(n):
+            _, _, terminated, truncated, _ = env.step(action)
+            if terminated or truncated:
+                env.reset()
+
+    run(1000)
+    before = rss_mb()
+    run(steps)
+    return before, rss_mb() - before
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--env", default="dbfc_gym/Balance-v0")
+    parser.add_argument("--envs", nargs="+", default=["Balance-v0", "Walk-v0"])
+    parser.add_argument("--robots", nargs="+", default=["humanoid", "g1"])
+    parser.add_argument("--backends", nargs="+", default=["native", "python"] if native_available() else ["python"])
     parser.add_argument("--steps", type=int, default=300)
-    parser.add_argument("--rounds", type=int, default=5)
+    parser.add_argument("--rounds", type=int, default=3)
+    parser.add_argument("--processes", type=int, nargs="*", default=[1, 2])
+    parser.add_argument("--memory", type=int, default=0, help="dbfc-mode steps for the RSS growth check")
     args = parser.parse_args()
-    if hasattr(os, "sched_setaffinity"):
-        os.sched_setaffinity(0, {min(os.sched_getaffinity(0))})  # one core
-
-    envs = {mode: gym.make(args.env, action_mode=mode) for mode in ACTION_MODES}
-    for i, env in enumerate(envs.values()):
-        env.reset(seed=i)
-    rates: dict[str, list[float]] = {mode: [] for mode in ACTION_MODES}
-    for _ in range(args.rounds):
-        for mode, env in envs.items():
-            action = np.zeros(env.action_space.shape, dtype=np.float32)
-            start = time.perf_counter()
-            for _ in range(args.steps):
-                _, _, terminated, truncated, _ = env.step(action)
-                if terminated or truncated:
-                    env.reset()
-            rates[mode].append(args.steps / (time.perf_counter() - start))
-    dt = envs["dbfc"].unwrapped.dt
-    physics_hz = envs["dbfc"].unwrapped.n_substeps / dt
-    print(f"{args.env}: policy at {1 / dt:.0f} Hz, physics at {physics_hz:.0f} Hz, one core")
-    print(f"{'action mode':<15}{'steps/s':>10}{'sim x realtime':>16}")
-    median = {mode: float(np.median(r)) for mode, r in rates.items()}
-    for mode, rate in median.items():
-        print(f"{mode:<15}{rate:>10.0f}{rate * dt:>16.2f}")
-    print(f"ratio dbfc / torque (time per step): {median['torque'] / median['dbfc']:.1f}")
-    print(f"ratio dbfc_residual / torque: {median['torque'] / median['dbfc_residual']:.1f}")
+    Plant.step = _timed_step
+    print(f"dbfc-gym env steps, {platform.machine()}, {os.cpu_count()} cores, python {platform.python_version()}, "
+          f"mujoco {mujoco.__version__}; policy 50 Hz, physics and DBFC 500 Hz; one process unless said")  # fmt: skip
+    for name in args.envs:
+        env_id = f"dbfc_gym/{name}"
+        for robot in args.robots:
+            for backend in args.backends:
+                costs = step_costs(env_id, robot, backend, args.steps, args.rounds)
+                torque = costs["torque"][0]
+                print(f"\n{name}, {robot}, {backend} backend")
+                print(f"  {'mode':<15}{'µs/step':>9}{'steps/s':>9}{'x mj':>7}{'/ torque':>10}")
+                for mode, (seconds, physics) in costs.items():
+                    print(
+                        f"  {mode:<15}{seconds * 1e6:>9.0f}{1 / seconds:>9.0f}{physics:>7.2f}{seconds / torque:>10.2f}"
+                    )
+                for processes in args.processes:
+                    rates = {
+                        m: vector_rate(env_id, robot, backend, m, processes, args.steps) for m in ("dbfc", "torque")
+                    }
+                    print(f"  {processes} process(es), async vector env: dbfc {rates['dbfc']:.0f} steps/s, "
+                          f"torque {rates['torque']:.0f} steps/s")  # fmt: skip
+                if args.memory:
+                    before, growth = memory_growth(env_id, robot, backend, args.memory)
+                    print(f"  RSS {before:.0f} MB, +{growth:.1f} MB over {args.memory} dbfc steps")
+    # ru_maxrss is in kB on Linux: the peak of the whole run.
+    print(f"\npeak RSS of this run: {resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024:.0f} MB")
 
 
 if __name__ == "__main__":

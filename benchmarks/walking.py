@@ -1,13 +1,16 @@
 """The scripted walker (Walk-v0, Section V-E) over seeds: survival and COM velocity tracking.
 
-    python benchmarks/walking.py [--speed 0.5] [--seconds 20] [--seeds 10] [--push 100]
-                                 [--push-time 10] [--push-duration 0.1] [--mode dbfc_residual]
+    python benchmarks/walking.py [--robot humanoid] [--speed 0.5] [--seconds 20] [--seeds 10]
+                                 [--push 100] [--push-time 10] [--push-duration 0.1]
+                                 [--mode dbfc_residual]
                                  [--env-kwargs '{"walking": {"step_duration": 0.5}}']
 
 Each seed is one episode of ``--seconds`` simulated seconds from standing (the seed sets the reset
 noise on the joint angles), ``action_mode=dbfc_residual`` with a zero action: the paper's
-controller. ``--push F`` applies a lateral (+y, leftward) push of F newtons on the torso for
-``--push-duration`` seconds at ``--push-time`` (mid-walk; a negative F pushes to the right).
+controller. ``--robot`` picks the robot (``humanoid``, ``g1``; the walker's parameters are the
+robot's ``RobotSpec.walking`` updated by the ``walking`` dict of ``--env-kwargs``). ``--push F``
+applies a lateral (+y, leftward) push of F newtons on the torso for ``--push-duration`` seconds
+at ``--push-time`` (mid-walk; a negative F pushes to the right).
 Prints per seed whether it survived, the distance walked, the mean forward COM velocity (after
 the first 2 s) and the RMS velocity errors:
 
@@ -32,9 +35,16 @@ from agents.scripted import scripted_policy
 
 
 def episode(speed: float, seconds: float, seed: int, push: float, push_time: float, push_duration: float,
-            mode: str, env_kwargs: dict) -> dict[str, float]:  # fmt: skip
+            mode: str, env_kwargs: dict, robot: str = "humanoid") -> dict[str, float]:  # fmt: skip
     """One scripted episode; returns its summary."""
-    env = gym.make("dbfc_gym/Walk-v0", action_mode=mode, target_velocity=speed, max_episode_steps=10**6, **env_kwargs)
+    env = gym.make(
+        "dbfc_gym/Walk-v0",
+        robot=robot,
+        action_mode=mode,
+        target_velocity=speed,
+        max_episode_steps=10**6,
+        **env_kwargs,
+    )
     obs, _ = env.reset(seed=seed)
     unwrapped = env.unwrapped
     policy = scripted_policy(env)
@@ -72,6 +82,7 @@ def episode(speed: float, seconds: float, seed: int, push: float, push_time: flo
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--robot", default="humanoid", help="robot name (humanoid, g1)")
     parser.add_argument("--speed", type=float, default=0.5, help="commanded forward velocity [m/s]")
     parser.add_argument("--seconds", type=float, default=20.0)
     parser.add_argument("--seeds", type=int, default=10)
@@ -83,14 +94,25 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     push = f", push {args.push:+.0f} N x {args.push_duration} s at t = {args.push_time} s" if args.push else ""
     extra = f", {json.dumps(args.env_kwargs)}" if args.env_kwargs else ""
-    print(f"Walk-v0 scripted walker, {args.speed} m/s, {args.seconds} s, {args.seeds} seeds, {args.mode}{push}{extra}")
+    print(
+        f"Walk-v0 scripted walker, {args.robot}, {args.speed} m/s, {args.seconds} s, {args.seeds} seeds, "
+        f"{args.mode}{push}{extra}"
+    )
     header = f"{'seed':>4} {'survived':>8} {'t [s]':>6} {'dist [m]':>8} {'mean vx':>8} {'rms(v-v_cmd)':>12}"
     print(header + f" {'rms(vx-v_cmd)':>13} {'rms(v-v_ref)':>12} {'steps':>5} {'wall [s]':>8}")
     results = []
     for seed in range(args.seeds):
         start = time.perf_counter()
         r = episode(
-            args.speed, args.seconds, seed, args.push, args.push_time, args.push_duration, args.mode, args.env_kwargs
+            args.speed,
+            args.seconds,
+            seed,
+            args.push,
+            args.push_time,
+            args.push_duration,
+            args.mode,
+            args.env_kwargs,
+            args.robot,
         )
         wall = time.perf_counter() - start
         results.append(r)

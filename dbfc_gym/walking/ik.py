@@ -316,6 +316,9 @@ def _rotation(value: object, name: str) -> np.ndarray:
     R = np.asarray(value, dtype=float)
     if R.shape != (3, 3) or not np.isfinite(R).all():
         raise InvalidCommandError(f"{name} must be a finite 3 x 3 rotation matrix, got shape {R.shape}")
-    if np.abs(R.T @ R - np.eye(3)).max() > 1e-6 or np.linalg.det(R) < 0.0:
+    # det R as the triple product of its rows (np.linalg.det costs ~10x more on a 3 x 3).
+    (a, b, c), (d, e, f), (g, h, i) = R.tolist()
+    det = a * (e * i - f * h) - b * (d * i - f * g) + c * (d * h - e * g)
+    if np.abs(R.T @ R - np.eye(3)).max() > 1e-6 or det < 0.0:
         raise InvalidCommandError(f"{name} is not a rotation matrix (RᵀR = I, det R = +1)")
     return R.copy()
