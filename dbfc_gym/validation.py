@@ -21,6 +21,17 @@ def finite_vector(value: object, size: int, name: str) -> np.ndarray:
     return arr
 
 
+def finite_scalar(value: object, name: str) -> float:
+    """Return ``value`` as a float; raise InvalidCommandError on NaN/inf or a non-number."""
+    try:
+        number = float(value)
+    except (TypeError, ValueError):
+        raise InvalidCommandError(f"{name} must be a number, got {value!r}") from None
+    if not math.isfinite(number):
+        raise InvalidCommandError(f"{name} must be finite, got {number}")
+    return number
+
+
 def positive(value: float, name: str) -> float:
     """Return ``value`` as a float; raise ConfigurationError unless it is finite and > 0."""
     value = float(value)

@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from dbfc_gym.validation import finite_vector
+from dbfc_gym.validation import finite_scalar, finite_vector
 
 
 @dataclass(frozen=True)
@@ -97,10 +97,7 @@ class Command:
         set_(
             self,
             "normal_force_limits",
-            {
-                k: float(finite_vector([f], 1, f"normal force limit of {k}")[0])
-                for k, f in self.normal_force_limits.items()
-            },
+            {k: finite_scalar(f, f"normal force limit of {k}") for k, f in self.normal_force_limits.items()},
         )
         for name in ("joint_targets", "joint_velocity_targets"):
             value = getattr(self, name)

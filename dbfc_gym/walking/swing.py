@@ -228,7 +228,8 @@ class RetargetableSwing:
     def __init__(self, side: str, trajectory: SwingTrajectory) -> None:
         self.side = side
         self.trajectory = trajectory
-        self.corrections: list[tuple[float, np.ndarray]] = []
+        self._starts = np.zeros(0)
+        self._deltas = np.zeros((0, 2))
         self.target = trajectory.end.copy()
         """The current touchdown target (x, y, z) [m]."""
 
@@ -237,28 +238,34 @@ class RetargetableSwing:
         """Planned touchdown [s]."""
         return self.trajectory.end_time
 
+    @property
+    def corrections(self) -> list[tuple[float, np.ndarray]]:
+        """The retargeting corrections so far: (start time [s], horizontal shift (2,) [m])."""
+        return list(zip(self._starts.tolist(), self._deltas, strict=True))
+
     def retarget(self, t: float, target_xy: np.ndarray) -> None:
         """Move the touchdown target to ``target_xy`` [m], blended in from ``t`` [s]."""
         delta = np.asarray(target_xy, dtype=float) - self.target[:2]
         if self.touchdown_time - t > 1e-3 and np.any(delta):
-            self.corrections.append((t, delta))
+            self._starts = np.append(self._starts, t)
+            self._deltas = np.vstack([self._deltas, delta])
             self.target[:2] += delta
 
     def evaluate(self, t: float, touchdown_speed: float) -> SwingState:
         """The desired sole motion at ``t`` [s]; past the planned touchdown, descending at
         ``touchdown_speed`` [m/s] with zero acceleration (the search for the ground)."""
         s = self.trajectory.evaluate(t)
-        pos, vel, acc = s.position.copy(), s.velocity.copy(), s.acceleration.copy()
-        for t0, delta in self.corrections:
-            T = self.touchdown_time - t0
-            tau = (t - t0) / T
-            if tau <= 0.0:
-                continue
-            h, dh, ddh = _minimum_jerk_scalar(tau)
-            inside = float(tau < 1.0)
-            pos[:2] += delta * h
-            vel[:2] += delta * dh * inside / T
-            acc[:2] += delta * ddh * inside / (T * T)
+        pos, vel, acc = s.position, s.velocity, s.acceleration
+        if len(self._starts):
+            # Every correction at once (a swing collects one per preview sample while it adapts).
+            T = self.touchdown_time - self._starts
+            tau = (t - self._starts) / T
+            h, dh, ddh = minimum_jerk(tau)
+            on = (tau > 0.0).astype(float)
+            inside = on * (tau < 1.0)
+            pos[:2] += (h * on) @ self._deltas
+            vel[:2] += (dh * inside / T) @ self._deltas
+            acc[:2] += (ddh * inside / (T * T)) @ self._deltas
         if t > self.touchdown_time:
             pos[2] -= touchdown_speed * (t - self.touchdown_time)
             vel = np.array([0.0, 0.0, -touchdown_speed])
