@@ -63,8 +63,10 @@ class DBFCEnv(gym.Env):
         control_frequency: policy rate [Hz] (50).
         physics_frequency: physics and DBFC rate [Hz] (500); a multiple of control_frequency.
         random_pushes: apply random horizontal pushes; their size, duration, interval and body
-            are set by ``push_force`` (min, max) [N], ``push_duration`` [s], ``push_interval``
-            (min, max) [s] between pushes and ``push_body`` (the robot's push body by default).
+            are set by ``push_force`` (min, max) [N] (the robot's by default: 50-150 N on the
+            humanoid, the same fraction of its weight on the G1), ``push_duration`` [s],
+            ``push_interval`` (min, max) [s] between pushes and ``push_body`` (the robot's push
+            body by default).
         mass_scale: model error: the plant's masses and inertias are multiplied by this (a float,
             or {body name: factor}); the controller's Pinocchio model is left untouched.
         reset_noise_scale: std of the joint-angle noise at reset [rad].
@@ -93,7 +95,7 @@ class DBFCEnv(gym.Env):
         control_frequency: float = 50.0,
         physics_frequency: float = 500.0,
         random_pushes: bool = True,
-        push_force: tuple[float, float] = (50.0, 150.0),
+        push_force: tuple[float, float] | None = None,
         push_duration: float = 0.1,
         push_interval: tuple[float, float] = (1.5, 3.0),
         push_body: str | None = None,
@@ -138,7 +140,8 @@ class DBFCEnv(gym.Env):
         scale_masses(model, mass_scale, spec.root_body)
         self.plant = Plant(spec, model=model)
         self.push_body = push_body or spec.push_body
-        pushes = RandomPushes(tuple(push_force), float(push_duration), tuple(push_interval), self.push_body)
+        push_force = spec.push_force if push_force is None else tuple(push_force)
+        pushes = RandomPushes(push_force, float(push_duration), tuple(push_interval), self.push_body)
         self.pushes = PushSchedule(model, pushes if random_pushes else None)
 
         # 2. The controller's model and the DBFC layer.

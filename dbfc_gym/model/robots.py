@@ -48,6 +48,7 @@ class RobotSpec:
         torso_frame: site or body of the torso in the model (VMC torso torque, IK torso task).
         torso_body: the torso body in the plant (tilt, posture measurement).
         push_body: the body random pushes act on (at its COM).
+        push_force: (min, max) magnitude of the environments' random pushes [N] (0.1 s each).
         hands: the hand sites (lifting, hand contacts).
         stand_keyframe: the standing keyframe (initial state, q_des of eq 25, the PD-mode pose).
         hold_keyframe: the lifting keyframe (both hands in front of the body).
@@ -75,6 +76,7 @@ class RobotSpec:
     torso_body: str
     push_body: str
     hands: tuple[str, str]
+    push_force: tuple[float, float] = (50.0, 150.0)
     friction: float = 0.8
     f_min: float = 10.0
     cop_margin: float = 0.01
@@ -129,6 +131,7 @@ G1 = RobotSpec(
     torso_body="torso_link",
     push_body="torso_link",
     hands=("l_hand", "r_hand"),
+    push_force=(22.0, 66.0),  # the humanoid's 50-150 N scaled by the weights (33.3 / 75.6 kg)
     # A 6 cm wide foot: the humanoid's 1 cm margin would give up a third of the lateral support.
     cop_margin=0.005,
     # The G1's small rotor armature bounds joint damping (about 2 I / dt ≈ 4 N·m·s/rad for the
