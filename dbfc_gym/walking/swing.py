@@ -23,8 +23,11 @@ import math
 from typing import NamedTuple
 
 import numpy as np
+import pinocchio as pin
 
 from dbfc_gym.errors import ConfigurationError, InvalidCommandError
+from dbfc_gym.model.robot import RobotModel
+from dbfc_gym.spatial import yaw_rotation
 from dbfc_gym.validation import positive
 from dbfc_gym.walking.footsteps import SwingPhase
 
@@ -212,6 +215,27 @@ def _point(value: object, name: str) -> np.ndarray:
     if arr.shape != (3,) or not np.isfinite(arr).all():
         raise InvalidCommandError(f"{name} must be a finite (x, y, z), got {value!r}")
     return arr.copy()
+
+
+def swing_foot_acceleration(
+    state: SwingState, robot: RobotModel, frame: int, kp: float, kd: float, rot_kp: float, rot_kd: float
+) -> np.ndarray:
+    """P̈_des of eq (35) (6,) [m/s², rad/s²]: the trajectory's acceleration plus task-space PD on
+    the sole's measured pose (position, and orientation kept flat at the trajectory's yaw).
+
+    Args:
+        state: the desired sole motion now (:meth:`SwingTrajectory.evaluate`).
+        robot: the controller's model at the last update; ``frame`` the sole's frame.
+        kp, kd: position gains [1/s², 1/s]; rot_kp, rot_kd: orientation gains [1/s², 1/s].
+    """
+    twist = robot.frame_velocity(frame)
+    linear = (
+        state.acceleration + kp * (state.position - robot.frame_position(frame)) + kd * (state.velocity - twist[0:3])
+    )
+    rot_error = pin.log3(yaw_rotation(state.yaw) @ robot.frame_rotation(frame).T)
+    omega_des = np.array([0.0, 0.0, state.yaw_rate])
+    angular = np.array([0.0, 0.0, state.yaw_acceleration]) + rot_kp * rot_error + rot_kd * (omega_des - twist[3:6])
+    return np.concatenate([linear, angular])
 
 
 class RetargetableSwing:

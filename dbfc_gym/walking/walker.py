@@ -31,7 +31,6 @@ from collections.abc import Mapping
 from typing import NamedTuple
 
 import numpy as np
-import pinocchio as pin
 
 from dbfc_gym.dbfc.command import Command, TaskWrench
 from dbfc_gym.laws.feedback import angular_momentum_damping, com_pd, torso_posture_pd
@@ -41,6 +40,7 @@ from dbfc_gym.walking.footsteps import Footstep, FootstepPlan, Side
 from dbfc_gym.walking.gait import Gait, GaitPhase, WalkingParameters, mean_angle
 from dbfc_gym.walking.ik import IKTargets, WholeBodyIK
 from dbfc_gym.walking.preview import CLOCK_SLACK, PreviewController, PreviewTrack
+from dbfc_gym.walking.swing import swing_foot_acceleration
 
 __all__ = ["GaitPhase", "WalkingController", "WalkingParameters", "WalkingReference"]
 
@@ -279,25 +279,13 @@ class WalkingController:
         return torso_posture_pd(R, omega, yaw_rotation(self.heading), self.params.torso_kp, self.params.torso_kd)
 
     def _swing_acceleration(self, t: float, robot: RobotModel) -> np.ndarray:
-        """P̈_des of eq (35): the trajectory's acceleration plus PD on the sole pose (6,)."""
+        """P̈_des of eq (35) for the swinging foot (6,)."""
         p = self.params
         swing = self.gait.swing
-        s = swing.evaluate(t, p.touchdown_speed)
         frame = self._frames[swing.side]
-        twist = robot.frame_velocity(frame)
-        linear = (
-            s.acceleration
-            + p.swing_kp * (s.position - robot.frame_position(frame))
-            + p.swing_kd * (s.velocity - twist[0:3])
+        return swing_foot_acceleration(
+            swing.evaluate(t, p.touchdown_speed), robot, frame, p.swing_kp, p.swing_kd, p.swing_rot_kp, p.swing_rot_kd
         )
-        rot_error = pin.log3(yaw_rotation(s.yaw) @ robot.frame_rotation(frame).T)
-        omega_des = np.array([0.0, 0.0, s.yaw_rate])
-        angular = (
-            np.array([0.0, 0.0, s.yaw_acceleration])
-            + p.swing_rot_kp * rot_error
-            + p.swing_rot_kd * (omega_des - twist[3:6])
-        )
-        return np.concatenate([linear, angular])
 
     def joint_targets(self, t: float) -> tuple[np.ndarray, np.ndarray]:
         """q_des, q̇_des of eq (25) from the IK (every ``ik_period``, extrapolated in between)."""
