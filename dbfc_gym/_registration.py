@@ -9,6 +9,7 @@ ENV_IDS = {
     "dbfc_gym/Posture-v0": "envs.posture:PostureEnv",
     "dbfc_gym/Lift-v0": "envs.lift:LiftEnv",
     "dbfc_gym/Walk-v0": "envs.walk:WalkEnv",
+    "dbfc_gym/Recover-v0": "envs.recover:RecoverEnv",
 }
 """Env id -> entry point. Episodes are truncated after 500 policy steps (10 s at 50 Hz)."""
 

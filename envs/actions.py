@@ -43,12 +43,15 @@ class ActionField:
 
 @dataclass(frozen=True)
 class CommandField:
-    """A physical DBFC command field of a task: name, unit, scale of one unit of action, meaning."""
+    """A physical DBFC command field of a task: name, unit, scale of one unit of action, meaning,
+    and the value of a zero action in the absolute ``dbfc`` mode (``offset``; a residual is always
+    centred on the scripted nominal)."""
 
     name: str
     unit: str
     scale: np.ndarray
     description: str
+    offset: np.ndarray | None = None
 
 
 class ActionMode:
@@ -99,6 +102,7 @@ class DBFCMode(ActionMode):
 
     name = "dbfc"
     _description_suffix = ""
+    _residual = False
 
     def __init__(self, env: DBFCEnv) -> None:
         super().__init__(env)
@@ -110,7 +114,8 @@ class DBFCMode(ActionMode):
         for f in self.env.command_fields():
             n = len(f.scale)
             desc = f.description + self._description_suffix
-            layout[f.name] = ActionField(slice(start, start + n), f.unit, f.scale, np.zeros(n), desc)
+            offset = np.zeros(n) if f.offset is None or self._residual else np.asarray(f.offset, dtype=float)
+            layout[f.name] = ActionField(slice(start, start + n), f.unit, f.scale, offset, desc)
             start += n
         return layout
 
@@ -140,6 +145,7 @@ class DBFCResidualMode(DBFCMode):
 
     name = "dbfc_residual"
     _description_suffix = " (added to the scripted nominal)"
+    _residual = True
 
     def _command_values(self, values: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
         nominal = self.env.nominal_values()

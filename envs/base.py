@@ -32,6 +32,7 @@ The task interface (override in a task file; every hook has a neutral default):
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 from typing import Any, ClassVar
 
 import gymnasium as gym
@@ -272,13 +273,14 @@ class DBFCEnv(gym.Env):
 
     # ------------------------------------------------------------------------------- commands
     def command_fields(self) -> tuple[CommandField, ...]:
-        """C̈_des, L̇_des and the task's VMC fields, with the scale of one unit of action; the
-        forces and torques scaled by the robot's ``wrench_scale`` (accelerations are not)."""
+        """C̈_des, L̇_des and the task's fields, with the scale of one unit of action; the forces
+        and torques scaled by the robot's ``wrench_scale`` (accelerations, lengths, times are not)."""
         k = self.robot.spec.wrench_scale
+        wrench = ("N", "N·m")
         return (
             CommandField("com_acceleration", "m/s²", np.array([4.0, 4.0, 3.0]), "desired COM acceleration C̈_des"),
             CommandField("angular_momentum_rate", "N·m", np.full(3, 40.0 * k), "desired rate of change of L"),
-            *(CommandField(f.name, f.unit, f.scale * k, f.description) for f in self.task_fields),
+            *(replace(f, scale=f.scale * k) if f.unit in wrench else f for f in self.task_fields),
         )
 
     def nominal_values(self) -> dict[str, np.ndarray]:

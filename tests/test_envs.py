@@ -11,7 +11,7 @@ import dbfc_gym  # noqa: F401  (registers the ids)
 from dbfc_gym.errors import InvalidCommandError
 from envs.base import ACTION_MODES
 
-IDS = ("dbfc_gym/Balance-v0", "dbfc_gym/Posture-v0", "dbfc_gym/Lift-v0", "dbfc_gym/Walk-v0")
+IDS = ("dbfc_gym/Balance-v0", "dbfc_gym/Posture-v0", "dbfc_gym/Lift-v0", "dbfc_gym/Walk-v0", "dbfc_gym/Recover-v0")
 
 
 @pytest.mark.parametrize("env_id", IDS)

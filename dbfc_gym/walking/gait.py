@@ -326,11 +326,16 @@ class Gait:
         if not (self._double and beta) or t < plan.start_time:
             return {}
         s = min((t - plan.start_time) / plan.double_support_duration, 1.0)
-        load = beta * mass * gravity
-        limits = {other_side(plan.stance): f_min + load * (1.0 - s)}
+        limits = {other_side(plan.stance): transfer_bound(1.0 - s, mass, gravity, beta, f_min)}
         if self._landed:
-            limits[plan.stance] = f_min + load * s
+            limits[plan.stance] = transfer_bound(s, mass, gravity, beta, f_min)
         return limits
+
+
+def transfer_bound(share: float, mass: float, gravity: float, beta: float, f_min: float) -> float:
+    """The weight-transfer bound on a foot's F_z [N]: f_min + β m g ``share`` (module docstring),
+    ``share`` going 1 -> 0 on the foot being unloaded and 0 -> 1 on the foot taking the weight."""
+    return f_min + beta * mass * gravity * share
 
 
 def mean_angle(a: float, b: float) -> float:

@@ -1,0 +1,292 @@
+"""A capture-point (DCM) standing balance law: the whole support polygon, then a bounded hip strategy.
+
+Linear inverted pendulum (LIPM) of COM height z₀ above the ground, horizontal COM C [m]:
+
+    ω = sqrt(g / z₀) [1/s],   ξ = C + Ċ/ω [m]                     (capture point, DCM)
+    ξ̇ = ω (ξ - r)                                                   (r: the CMP [m])
+    C̈ = ω² (C - r),   r = p - (ẑ × L̇) / (m g)                       (p: the COP (ZMP) [m])
+
+The law asks for the CMP r = ξ + k_ξ (ξ - ξ_des), so that ξ̇ = -ω k_ξ (ξ - ξ_des) (ξ returns to
+ξ_des at the rate ω k_ξ and C follows it), and realises it with the COP first:
+
+1. p = the closest point to r of the support polygon (both soles, shrunk by the COP margin; the
+   whole convex hull, its corners included): the ankle strategy;
+2. while r is outside the polygon (ξ beyond what the COP can stop), the rest of r - p comes from a
+   hip strategy L̇ = m g ẑ × (r - p) [N·m], bounded in size (``hip_rate_limit``) and faded out as
+   |L| nears ``angular_momentum_limit`` (the upper body can only swing so far);
+3. while r is inside, the room left inside the polygon damps the angular momentum,
+   L̇ = -K_L L, as far as the COP can take it (the hip swing and the push's own L come back).
+
+The COM acceleration then matches the realised CMP, C̈_xy = ω² (C - r), so the contact QP (6)
+meets u exactly (never its least-squares fallback, eq (14), which trades C̈ against L̇ on its own);
+vertically C̈_z = K_p (z_des - z) - K_d ż, and ω² uses g + C̈_z so that the moment about the COM
+stays consistent with the vertical force. Yaw: L̇_z = -K_L L_z.
+
+This module is the one home of the LIPM capture point ξ (the walker's foot placement and the push
+sweep's ankle-strategy bound m ω d use the same ξ and ω) and of the support-polygon geometry.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from dbfc_gym.errors import ConfigurationError, InvalidCommandError
+from dbfc_gym.model.robot import RobotModel
+from dbfc_gym.model.robots import FootSpec, RobotSpec
+from dbfc_gym.spatial import GRAVITY
+from dbfc_gym.validation import positive
+
+
+# ------------------------------------------------------------------------------------ the LIPM
+def lipm_frequency(com_height: float, gravity: float = GRAVITY) -> float:
+    """ω = sqrt(g / z₀) [1/s] of the LIPM with COM height z₀ [m] above the ground, |g| [m/s²]."""
+    return math.sqrt(positive(gravity, "gravity") / positive(com_height, "com_height"))
+
+
+def capture_point(
+    position: Sequence[float], velocity: Sequence[float], com_height: float, gravity: float = GRAVITY
+) -> np.ndarray:
+    """LIPM capture point ξ = x + ẋ/ω [m], ω = sqrt(g/z₀), of the horizontal COM state (x, y) [m],
+    (ẋ, ẏ) [m/s] (only the first two entries are read)."""
+    omega = lipm_frequency(com_height, gravity)
+    x = np.asarray(position, dtype=float)[:2]
+    xd = np.asarray(velocity, dtype=float)[:2]
+    if x.shape != (2,) or xd.shape != (2,) or not (np.isfinite(x).all() and np.isfinite(xd).all()):
+        raise InvalidCommandError("capture_point needs finite COM position and velocity (x, y)")
+    return x + xd / omega
+
+
+# ---------------------------------------------------------------------------- support polygon
+def convex_hull(points: np.ndarray) -> np.ndarray:
+    """Corners (k, 2) [m] of the convex hull of ``points`` (n, 2), counter-clockwise (monotone chain)."""
+    pts = sorted(map(tuple, np.asarray(points, dtype=float)[:, :2]))
+
+    def half(seq):
+        out: list[tuple[float, float]] = []
+        for p in seq:
+            while len(out) >= 2 and _turn(out[-2], out[-1], p) <= 1e-12:
+                out.pop()
+            out.append(p)
+        return out[:-1]
+
+    return np.array(half(pts) + half(pts[::-1]))
+
+
+def _turn(o: Sequence[float], a: Sequence[float], b: Sequence[float]) -> float:
+    """z of (a - o) × (b - o): > 0 for a left (counter-clockwise) turn."""
+    return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
+
+
+def support_polygon(
+    positions: Sequence[np.ndarray],
+    rotations: Sequence[np.ndarray],
+    feet: Sequence[FootSpec],
+    margin: float = 0.0,
+    min_share: float = 0.0,
+) -> np.ndarray:
+    """Convex polygon (k, 2) [m], world xy, counter-clockwise, of the net COPs the soles ``feet`` at
+    sole-frame ``positions`` / ``rotations`` (world) can make, each sole shrunk by ``margin`` [m] on
+    every side (the contact's COP bounds of eq (9)-(10) with the robot's ``cop_margin``) and each
+    carrying at least ``min_share`` of the total normal force.
+
+    With ``min_share`` 0 this is the convex hull of the soles. With a share s, p = Σ λ_i c_i (c_i in
+    sole i, λ_i >= s, Σ λ_i = 1) ranges over s Σ_i sole_i ⊕ (1 - n s) hull(soles): a COP that
+    unloads a foot entirely would lift it (the contact QP keeps f_min on it anyway).
+    """
+    soles = []
+    for p, R, foot in zip(positions, rotations, feet, strict=True):
+        hx, hy = positive(0.5 * foot.length - margin, "half-length"), positive(0.5 * foot.width - margin, "half-width")
+        local = np.array([[-hx, -hy], [hx, -hy], [hx, hy], [-hx, hy]])
+        soles.append(np.asarray(p)[:2] + local @ np.asarray(R)[:2, :2].T)
+    hull = convex_hull(np.concatenate(soles))
+    if min_share <= 0.0:
+        return hull
+    if min_share * len(soles) >= 1.0:
+        raise ConfigurationError(f"min_share {min_share} leaves no free load for {len(soles)} soles")
+    points = (1.0 - len(soles) * min_share) * hull
+    for sole in soles:  # Minkowski sum with s·sole, vertex by vertex
+        points = (points[:, None, :] + min_share * sole[None, :, :]).reshape(-1, 2)
+    return convex_hull(points)
+
+
+def robot_support_polygon(
+    robot: RobotModel, frames: Sequence[int], feet: Sequence[FootSpec], margin: float = 0.0, min_share: float = 0.0
+) -> np.ndarray:
+    """:func:`support_polygon` of the sole frames ``frames`` of ``robot`` at its last update."""
+    positions = [robot.frame_position(f) for f in frames]
+    return support_polygon(positions, [robot.frame_rotation(f) for f in frames], feet, margin, min_share)
+
+
+def inside(polygon: np.ndarray, point: np.ndarray, tol: float = 1e-12) -> bool:
+    """Whether ``point`` (x, y) lies in the counter-clockwise convex ``polygon`` (edges included)."""
+    nxt = np.roll(polygon, -1, axis=0)
+    edge, rel = nxt - polygon, np.asarray(point)[:2] - polygon
+    return bool(np.all(edge[:, 0] * rel[:, 1] - edge[:, 1] * rel[:, 0] >= -tol))
+
+
+def closest_point(polygon: np.ndarray, point: np.ndarray) -> np.ndarray:
+    """The point of the convex ``polygon`` nearest to ``point`` [m]: itself when inside, else its
+    projection onto the nearest edge (a corner included)."""
+    point = np.asarray(point, dtype=float)[:2]
+    if inside(polygon, point):
+        return point.copy()
+    a, b = polygon, np.roll(polygon, -1, axis=0)
+    edge = b - a
+    t = np.clip(np.einsum("ij,ij->i", point - a, edge) / np.einsum("ij,ij->i", edge, edge), 0.0, 1.0)
+    candidates = a + t[:, None] * edge
+    return candidates[np.argmin(np.sum((candidates - point) ** 2, axis=1))]
+
+
+def distance_to_edge(polygon: np.ndarray, point: np.ndarray, direction: np.ndarray) -> float:
+    """Distance [m] from ``point`` inside the convex ``polygon`` to its edge along the unit
+    ``direction``: d of the ankle-strategy push bound Δv_max = ω d."""
+    a, b = polygon, np.roll(polygon, -1, axis=0)
+    normal = np.stack([(b - a)[:, 1], -(b - a)[:, 0]], axis=1)  # outward for counter-clockwise
+    rate = normal @ np.asarray(direction)[:2]
+    slack = np.einsum("ij,ij->i", a - np.asarray(point)[:2], normal)
+    ahead = rate > 1e-12
+    return float(np.min(slack[ahead] / rate[ahead])) if np.any(ahead) else math.inf
+
+
+# ------------------------------------------------------------------------------------- the law
+@dataclass(frozen=True)
+class CapturePointGains:
+    """Gains of the capture-point law.
+
+    Attributes:
+        xi_gain: k_ξ of r = ξ + k_ξ (ξ - ξ_des) [-]: ξ returns at the rate ω k_ξ.
+        height_kp, height_kd: the vertical COM PD [1/s², 1/s].
+        angular_gain: K_L of the angular-momentum damping L̇ = -K_L L [1/s].
+        hip_rate_limit: bound on |L̇| of the hip strategy [N·m].
+        angular_momentum_limit: |L| at which the hip strategy has faded out [N·m·s].
+        min_share: least share of the weight on each foot [-] (:func:`support_polygon`).
+    """
+
+    xi_gain: float = 1.0
+    height_kp: float = 40.0
+    height_kd: float = float(2.0 * np.sqrt(40.0))
+    angular_gain: float = 5.0
+    hip_rate_limit: float = 60.0
+    angular_momentum_limit: float = 15.0
+    min_share: float = 0.05
+
+    @classmethod
+    def of(cls, robot: RobotSpec) -> CapturePointGains:
+        """The robot description's height PD and K_L; the hip bounds scaled by its ``wrench_scale``
+        (about its mass relative to the humanoid's)."""
+        k = robot.wrench_scale
+        return cls(1.0, robot.com_kp, robot.com_kd, robot.angular_gain, 60.0 * k, 15.0 * k, cls.min_share)
+
+
+@dataclass(frozen=True)
+class CapturePointCommand:
+    """One evaluation of the law.
+
+    Attributes:
+        com_acceleration: C̈_des (3) [m/s²], world.
+        angular_momentum_rate: L̇_des (3) [N·m], world, about the COM.
+        capture_point: ξ (2) [m].
+        cop: p (2) [m], inside the polygon.
+        cmp: the realised CMP r (2) [m] (beyond p only with the hip strategy).
+        omega: ω [1/s] (with g + C̈_z).
+        hip: whether the hip strategy is on (ξ's CMP target outside the polygon).
+    """
+
+    com_acceleration: np.ndarray
+    angular_momentum_rate: np.ndarray
+    capture_point: np.ndarray
+    cop: np.ndarray
+    cmp: np.ndarray
+    omega: float
+    hip: bool
+
+
+def capture_point_law(
+    com: np.ndarray,
+    com_velocity: np.ndarray,
+    angular_momentum: np.ndarray,
+    mass: float,
+    gravity: float,
+    polygon: np.ndarray,
+    ground_height: float,
+    com_target: np.ndarray,
+    gains: CapturePointGains = CapturePointGains(),
+) -> CapturePointCommand:
+    """The law of the module docstring at one state.
+
+    Args:
+        com, com_velocity: C [m], Ċ [m/s], world.
+        angular_momentum: centroidal L [N·m·s], world.
+        mass: m [kg]; gravity: |g| [m/s²].
+        polygon: counter-clockwise support polygon (k, 2) [m] the COP must stay in.
+        ground_height: z of the soles [m] (z₀ = C_z - ground_height).
+        com_target: (ξ_des x, ξ_des y, z_des) [m]: where ξ, then C, return to; the COM height.
+    """
+    com, velocity, L = (np.asarray(v, dtype=float) for v in (com, com_velocity, angular_momentum))
+    target = np.asarray(com_target, dtype=float)
+    # A collapsing robot (COM near the soles) still gets a finite command: its episode ends anyway.
+    height = max(com[2] - ground_height, 0.01)
+    acc_z = gains.height_kp * (target[2] - com[2]) - gains.height_kd * velocity[2]
+    # The vertical force is m (g + C̈_z): the LIPM's ω² and the CMP shift of L̇ use it, so that
+    # C̈_xy and L̇ leave the contacts no moment to make up (a floor at g/10 keeps it a pendulum).
+    g_eff = max(gravity + acc_z, 0.1 * gravity)
+    omega = math.sqrt(g_eff / height)
+    xi = com[:2] + velocity[:2] / omega
+    cmp = xi + gains.xi_gain * (xi - target[:2])
+    cop = closest_point(polygon, cmp)
+    weight = mass * g_eff
+    hip = not np.allclose(cop, cmp, rtol=0.0, atol=1e-9)
+    if hip:
+        # L̇ = m g ẑ × (r - p): the angular momentum rate that moves the CMP from p to r.
+        rate = weight * _z_cross(cmp - cop)
+        size = float(np.linalg.norm(rate))
+        if size > gains.hip_rate_limit:
+            rate *= gains.hip_rate_limit / size
+        if rate @ L[:2] > 0.0:  # fade the swing out as |L| grows: the trunk and arms run out of range
+            rate *= float(np.clip(1.0 - np.linalg.norm(L[:2]) / gains.angular_momentum_limit, 0.0, 1.0))
+    else:
+        # Damping only with the COP room ξ leaves: p = r + (ẑ × L̇)/(m g), kept in the polygon.
+        wanted = cmp + _z_cross(-gains.angular_gain * L[:2]) / weight
+        cop = closest_point(polygon, wanted)
+        rate = weight * _z_cross(cmp - cop)
+    realised = cop - _z_cross(rate) / weight  # r = p - (ẑ × L̇)/(m g)
+    acc = np.empty(3)
+    acc[:2] = omega**2 * (com[:2] - realised)
+    acc[2] = acc_z
+    angular = np.array([rate[0], rate[1], -gains.angular_gain * L[2]])
+    return CapturePointCommand(acc, angular, xi, cop, realised, omega, hip)
+
+
+def capture_point_command(
+    robot: RobotModel,
+    frames: Sequence[int],
+    feet: Sequence[FootSpec] | Mapping[str, FootSpec],
+    com_target: np.ndarray,
+    margin: float,
+    gains: CapturePointGains = CapturePointGains(),
+) -> CapturePointCommand:
+    """:func:`capture_point_law` at the state of ``robot``'s last update, the support polygon of its
+    sole frames ``frames`` (soles ``feet``, in the same order) shrunk by ``margin`` [m]."""
+    feet = list(feet.values()) if isinstance(feet, Mapping) else list(feet)
+    polygon = robot_support_polygon(robot, frames, feet, margin, gains.min_share)
+    ground = float(np.mean([robot.frame_position(f)[2] for f in frames]))
+    return capture_point_law(
+        robot.com,
+        robot.com_velocity,
+        robot.angular_momentum,
+        robot.mass,
+        robot.gravity_magnitude,
+        polygon,
+        ground,
+        com_target,
+        gains,
+    )
+
+
+def _z_cross(v: np.ndarray) -> np.ndarray:
+    """(ẑ × v)_xy = (-v_y, v_x) of a horizontal vector."""
+    return np.array([-v[1], v[0]])
