@@ -2,9 +2,9 @@
 
     python benchmarks/controller_step.py [--steps 2000] [--robots humanoid g1]
 
-Per robot, the plant stands under the paper's balance controller (native torques), pushed once
-(0.27 m g for 0.1 s at t = 1 s: the contact QP then takes its least-squares path for a while). On
-every state both backends compute two scenarios, so both see identical problems:
+Per robot and backend, the plant stands under the paper's balance controller (that backend's
+torques), pushed once (0.27 m g for 0.1 s at t = 1 s: the contact QP then takes its least-squares
+path for a while). On every state the backend computes two scenarios:
 
 - ``standing``: that balance command on two feet;
 - ``single support``: the left foot only, the right one swinging (eq 35: P̈_des) and a hand task
@@ -12,7 +12,8 @@ every state both backends compute two scenarios, so both see identical problems:
 
 Every stage is timed on every step with time.perf_counter_ns; medians are printed with the ratios
 to mj_step measured in the same loop. Then, on states recorded along the way, the python contact
-QP with clarabel and the joint QP of eq (18) (python daqp and clarabel, native eiquadprog).
+QP with clarabel and the joint QP of eq (18) (python daqp and clarabel, native eiquadprog; these
+ratios use the python pass's mj_step, measured warm).
 """
 
 from __future__ import annotations
@@ -50,64 +51,69 @@ def _scenarios(balance: BalanceController, robot) -> dict[str, Callable[[], Comm
 
 
 def run(robot_name: str, steps: int) -> dict[str, dict[str, float]]:
-    """Median µs of every stage (both backends) and of mj_step, per scenario, for one robot."""
+    """Median µs of every stage and of mj_step, per scenario and backend, for one robot.
+
+    Each backend gets its own closed-loop pass (the plant driven by its standing torques, the same
+    start and push): interleaving the two backends' work between two mj_steps would evict each
+    other's caches and slow all three about 2x."""
+    times: dict[str, dict[str, list[int]]] = {"standing": {}, "single support": {}}
+    recorded: list = []
+    for backend in ("python", "native") if native_available() else ("python",):
+        _closed_loop(robot_name, backend, steps, times, recorded)
+    py = DBFCController(robot_model(robot_name, "python"), backend="python")
+    _time_alternatives(py, recorded, lambda stage, dt: times["standing"].setdefault(stage, []).append(dt))
+    return {name: {stage: float(np.median(v)) / 1e3 for stage, v in t.items()} for name, t in times.items()}
+
+
+def _closed_loop(robot_name: str, backend: str, steps: int, times: dict, recorded: list) -> None:
+    """One pass: per physics step, both scenarios on ``backend`` (timed by stage), then mj_step."""
     plant = Plant(robot_name)
     plant.reset()
-    py = DBFCController(robot_model(robot_name, "python"), backend="python")
-    nat = DBFCController(robot_model(robot_name, "native"), backend="native") if native_available() else None
-    driver = nat or py
-    balance = BalanceController.over_feet(driver, plant.data.qpos, plant.data.qvel)
-    scenarios = _scenarios(balance, driver.robot)
-    py_scenarios = _scenarios(BalanceController(py, balance.com_target, balance.gains), py.robot)
+    controller = DBFCController(robot_model(robot_name, backend), backend=backend)
+    balance = BalanceController.over_feet(controller, plant.data.qpos, plant.data.qvel)
+    scenarios = _scenarios(balance, controller.robot)
     m, d = plant.model, plant.data
     push_body = m.body(plant.spec.push_body).id
-    push = 0.27 * py.robot.weight
+    push = 0.27 * controller.robot.weight
     clock = time.perf_counter_ns
-    times: dict[str, dict[str, list[int]]] = {name: {} for name in scenarios}
-    recorded = []
     for k in range(steps):
-        for name in scenarios:
-            add = lambda stage, dt, name=name: times[name].setdefault(stage, []).append(dt)  # noqa: E731
-            t0 = clock()
-            py.update(d.qpos, d.qvel)
-            t1 = clock()
-            command = py_scenarios[name]()
-            t2 = clock()
-            problem = py.formulate(command)
-            t3 = clock()
-            contact = py.contact_qp.solve(problem.K, problem.u, problem.B, problem.c)
-            t4 = clock()
-            dynamics = py.inverse_dynamics_for(problem, contact)
-            t5 = clock()
-            out = py.finish(command, problem, contact, dynamics)
-            t6 = clock()
-            for stage, dt in zip(PYTHON_STAGES, (t1 - t0, t2 - t1, t3 - t2, t4 - t3, t5 - t4, t6 - t5), strict=True):
-                add(stage, dt)
-            if nat is not None:
+        t0 = clock()
+        controller.update(d.qpos, d.qvel)
+        update = clock() - t0
+        for name, command_of in scenarios.items():
+            add = times[name].setdefault
+            if backend == "native":
+                add("native update", []).append(update)
+                command = command_of()
                 t0 = clock()
-                nat.update(d.qpos, d.qvel)
+                out = controller.solve(command)
+                add("native solve", []).append(clock() - t0)
+            else:
                 t1 = clock()
-                command = scenarios[name]()
+                command = command_of()
                 t2 = clock()
-                native_out = nat.solve(command)
+                problem = controller.formulate(command)
                 t3 = clock()
-                add("native update", t1 - t0)
-                add("native solve", t3 - t2)
-                out = native_out if name == "standing" else out
+                contact = controller.contact_qp.solve(problem.K, problem.u, problem.B, problem.c)
+                t4 = clock()
+                dynamics = controller.inverse_dynamics_for(problem, contact)
+                t5 = clock()
+                out = controller.finish(command, problem, contact, dynamics)
+                t6 = clock()
+                for stage, dt in zip(PYTHON_STAGES, (update, t2 - t1, t3 - t2, t4 - t3, t5 - t4, t6 - t5), strict=True):
+                    add(stage, []).append(dt)
+                if name == "standing" and k % 20 == 0:
+                    recorded.append((d.qpos.copy(), d.qvel.copy(), command, problem))
             if name == "standing":
                 drive = out
-                if k % 20 == 0:
-                    recorded.append((d.qpos.copy(), d.qvel.copy(), command, problem))
         d.xfrc_applied[push_body, 0] = push if 1.0 <= d.time < 1.1 else 0.0
         d.ctrl[:] = drive.ctrl
         t0 = clock()
         mujoco.mj_step(m, d)
         dt = clock() - t0
         for name in scenarios:
-            times[name].setdefault("mj_step", []).append(dt)
+            times[name].setdefault(f"mj_step ({backend} pass)", []).append(dt)
         plant.check_divergence()
-    _time_alternatives(py, recorded, lambda stage, dt: times["standing"].setdefault(stage, []).append(dt))
-    return {name: {stage: float(np.median(v)) / 1e3 for stage, v in t.items()} for name, t in times.items()}
 
 
 def _time_alternatives(py: DBFCController, recorded: list, add: Callable[[str, int], None]) -> None:
@@ -134,24 +140,28 @@ def _time_alternatives(py: DBFCController, recorded: list, add: Callable[[str, i
 
 
 def report(robot: str, scenario: str, med: dict[str, float]) -> None:
-    mj = med["mj_step"]
+    mj = med["mj_step (python pass)"]
     python = sum(med[s] for s in PYTHON_STAGES if s != "command")  # the law is the policy's, not the layer's
     print(f"\n{robot}, {scenario}: median µs (ratio to mj_step in the same loop)")
     for name in PYTHON_STAGES:
         print(f"  python {name:<26}{med[name]:>9.1f}")
     print(f"  {'python controller total':<33}{python:>9.1f}   x{python / mj:.2f}   (update + solve, no command)")
     if "native solve" in med:
+        mj_native = med["mj_step (native pass)"]
         native = med["native update"] + med["native solve"]
         print(f"  {'native update (model terms)':<33}{med['native update']:>9.1f}")
         print(f"  {'native solve (QP, (20), (25))':<33}{med['native solve']:>9.1f}")
-        ratio = f"x{native / mj:.2f}   (python / native {python / native:.1f})"
+        ratio = f"x{native / mj_native:.2f}   (python / native {python / native:.1f})"
         print(f"  {'native controller total':<33}{native:>9.1f}   {ratio}")
-    print(f"  {'mj_step':<33}{mj:>9.1f}")
+    print(f"  {'mj_step (python pass)':<33}{mj:>9.1f}")
+    if "mj_step (native pass)" in med:
+        print(f"  {'mj_step (native pass)':<33}{med['mj_step (native pass)']:>9.1f}")
     for name in ("contact QP (clarabel)", "joint QP (18), python daqp", "joint QP (18), python clarabel",
                  "joint QP (18), native"):  # fmt: skip
         if name in med:
             extra = med["native update"] if "native" in name else med["model terms"]
-            print(f"  {name:<33}{med[name]:>9.1f}   x{(med[name] + extra) / mj:.2f} with the model terms")
+            ratio = (med[name] + extra) / mj
+            print(f"  {name:<33}{med[name]:>9.1f}   x{ratio:.2f} with the model terms (on recorded states)")
 
 
 def main() -> None:
