@@ -105,6 +105,10 @@ def train(args: argparse.Namespace, callbacks: tuple[BaseCallback, ...] = ()) ->
         if normalize:
             venv.save(str(vecnormalize_path(path.with_suffix(".zip"))))
 
+    # On-policy algorithms collect whole rollouts: round the budget up to them, so that the
+    # progress bar's total is the number of steps that will run (30,720, not "30,000" overrun).
+    rollout = getattr(model, "n_steps", 1) * n_envs
+    timesteps = -(-timesteps // rollout) * rollout
     previous = signal.signal(signal.SIGTERM, _raise_keyboard_interrupt)
     start = time.time()
     try:
