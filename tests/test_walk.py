@@ -30,8 +30,13 @@ def walk(seconds: float, push: float = 0.0, push_time: float = 3.0, **kwargs) ->
     return infos, terminated, env
 
 
-def test_scripted_walker_walks_at_the_commanded_velocity() -> None:
-    infos, fell, env = walk(6.0)
+TRACKING = {"humanoid": 0.05, "g1": 0.06}
+"""RMS of Ċ - Ċ(t) allowed [m/s]: the G1's arms swing more (its 25 N·m shoulders clip)."""
+
+
+@pytest.mark.parametrize("robot", sorted(TRACKING))
+def test_scripted_walker_walks_at_the_commanded_velocity(robot: str) -> None:
+    infos, fell, env = walk(6.0, robot=robot)
     assert not fell
     time = np.array([i["time"] for i in infos])
     late = time >= 2.0
@@ -39,7 +44,7 @@ def test_scripted_walker_walks_at_the_commanded_velocity() -> None:
     reference = np.array([i["com_velocity_reference"][:2] for i in infos])[late]
     assert abs(velocity[:, 0].mean() - 0.5) < 0.05
     # eq (34) tracks the preview controller's COM velocity to a few cm/s
-    assert np.sqrt(np.mean(np.sum((velocity - reference) ** 2, axis=1))) < 0.05
+    assert np.sqrt(np.mean(np.sum((velocity - reference) ** 2, axis=1))) < TRACKING[robot]
     steps = env.unwrapped.walker.n_steps_taken
     assert steps["left"] >= 4 and steps["right"] >= 4
     distance = infos[-1]["com"][0] - infos[0]["com"][0]

@@ -148,7 +148,27 @@ G1 = RobotSpec(
     # the small armature at 2 ms (0.05 x the stiffness chatters and falls).
     pd_gain=10.0,
     pd_damping=0.02,
-    walking={"torso_kp": 20.0, "torso_kd": 10.0},
+    walking={
+        # Its sole sites are 0.237 m apart standing: the first step keeps that width (0.22 walks too
+        # but survived 11-12 of 14 ±80 N pushes over the step cycle, 0.237 all 14; 0.19 lost 70 N).
+        "step_width": 0.237,
+        # 0.32 s steps (0.16 m at 0.5 m/s): with the COM held at the standing 0.685 m the knee is
+        # nearly straight at 0.16 m steps already; 0.5 s steps overextend it (past its -0.087 rad
+        # limit) and fall in 3-5 s, 0.45 s falls by 4 s, 0.38-0.4 s walk but lose 70-100 N pushes
+        # more often, 0.30 s falls unpushed (pelvis pitch runaway).
+        "step_duration": 0.32,
+        # 0.08 and 0.12 s both lost most 80-100 N pushes; 0.12 s even fell unpushed (speed runaway).
+        "double_support_duration": 0.1,
+        # 5 cm falls unpushed within 3.5-5 s at 0.32 s steps; 3-4 cm walk.
+        "apex_height": 0.04,
+        # Its torso is light: 150 / 150 overshoots standing, kd 40 falls walking in 4-10 s; 20 / 10
+        # tilts it 0.27-0.34 rad with each swing (150 / 20: 0.16-0.19) and lost pushes more often.
+        "torso_kp": 150.0,
+        "torso_kd": 20.0,
+        # Legs about 0.6 m long (the humanoid's 0.40 m forward step straightens the knee); the 6 cm
+        # feet may come 9 cm closer than standing.
+        "step_limits": {"max_forward": 0.3, "max_backward": 0.15, "min_width": 0.15, "max_width": 0.4},
+    },
     camera_distance=2.4,
     wrench_scale=0.5,
     lift={"bucket_mass": 0.5, "drop_mass": 2.0, "lift_kp": 500.0},
