@@ -68,7 +68,7 @@ class SurvivalCurve(BaseCallback):
 
 def run_mode(args: argparse.Namespace, mode: str, seed: int) -> dict:
     hyperparams = load_hyperparams("ppo", args.env)
-    env_kwargs = {"action_mode": mode}
+    env_kwargs = {"action_mode": mode, "robot": args.robot}
     venv = make_venv(args.env, args.n_envs, seed, env_kwargs)
     venv = VecNormalize(venv, norm_obs=True, norm_reward=True, gamma=hyperparams.get("gamma", 0.99))
     model = build_model("ppo", venv, hyperparams, seed, None)
@@ -102,7 +102,7 @@ def _single_threaded() -> None:
 
 
 def run_scripted(args: argparse.Namespace) -> dict:
-    kwargs = {"action_mode": "dbfc_residual"}
+    kwargs = {"action_mode": "dbfc_residual", "robot": args.robot}
     final = summarize(evaluate(args.env, scripted_policy, args.final_episodes, 20_000, kwargs, progress=False))
     pushes = sweep(args.env, scripted_policy, args.directions, 0.1, args.iterations, kwargs, progress=False)
     return {
@@ -170,6 +170,7 @@ def plot(runs: list[dict], path: Path, scripted: dict, title: str) -> None:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--env", default="dbfc_gym/Balance-v0")
+    parser.add_argument("--robot", default="humanoid", help="a robot description: humanoid, g1")
     parser.add_argument("--modes", nargs="*", default=list(ACTION_MODES), choices=ACTION_MODES)
     parser.add_argument("--timesteps", type=int, default=20_000)
     parser.add_argument("--seeds", type=int, default=1)
