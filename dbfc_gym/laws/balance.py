@@ -56,8 +56,8 @@ def balance_command(
 def support_center(robot: RobotModel, frames: Sequence[int]) -> np.ndarray:
     """Centre of the contact frames ``frames`` at the last update [m], world: where C_des of the
     standing law sits (horizontally)."""
-    total = np.zeros(3)
-    for frame in frames:
+    total = robot.frame_position(frames[0]).copy()
+    for frame in frames[1:]:
         total += robot.frame_position(frame)
     return total / len(frames)
 

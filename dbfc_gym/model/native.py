@@ -96,8 +96,12 @@ class NativeRobotModel(RobotModel):
         self.engine.update(q, v)
 
     def update_from_mujoco(self, qpos: np.ndarray, qvel: np.ndarray) -> None:
-        # The views MuJoCo hands out are C-contiguous float64: no copy on the way in.
-        self.engine.update_from_mujoco(finite_vector(qpos, self.nq, "qpos"), finite_vector(qvel, self.nv, "qvel"))
+        # The compiled model checks shapes and finiteness itself (every physics step, so not twice);
+        # anything it refuses goes through the Python checks for the same error as the reference.
+        try:
+            self.engine.update_from_mujoco(qpos, qvel)
+        except (TypeError, ValueError):
+            self.engine.update_from_mujoco(finite_vector(qpos, self.nq, "qpos"), finite_vector(qvel, self.nv, "qvel"))
 
     q = property(lambda self: self.engine.q, doc=RobotModel.q.__doc__)
     v = property(lambda self: self.engine.v, doc=RobotModel.v.__doc__)
