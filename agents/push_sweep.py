@@ -1,6 +1,6 @@
 """Push-recovery sweep: the largest push impulse a policy survives, per direction.
 
-    python -m agents.push_sweep --policy scripted [--env dbfc_gym/Balance-v0] [--directions 8]
+    python -m agents.push_sweep --policy scripted [--controller paper|capture_point] [--robot humanoid|g1]
     python -m agents.push_sweep --policy runs/<run>/final_model.zip
 
 For each of ``--directions`` horizontal directions (0 = forward, i.e. a push from behind; counter-
@@ -11,13 +11,16 @@ a fraction of the LIPM capture-point bound for ankle strategy (DESIGN.md):
     ξ = x + ẋ/ω,  ω = √(g/z₀):  Δv_max = ω d,  impulse_max = m Δv_max
 
 with d the distance from the COM's ground projection to the edge of the support polygon (convex
-hull of both feet) in the push direction. Hip/angular-momentum strategy can add some 20-40 %.
+hull of both feet) in the push direction, taken where the push starts: after the 0.5 s of standing
+under the same policy (at reset the COM is up to 1 cm off the support centre, which would bias the
+bound by up to ±8 % per direction). Hip/angular-momentum strategy can add some 20-40 %.
 Writes ``push_sweep.json`` and a polar plot ``push_sweep.png``.
 """
 
 from __future__ import annotations
 
 import argparse
+import functools
 import json
 from collections.abc import Callable
 from dataclasses import asdict, dataclass
@@ -26,10 +29,10 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
-from scipy.spatial import ConvexHull
 from tqdm import tqdm
 
 import dbfc_gym  # noqa: F401
+from dbfc_gym.laws.capture_point import distance_to_edge, lipm_frequency, robot_support_polygon
 
 SETTLE_STEPS = 25
 RECOVER_STEPS = 150
@@ -49,29 +52,10 @@ class DirectionResult:
 
 
 def support_polygon(env: gym.Env) -> np.ndarray:
-    """Corners (k, 2) [m] of the convex hull of both foot soles, world xy."""
+    """Corners (k, 2) [m] of the convex hull of both foot soles, world xy (no COP margin)."""
     unwrapped = env.unwrapped
-    corners = []
-    for frame, foot in zip(unwrapped.sole_frames, unwrapped.robot.spec.feet.values(), strict=True):
-        R = unwrapped.robot.frame_rotation(frame)[:2, :2]
-        p = unwrapped.robot.frame_position(frame)[:2]
-        for sx in (-0.5, 0.5):
-            for sy in (-0.5, 0.5):
-                corners.append(p + R @ np.array([sx * foot.length, sy * foot.width]))
-    corners = np.array(corners)
-    return corners[ConvexHull(corners).vertices]
-
-
-def distance_to_edge(polygon: np.ndarray, point: np.ndarray, direction: np.ndarray) -> float:
-    """Distance [m] from ``point`` inside the convex ``polygon`` to its edge along ``direction``."""
-    hull = ConvexHull(polygon)
-    best = np.inf
-    for normal_offset in hull.equations:  # n·x + b <= 0 inside
-        n, b = normal_offset[:2], normal_offset[2]
-        rate = n @ direction
-        if rate > 1e-12:
-            best = min(best, -(n @ point + b) / rate)
-    return float(best)
+    feet = [unwrapped.robot.spec.feet[name] for name in unwrapped.dbfc.contacts]
+    return robot_support_polygon(unwrapped.robot, unwrapped.sole_frames, feet)
 
 
 def capture_point_bound(env: gym.Env, angle: float) -> float:
@@ -79,18 +63,25 @@ def capture_point_bound(env: gym.Env, angle: float) -> float:
     unwrapped = env.unwrapped
     robot = unwrapped.robot
     height = robot.com[2] - np.mean([robot.frame_position(f)[2] for f in unwrapped.sole_frames])
-    omega = np.sqrt(robot.gravity_magnitude / height)
+    omega = lipm_frequency(height, robot.gravity_magnitude)
     direction = np.array([np.cos(angle), np.sin(angle)])
     d = distance_to_edge(support_polygon(env), robot.com[:2], direction)
     return float(robot.mass * omega * d)
 
 
+def settle(env: gym.Env, policy: Any, seed: int) -> np.ndarray:
+    """Reset with ``seed`` and stand ``SETTLE_STEPS`` policy steps: the state a push starts from."""
+    obs, _ = env.reset(seed=seed)
+    for _ in range(SETTLE_STEPS):
+        obs, *_ = env.step(policy.predict(obs, deterministic=True)[0])
+    return obs
+
+
 def survives(env: gym.Env, policy: Any, force: np.ndarray, duration: float, seed: int) -> bool:
     """Whether ``policy`` stands 3 s after a ``force`` [N] push of ``duration`` [s] on the torso."""
-    obs, _ = env.reset(seed=seed)
-    for step in range(SETTLE_STEPS + RECOVER_STEPS):
-        if step == SETTLE_STEPS:
-            env.unwrapped.push(force, duration)
+    obs = settle(env, policy, seed)
+    env.unwrapped.push(force, duration)
+    for _ in range(RECOVER_STEPS):
         obs, _, terminated, _, _ = env.step(policy.predict(obs, deterministic=True)[0])
         if terminated:
             return False
@@ -110,9 +101,9 @@ def sweep(
     """Bisect the survivable push impulse in each direction (see the module docstring)."""
     env = gym.make(env_id, random_pushes=False, max_episode_steps=10**6, **(env_kwargs or {}))
     policy = make_policy(env)
-    env.reset(seed=seed)
     results = []
     for angle in tqdm(np.arange(directions) * 2 * np.pi / directions, desc="push sweep", disable=not progress):
+        settle(env, policy, seed)
         bound = capture_point_bound(env, angle)
         unit = np.array([np.cos(angle), np.sin(angle), 0.0])
         lo, hi = 0.0, 2.0 * bound / duration
@@ -125,7 +116,6 @@ def sweep(
             else:
                 hi = mid
         results.append(DirectionResult(float(angle), lo * duration, bound))
-        env.reset(seed=seed)
     env.close()
     return results
 
@@ -150,9 +140,12 @@ def plot_sweep(results: list[DirectionResult], path: Path, title: str) -> Path:
 
 def main(argv: list[str] | None = None) -> int:
     from agents.evaluate import policy_factory, run_config
+    from agents.scripted import CONTROLLERS, scripted_policy
 
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--policy", default="scripted")
+    parser.add_argument("--controller", default="paper", choices=CONTROLLERS, help="with --policy scripted")
+    parser.add_argument("--robot", default=None, help="humanoid or g1 (gym.make robot=)")
     parser.add_argument("--env", default=None)
     parser.add_argument("--action-mode", default=None)
     parser.add_argument("--directions", type=int, default=8)
@@ -165,16 +158,33 @@ def main(argv: list[str] | None = None) -> int:
     skip = ("random_pushes", "max_episode_steps")  # the sweep sets both itself
     env_kwargs = {k: v for k, v in config.get("env_kwargs", {}).items() if k not in skip}
     env_kwargs["action_mode"] = args.action_mode or config.get("action_mode", "dbfc_residual")
-    results = sweep(env_id, policy_factory(args.policy), args.directions, args.duration, args.iterations, env_kwargs)
+    if args.robot is not None:
+        env_kwargs["robot"] = args.robot
+    if args.policy == "scripted":
+        make_policy = functools.partial(scripted_policy, controller=args.controller)
+        label = f"scripted ({args.controller})"
+    else:
+        make_policy, label = policy_factory(args.policy), args.policy
+    results = sweep(env_id, make_policy, args.directions, args.duration, args.iterations, env_kwargs)
     args.out.mkdir(parents=True, exist_ok=True)
     rows = [{**asdict(r), "fraction": r.fraction} for r in results]
-    report = {"env": env_id, "policy": args.policy, "env_kwargs": env_kwargs, "results": rows}
+    fractions = [r.fraction for r in results]
+    report = {
+        "env": env_id,
+        "policy": label,
+        "env_kwargs": env_kwargs,
+        "results": rows,
+        "mean_fraction": float(np.mean(fractions)),
+        "min_fraction": float(np.min(fractions)),
+    }
     (args.out / "push_sweep.json").write_text(json.dumps(report, indent=2))
-    plot_sweep(results, args.out / "push_sweep.png", f"{env_id} [{env_kwargs['action_mode']}] {args.policy}")
+    robot = env_kwargs.get("robot", "humanoid")
+    plot_sweep(results, args.out / "push_sweep.png", f"{env_id} ({robot}) [{env_kwargs['action_mode']}] {label}")
+    print(f"{env_id} ({robot}, {env_kwargs['action_mode']}), {label}")
     print(f"{'direction':>10}{'impulse N·s':>13}{'bound N·s':>11}{'fraction':>10}")
     for r in results:
         print(f"{np.degrees(r.angle):>9.0f}°{r.impulse:>13.1f}{r.bound:>11.1f}{r.fraction:>10.2f}")
-    print(f"mean fraction of the ankle-strategy bound: {np.mean([r.fraction for r in results]):.2f}")
+    print(f"fraction of the ankle-strategy bound: mean {np.mean(fractions):.2f}, min {np.min(fractions):.2f}")
     return 0
 
 

@@ -10,14 +10,9 @@ import numpy as np
 import pytest
 
 from dbfc_gym.errors import ConfigurationError, InvalidCommandError
+from dbfc_gym.laws.capture_point import capture_point
 from dbfc_gym.spatial import yaw_rotation
-from dbfc_gym.walking.footsteps import (
-    Footstep,
-    FootstepPlanner,
-    StepLimits,
-    capture_point,
-    other_side,
-)
+from dbfc_gym.walking.footsteps import Footstep, FootstepPlanner, StepLimits, other_side
 
 T, T_DS, WIDTH = 0.6, 0.1, 0.18
 LEFT = Footstep(0.03, 0.09, 0.0, "left")

@@ -9,21 +9,28 @@ Linear inverted pendulum (LIPM) of COM height z₀ above the ground, horizontal 
 The law asks for the CMP r = ξ + k_ξ (ξ - ξ_des), so that ξ̇ = -ω k_ξ (ξ - ξ_des) (ξ returns to
 ξ_des at the rate ω k_ξ and C follows it), and realises it with the COP first:
 
-1. p = the closest point to r of the support polygon (both soles, shrunk by the COP margin; the
-   whole convex hull, its corners included): the ankle strategy;
-2. while r is outside the polygon (ξ beyond what the COP can stop), the rest of r - p comes from a
-   hip strategy L̇ = m g ẑ × (r - p) [N·m], bounded in size (``hip_rate_limit``) and faded out as
-   |L| nears ``angular_momentum_limit`` (the upper body can only swing so far);
+1. p = the closest point to r of the support polygon (both soles, shrunk by the COP margin, each
+   foot keeping ``min_share`` of the load; the whole convex hull, its corners included): the
+   ankle strategy;
+2. while r is outside the polygon (ξ more than 1/(1 + k_ξ) of the way to the edge, where the COP
+   alone recovers at less than the asked rate), the rest of r - p comes from a hip strategy
+   L̇ = m g ẑ × (r - p) [N·m], bounded in size (``hip_rate_limit``) and faded out as |L| nears
+   ``angular_momentum_limit`` (the upper body can only swing so far);
 3. while r is inside, the room left inside the polygon damps the angular momentum,
    L̇ = -K_L L, as far as the COP can take it (the hip swing and the push's own L come back).
 
-The COM acceleration then matches the realised CMP, C̈_xy = ω² (C - r), so the contact QP (6)
-meets u exactly (never its least-squares fallback, eq (14), which trades C̈ against L̇ on its own);
+The COM acceleration then matches the realised CMP, C̈_xy = ω² (C - r), so that the contact QP
+(6) can meet u exactly instead of falling back to the least squares of eq (14), which trades C̈
+against L̇ by its weights Q (with the paper's COM PD (24) that trade tilts the torso);
 vertically C̈_z = K_p (z_des - z) - K_d ż, and ω² uses g + C̈_z so that the moment about the COM
 stays consistent with the vertical force. Yaw: L̇_z = -K_L L_z.
 
-This module is the one home of the LIPM capture point ξ (the walker's foot placement and the push
-sweep's ankle-strategy bound m ω d use the same ξ and ω) and of the support-polygon geometry.
+This module is meant as the one home of the LIPM capture point ξ and ω (the push sweep's
+ankle-strategy bound m ω d uses them) and of the support-polygon geometry.
+
+Gains (:class:`CapturePointGains`, humanoid): k_ξ 0.5, height PD 40 /s² and 2√40 /s, K_L 5 /s,
+|L̇_hip| <= 60 N·m, faded out at |L| = 15 N·m·s, 5 % of the load on each foot (hip bounds x the
+robot's ``wrench_scale``).
 """
 
 from __future__ import annotations
@@ -166,7 +173,7 @@ class CapturePointGains:
         min_share: least share of the weight on each foot [-] (:func:`support_polygon`).
     """
 
-    xi_gain: float = 1.0
+    xi_gain: float = 0.5
     height_kp: float = 40.0
     height_kd: float = float(2.0 * np.sqrt(40.0))
     angular_gain: float = 5.0
@@ -179,7 +186,13 @@ class CapturePointGains:
         """The robot description's height PD and K_L; the hip bounds scaled by its ``wrench_scale``
         (about its mass relative to the humanoid's)."""
         k = robot.wrench_scale
-        return cls(1.0, robot.com_kp, robot.com_kd, robot.angular_gain, 60.0 * k, 15.0 * k, cls.min_share)
+        return cls(
+            height_kp=robot.com_kp,
+            height_kd=robot.com_kd,
+            angular_gain=robot.angular_gain,
+            hip_rate_limit=cls.hip_rate_limit * k,
+            angular_momentum_limit=cls.angular_momentum_limit * k,
+        )
 
 
 @dataclass(frozen=True)

@@ -27,7 +27,7 @@ from typing import Literal, NamedTuple
 import numpy as np
 
 from dbfc_gym.errors import ConfigurationError, InvalidCommandError
-from dbfc_gym.spatial import GRAVITY, yaw_rotation
+from dbfc_gym.spatial import yaw_rotation
 from dbfc_gym.validation import positive
 
 Side = Literal["left", "right"]
@@ -390,18 +390,6 @@ class FootstepPlanner:
         applied = moved - first.position
         steps = tuple(s.moved_to(s.position + applied) for s in plan.steps)
         return replace(plan, steps=steps)
-
-
-def capture_point(
-    position: Sequence[float], velocity: Sequence[float], com_height: float, gravity: float = GRAVITY
-) -> np.ndarray:
-    """LIPM capture point ξ = x + ẋ/ω, ω = sqrt(g/z_c), of the horizontal COM state (x, y) [m]."""
-    omega = math.sqrt(positive(gravity, "gravity") / positive(com_height, "com_height"))
-    x = np.asarray(position, dtype=float)[:2]
-    xd = np.asarray(velocity, dtype=float)[:2]
-    if x.shape != (2,) or xd.shape != (2,) or not (np.isfinite(x).all() and np.isfinite(xd).all()):
-        raise InvalidCommandError("capture_point needs finite COM position and velocity (x, y)")
-    return x + xd / omega
 
 
 def _check_side(side: object) -> None:

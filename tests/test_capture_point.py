@@ -1,0 +1,180 @@
+"""The capture-point standing law: its geometry and equations without a simulator, then one push the
+paper's controller does not survive and the capture-point controller does."""
+
+from __future__ import annotations
+
+import math
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import dbfc_gym  # noqa: F401
+from agents.push_sweep import capture_point_bound, settle, survives
+from agents.scripted import scripted_policy
+from dbfc_gym.errors import ConfigurationError
+from dbfc_gym.laws.capture_point import (
+    CapturePointGains,
+    capture_point,
+    capture_point_law,
+    closest_point,
+    convex_hull,
+    distance_to_edge,
+    inside,
+    lipm_frequency,
+    support_polygon,
+)
+from dbfc_gym.model.robots import FootSpec
+
+G = 9.81
+MASS = 75.0
+HEIGHT = 0.9
+FOOT = FootSpec("sole", 0.24, 0.10)
+EYE = np.eye(3)
+# Two feet 0.2 m apart: the hull spans x ∈ [-0.12, 0.12], y ∈ [-0.15, 0.15].
+POLYGON = support_polygon([np.array([0.0, 0.1, 0.0]), np.array([0.0, -0.1, 0.0])], [EYE, EYE], [FOOT, FOOT])
+TARGET = np.array([0.0, 0.0, HEIGHT])
+
+
+def law(com_xy=(0.0, 0.0), velocity_xy=(0.0, 0.0), angular_momentum=(0.0, 0.0, 0.0), **gains):
+    com = np.array([*com_xy, HEIGHT])
+    velocity = np.array([*velocity_xy, 0.0])
+    gains = CapturePointGains(**gains)
+    return capture_point_law(com, velocity, np.array(angular_momentum), MASS, G, POLYGON, 0.0, TARGET, gains)
+
+
+def test_capture_point_is_the_lipm_one() -> None:
+    omega = lipm_frequency(HEIGHT, G)
+    assert omega == pytest.approx(math.sqrt(G / HEIGHT))
+    xi = capture_point([0.1, -0.2, 0.9], [0.5, 0.3, 0.0], HEIGHT, G)
+    assert np.allclose(xi, [0.1 + 0.5 / omega, -0.2 + 0.3 / omega])
+    assert law(velocity_xy=(0.3, 0.0)).capture_point == pytest.approx([0.3 / omega, 0.0])
+
+
+def test_support_polygon_is_the_hull_of_the_soles_corners_included() -> None:
+    assert len(POLYGON) == 4
+    assert np.allclose(np.sort(POLYGON, axis=0)[[0, -1]], [[-0.12, -0.15], [0.12, 0.15]])
+    assert distance_to_edge(POLYGON, np.zeros(2), np.array([1.0, 0.0])) == pytest.approx(0.12)
+    diagonal = np.array([0.12, 0.15]) / np.hypot(0.12, 0.15)
+    assert distance_to_edge(POLYGON, np.zeros(2), diagonal) == pytest.approx(np.hypot(0.12, 0.15))
+    # A COP margin shrinks every sole; a least load share on each foot pulls the corners inwards.
+    shrunk = support_polygon([np.array([0.0, 0.1, 0.0]), np.array([0.0, -0.1, 0.0])], [EYE, EYE], [FOOT] * 2, 0.01)
+    assert np.allclose(np.abs(shrunk).max(axis=0), [0.11, 0.14])
+    shared = support_polygon([np.array([0.0, 0.1, 0.0]), np.array([0.0, -0.1, 0.0])], [EYE] * 2, [FOOT] * 2, 0.0, 0.1)
+    assert np.abs(shared[:, 1]).max() == pytest.approx(0.15 - 0.1 * 0.2)  # 10 % stays on the other foot
+    with pytest.raises(ConfigurationError):
+        support_polygon([np.zeros(3), np.zeros(3)], [EYE] * 2, [FOOT] * 2, 0.0, 0.5)
+
+
+def test_convex_hull_and_closest_point() -> None:
+    rng = np.random.default_rng(0)
+    points = rng.uniform(-1.0, 1.0, (50, 2))
+    hull = convex_hull(points)
+    assert all(inside(hull, p) for p in points)
+    edges = np.roll(hull, -1, axis=0) - hull
+    assert np.all(edges[:, 0] * np.roll(edges, -1, axis=0)[:, 1] - edges[:, 1] * np.roll(edges, -1, axis=0)[:, 0] > 0)
+    assert np.allclose(closest_point(POLYGON, [0.05, 0.05]), [0.05, 0.05])
+    assert np.allclose(closest_point(POLYGON, [0.5, 0.0]), [0.12, 0.0])
+    assert np.allclose(closest_point(POLYGON, [0.5, 0.5]), [0.12, 0.15])  # a corner
+    for p in rng.uniform(-1.0, 1.0, (50, 2)):
+        q = closest_point(POLYGON, p)
+        assert inside(POLYGON, q, tol=1e-9)
+
+
+def test_com_acceleration_is_omega_squared_times_com_minus_cop() -> None:
+    """At rest 2 cm ahead of the target: p = ξ + k_ξ (ξ - ξ_des) = 3 cm, C̈ = ω² (C - p) backwards."""
+    out = law(com_xy=(0.02, 0.0))
+    omega = lipm_frequency(HEIGHT, G)
+    assert not out.hip
+    assert out.cop == pytest.approx([0.03, 0.0])
+    assert out.com_acceleration[:2] == pytest.approx(omega**2 * (np.array([0.02, 0.0]) - out.cop))
+    assert out.com_acceleration[0] == pytest.approx(-(omega**2) * 0.01)
+    assert out.com_acceleration[2] == pytest.approx(0.0)
+    assert out.angular_momentum_rate == pytest.approx(np.zeros(3))
+    # Moving forward inside the polygon: the COP goes ahead of ξ, the COM decelerates.
+    moving = law(velocity_xy=(0.2, 0.0))
+    assert moving.cop[0] > moving.capture_point[0] > 0.0 and moving.com_acceleration[0] < 0.0
+
+
+def test_vertical_pd_on_the_com_height() -> None:
+    out = capture_point_law(
+        np.array([0.0, 0.0, HEIGHT - 0.01]), np.zeros(3), np.zeros(3), MASS, G, POLYGON, 0.0, TARGET
+    )
+    gains = CapturePointGains()
+    assert out.com_acceleration[2] == pytest.approx(gains.height_kp * 0.01)
+    assert out.omega == pytest.approx(math.sqrt((G + gains.height_kp * 0.01) / (HEIGHT - 0.01)))
+
+
+def test_hip_strategy_only_when_the_capture_point_leaves_the_polygon() -> None:
+    omega = lipm_frequency(HEIGHT, G)
+    inside_push = law(velocity_xy=(0.06 * omega, 0.0))  # ξ = 6 cm, its CMP target 9 cm: inside
+    assert not inside_push.hip and inside_push.angular_momentum_rate == pytest.approx(np.zeros(3))
+    gains = CapturePointGains()
+    far = law(velocity_xy=(0.3 * omega, 0.0))  # ξ = 30 cm: far beyond the 12 cm front edge
+    assert far.hip
+    assert far.cop == pytest.approx([0.12, 0.0])  # the COP on the edge
+    rate = far.angular_momentum_rate
+    assert rate[1] > 0.0 and abs(rate[0]) < 1e-9  # pitch forward, as a hip strategy does
+    assert np.linalg.norm(rate[:2]) == pytest.approx(gains.hip_rate_limit)  # bounded
+    assert far.cmp[0] > far.cop[0]  # the CMP beyond the COP: more deceleration than the ankle gives
+    assert far.com_acceleration[0] == pytest.approx(omega**2 * (0.0 - far.cmp[0]))
+    diagonal = law(velocity_xy=(0.3 * omega, -0.3 * omega))
+    assert diagonal.hip and np.allclose(diagonal.cop, [0.12, -0.15])  # the corner is used
+    assert np.linalg.norm(diagonal.angular_momentum_rate[:2]) <= gains.hip_rate_limit + 1e-9
+    # The swing fades out as |L| reaches its limit in the same direction.
+    spent = law(velocity_xy=(0.3 * omega, 0.0), angular_momentum=(0.0, gains.angular_momentum_limit, 0.0))
+    assert spent.hip and spent.angular_momentum_rate[:2] == pytest.approx(np.zeros(2))
+
+
+def test_angular_momentum_is_damped_with_the_room_left() -> None:
+    gains = CapturePointGains()
+    L = np.array([0.5, -1.0, 2.0])
+    out = law(angular_momentum=L)
+    assert not out.hip
+    assert out.angular_momentum_rate == pytest.approx(-gains.angular_gain * L)
+    assert inside(POLYGON, out.cop)
+    assert out.com_acceleration[:2] == pytest.approx(np.zeros(2), abs=1e-9)  # ξ at its target: C̈ = 0
+    # Too much to damp through the COP: damped only as far as the polygon allows.
+    big = law(angular_momentum=[0.0, -200.0, 0.0])
+    assert inside(POLYGON, big.cop, tol=1e-9) and 0.0 < big.angular_momentum_rate[1] < 1000.0
+
+
+# ---------------------------------------------------------------------------------- in simulation
+PUSH_ANGLE = 45.0  # forward-left, toward a foot's corner
+PUSH_IMPULSE = 33.0  # N·s: about 0.75 of the ankle-strategy bound there (43 N·s)
+
+
+def test_capture_point_controller_survives_a_diagonal_push_the_paper_controller_does_not() -> None:
+    env = gym.make("dbfc_gym/Balance-v0", random_pushes=False, max_episode_steps=10**6)
+    angle = math.radians(PUSH_ANGLE)
+    force = PUSH_IMPULSE / 0.1 * np.array([math.cos(angle), math.sin(angle), 0.0])
+    paper = scripted_policy(env)
+    capture = scripted_policy(env, controller="capture_point")
+    settle(env, capture, 0)
+    assert 0.7 < PUSH_IMPULSE / capture_point_bound(env, angle) < 0.85
+    assert not survives(env, paper, force, 0.1, 0)
+    assert survives(env, capture, force, 0.1, 0)
+    env.close()
+
+
+@pytest.mark.parametrize("mode", ["dbfc", "dbfc_residual", "torque"])
+def test_capture_point_policy_stands_in_the_dbfc_and_torque_modes(mode: str) -> None:
+    env = gym.make("dbfc_gym/Balance-v0", action_mode=mode, random_pushes=False)
+    obs, _ = env.reset(seed=1)
+    policy = scripted_policy(env, controller="capture_point")
+    for _ in range(50):
+        action, _ = policy.predict(obs)
+        assert env.action_space.contains(action)
+        obs, _, terminated, _, info = env.step(action)
+        assert not terminated
+    assert info["torso_tilt"] < 0.2
+    assert not policy.last_law.hip
+
+
+def test_capture_point_policy_refuses_pd_mode_and_the_walker() -> None:
+    with pytest.raises(ConfigurationError):
+        scripted_policy(gym.make("dbfc_gym/Balance-v0", action_mode="pd"), controller="capture_point")
+    with pytest.raises(ConfigurationError):
+        scripted_policy(gym.make("dbfc_gym/Walk-v0"), controller="capture_point")
+    with pytest.raises(ConfigurationError):
+        scripted_policy(gym.make("dbfc_gym/Balance-v0"), controller="lqr")
