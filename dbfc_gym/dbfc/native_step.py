@@ -25,10 +25,6 @@ from dbfc_gym.errors import DBFCError
 if TYPE_CHECKING:
     from dbfc_gym.dbfc.controller import DBFCController
 
-_NO_INDEX = np.zeros(0, dtype=np.int64)
-_NO_ROWS3, _NO_ROWS6 = np.zeros((0, 3)), np.zeros((0, 6))
-_NO_VALUES = np.zeros(0)
-
 
 class NativeStep:
     """The compiled twin of ``controller`` (two-stage or joint QP, pyramid friction).
@@ -62,22 +58,24 @@ class NativeStep:
         )
         self._solve = self.engine.solve_full_qp if controller.method == "full_qp" else self.engine.solve
         self._paths = tuple(ContactPath(name) for name in module.CONTACT_PATHS)
-        self._supports: dict[tuple[str, ...], np.ndarray] = {}
+        self._supports: dict[tuple[str, ...], list[int]] = {}
 
     def solve(self, command: Command, names: Sequence[str]) -> ControlOutput:
         """The step for a validated ``command`` whose supporting contacts are ``names``."""
         index = self._index
         tasks = command.tasks
+        # Index arguments go as lists (nanobind converts them ~4x faster than numpy int arrays),
+        # empty ones as None.
         if tasks:
-            frames = np.array([self.controller.task_frame(t.frame) for t in tasks], dtype=np.int64)
+            frames = [self.controller.task_frame(t.frame) for t in tasks]
             points = np.array([np.full(3, np.nan) if t.point is None else t.point for t in tasks])
             wrenches = np.array([t.wrench for t in tasks])
         else:
-            frames, points, wrenches = _NO_INDEX, _NO_ROWS3, _NO_ROWS6
+            frames, points, wrenches = [], None, None
         swing, limits = command.swing_accelerations, command.normal_force_limits
         supports = self._supports.get(names)
         if supports is None:
-            supports = self._supports[names] = np.array([index[n] for n in names], dtype=np.int64)
+            supports = self._supports[names] = [index[n] for n in names]
         try:
             out = self._solve(
                 supports,
@@ -86,24 +84,42 @@ class NativeStep:
                 frames,
                 points,
                 wrenches,
-                np.array([index[n] for n in swing], dtype=np.int64) if swing else _NO_INDEX,
-                np.array(list(swing.values())) if swing else _NO_ROWS6,
-                np.array([index[n] for n in limits], dtype=np.int64) if limits else _NO_INDEX,
-                np.array(list(limits.values()), dtype=float) if limits else _NO_VALUES,
+                [index[n] for n in swing] if swing else [],
+                np.array(list(swing.values())) if swing else None,
+                [index[n] for n in limits] if limits else [],
+                np.array(list(limits.values()), dtype=float) if limits else None,
                 command.joint_targets,
                 command.joint_velocity_targets,
             )
         except RuntimeError as error:  # the compiled step refuses to return a non-finite result
             raise DBFCError(f"{error}: please report this state") from error
-        contact = ContactSolution(out.wrenches, self._paths[out.path], out.status, out.residual, out.violation)
-        return ControlOutput(
-            ctrl=out.ctrl,
-            tau=out.tau,
-            tau_ff=out.tau_ff,
-            tau_fb=out.tau_fb,
-            clipped=out.clipped,
-            contact=contact,
-            contact_names=tuple(names),
-            dynamics=InverseDynamicsSolution(out.qdd, out.tau_ff, out.dynamics_residual),
-            centroidal_target=out.centroidal_target,
-        )
+        return NativeControlOutput(out, tuple(names), self._paths)
+
+
+class NativeControlOutput(ControlOutput):
+    """A :class:`ControlOutput` read from the compiled step's result as it is asked for: the env
+    reads ``ctrl`` every physics step and the diagnostics once per policy step, so the arrays
+    nobody reads are never made."""
+
+    __slots__ = ("_out", "_paths")
+
+    def __init__(self, out, contact_names: tuple[str, ...], paths: tuple[ContactPath, ...]) -> None:
+        self._out, self._paths = out, paths
+        object.__setattr__(self, "contact_names", contact_names)
+
+    ctrl = property(lambda self: self._out.ctrl)
+    tau = property(lambda self: self._out.tau)
+    tau_ff = property(lambda self: self._out.tau_ff)
+    tau_fb = property(lambda self: self._out.tau_fb)
+    clipped = property(lambda self: self._out.clipped)
+    centroidal_target = property(lambda self: self._out.centroidal_target)
+
+    @property
+    def contact(self) -> ContactSolution:
+        out = self._out
+        return ContactSolution(out.wrenches, self._paths[out.path], out.status, out.residual, out.violation)
+
+    @property
+    def dynamics(self) -> InverseDynamicsSolution:
+        out = self._out
+        return InverseDynamicsSolution(out.qdd, out.tau_ff, out.dynamics_residual)

@@ -2,15 +2,13 @@
 
 from __future__ import annotations
 
-from typing import NamedTuple
-
 import numpy as np
 
 from dbfc_gym.dbfc.contact_qp import ContactSolution
 from dbfc_gym.dbfc.inverse_dynamics import InverseDynamicsSolution
 
 
-class ControlOutput(NamedTuple):
+class ControlOutput:
     """Torques for the plant and what the DBFC layer computed on the way.
 
     Attributes:
@@ -25,15 +23,28 @@ class ControlOutput(NamedTuple):
         centroidal_target: u of eq (5)/(21) [N, N·m].
     """
 
-    ctrl: np.ndarray
-    tau: np.ndarray
-    tau_ff: np.ndarray
-    tau_fb: np.ndarray
-    clipped: np.ndarray
-    contact: ContactSolution
-    contact_names: tuple[str, ...]
-    dynamics: InverseDynamicsSolution
-    centroidal_target: np.ndarray
+    __slots__ = ("centroidal_target", "clipped", "contact", "contact_names", "ctrl", "dynamics", "tau", "tau_fb",
+                 "tau_ff")  # fmt: skip
+
+    def __init__(
+        self,
+        ctrl: np.ndarray,
+        tau: np.ndarray,
+        tau_ff: np.ndarray,
+        tau_fb: np.ndarray,
+        clipped: np.ndarray,
+        contact: ContactSolution,
+        contact_names: tuple[str, ...],
+        dynamics: InverseDynamicsSolution,
+        centroidal_target: np.ndarray,
+    ) -> None:
+        self.ctrl, self.tau, self.tau_ff, self.tau_fb, self.clipped = ctrl, tau, tau_ff, tau_fb, clipped
+        self.contact, self.contact_names, self.dynamics = contact, contact_names, dynamics
+        self.centroidal_target = centroidal_target
+
+    def __repr__(self) -> str:
+        return (f"ControlOutput(path={self.contact.path.value}, n_clipped={self.n_clipped}, "
+                f"contacts={self.contact_names})")  # fmt: skip
 
     @property
     def desired_wrenches(self) -> dict[str, np.ndarray]:

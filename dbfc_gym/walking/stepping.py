@@ -15,8 +15,9 @@ It then runs through four phases, each a piece of the walker's machinery:
   f_min + β m g s over ``settle_duration``;
 - ``standing``: double support, no bound: the balance law of the task resumes.
 
-Targets are clamped to the reachable region around the stance foot (``max_reach``, and never
-closer than ``min_width`` sideways, so the feet cannot cross); during the swing the target may move
+Targets are clamped to the reachable region around the stance foot (an ellipse of ``max_reach``
+forward and backward, ``max_width`` sideways, and never closer than ``min_width`` sideways, so the
+feet cannot cross); during the first ``retarget_until`` of the swing the target may move
 (:meth:`RecoveryStepper.retarget`, capture-point placement), blended in by minimum-jerk profiles.
 The joint feedback of eq (25) holds the posture of the last touchdown (the standing keyframe
 before the first step) and is pure damping while a foot swings, so it never pulls the swing leg
@@ -42,6 +43,11 @@ from dbfc_gym.walking.gait import transfer_bound
 from dbfc_gym.walking.preview import CLOCK_SLACK
 from dbfc_gym.walking.swing import RetargetableSwing, SwingTrajectory, swing_foot_acceleration
 
+REFERENCE_COM_HEIGHT = 0.92
+"""Standing COM height above the soles [m] that the default reach belongs to (the humanoid's)."""
+REFERENCE_STANCE_WIDTH = 0.18
+"""Lateral distance between the humanoid's feet standing [m]; ``max_width`` reaches 0.27 m beyond."""
+
 
 class StepPhase(str, Enum):
     """Where a recovery step is."""
@@ -60,21 +66,27 @@ class StepParameters:
         shift_duration, settle_duration: weight transfer before lift-off / after touchdown [s].
         min_duration, max_duration: the range of a step's swing time [s].
         apex_height: swing apex above the higher end point [m].
-        max_reach: largest horizontal distance of the target from the stance foot [m].
+        max_reach: largest forward or backward distance of the target from the stance foot [m].
+        max_width: largest lateral distance of the target from the stance foot [m]; between the
+            two the reachable region is the ellipse (x / max_reach)² + (y / max_width)² <= 1.
         min_width: least lateral distance of the target from the stance foot, heading frame [m].
+        retarget_until: fraction of the swing after which the target is frozen [-] (a late
+            retarget would need a large foot acceleration over the little time left).
         swing_kp, swing_kd, swing_rot_kp, swing_rot_kd: the swing PD of eq (35) [1/s², 1/s].
         load_transfer: β of the weight-transfer bound [-].
         touchdown_search, touchdown_speed: how long [s] and how fast [m/s] the swing foot keeps
             descending after the planned touchdown while the plant reports no contact.
     """
 
-    shift_duration: float = 0.06
-    settle_duration: float = 0.06
-    min_duration: float = 0.2
+    shift_duration: float = 0.03
+    settle_duration: float = 0.05
+    min_duration: float = 0.15
     max_duration: float = 0.6
     apex_height: float = 0.05
-    max_reach: float = 0.5
+    max_reach: float = 0.55
+    max_width: float = 0.45
     min_width: float = 0.12
+    retarget_until: float = 0.8
     swing_kp: float = 200.0
     swing_kd: float = 30.0
     swing_rot_kp: float = 400.0
@@ -84,12 +96,32 @@ class StepParameters:
     touchdown_speed: float = 0.3
 
     def __post_init__(self) -> None:
-        for name in ("shift_duration", "settle_duration", "min_duration", "max_duration", "max_reach"):
+        for name in ("shift_duration", "settle_duration", "min_duration", "max_duration", "max_reach", "max_width"):
             positive(getattr(self, name), name)
         if self.min_duration > self.max_duration:
             raise ConfigurationError("min_duration must not exceed max_duration")
-        if not 0.0 <= self.min_width < self.max_reach:
-            raise ConfigurationError("min_width must lie in [0, max_reach)")
+        if not 0.0 <= self.min_width < min(self.max_reach, self.max_width):
+            raise ConfigurationError("min_width must lie in [0, min(max_reach, max_width))")
+        if not 0.0 <= self.retarget_until <= 1.0:
+            raise ConfigurationError("retarget_until must lie in [0, 1]")
+
+    @classmethod
+    def for_robot(cls, robot: RobotModel, com_height: float, stance_width: float, **overrides: float) -> StepParameters:
+        """The defaults (the bundled humanoid's) scaled to ``robot``: the forward reach and the apex
+        with its standing COM height above the soles ``com_height`` [m] (about its leg length); the
+        lateral reach as its standing distance between the feet ``stance_width`` [m] plus the
+        humanoid's reach beyond its own stance, scaled the same way; the least width a sole width
+        plus a 2 cm gap. Then ``overrides``."""
+        k = positive(com_height, "com_height") / REFERENCE_COM_HEIGHT
+        width = max(foot.width for foot in robot.spec.feet.values())
+        base = cls()
+        scaled = {
+            "max_reach": base.max_reach * k,
+            "max_width": positive(stance_width, "stance_width") + (base.max_width - REFERENCE_STANCE_WIDTH) * k,
+            "apex_height": base.apex_height * k,
+            "min_width": width + 0.02,
+        }
+        return cls(**{**scaled, **overrides})
 
 
 class RecoveryStepper:
@@ -141,10 +173,16 @@ class RecoveryStepper:
         origin = robot.frame_position(frame)[:2]
         R = yaw_rotation(yaw_of(robot.frame_rotation(frame)))[:2, :2]
         local = R.T @ (np.asarray(target_xy, dtype=float) - origin)
-        local[1] = lateral_sign(side) * max(lateral_sign(side) * local[1], self.params.min_width)
-        reach = float(np.hypot(*local))
-        if reach > self.params.max_reach:
-            local *= self.params.max_reach / reach
+        p, sign = self.params, lateral_sign(side)
+        # Sideways first (never across the stance foot), then into the ellipse along the same ray,
+        # then the lateral floor again with the forward reach that is left at that width.
+        local[1] = sign * max(sign * local[1], p.min_width)
+        size = float(np.hypot(local[0] / p.max_reach, local[1] / p.max_width))
+        if size > 1.0:
+            local /= size
+            if sign * local[1] < p.min_width:
+                local[1] = sign * p.min_width
+                local[0] = math.copysign(p.max_reach * math.sqrt(1.0 - (p.min_width / p.max_width) ** 2), local[0])
         return origin + R @ local
 
     def request(self, t: float, robot: RobotModel, side: Side, target_xy: np.ndarray, duration: float) -> bool:
@@ -186,6 +224,9 @@ class RecoveryStepper:
         lift-off or during the swing."""
         if self.phase not in (StepPhase.SHIFTING, StepPhase.SWINGING):
             return
+        swing = self._swing
+        if swing is not None and t > swing.trajectory.start_time + self.params.retarget_until * self._duration:
+            return
         target = self.reachable(robot, self.side, target_xy)
         if self._swing is not None:
             self._swing.retarget(t, target)
@@ -221,11 +262,27 @@ class RecoveryStepper:
                 "swing_accelerations": {self.side: acceleration},
                 "joint_targets": robot.joint_positions.copy(),  # damping only (module docstring)
             }
-        duration = p.shift_duration if self.phase is StepPhase.SHIFTING else p.settle_duration
-        s = min(max((t - self._since) / duration, 0.0), 1.0)
+        s = self.transfer_progress(t)
         share = 1.0 - s if self.phase is StepPhase.SHIFTING else s
         bound = transfer_bound(share, self._mass, self._gravity, p.load_transfer, self.f_min)
         return {"normal_force_limits": {self.side: bound}, **posture}
+
+    def transfer_progress(self, t: float) -> float:
+        """Progress s ∈ [0, 1] through the weight transfer now (shifting or settling), else 1 [-]."""
+        if self.phase not in (StepPhase.SHIFTING, StepPhase.SETTLING):
+            return 1.0
+        duration = self.params.shift_duration if self.phase is StepPhase.SHIFTING else self.params.settle_duration
+        return min(max((t - self._since) / duration, 0.0), 1.0)
+
+    def time_to_touchdown(self, t: float) -> float | None:
+        """Time [s] from ``t`` to the planned touchdown of the step in progress (the rest of the
+        weight transfer plus the swing before lift-off; 0 while searching for the ground), None when
+        standing or settling."""
+        if self.phase is StepPhase.SHIFTING:
+            return max(self._since + self.params.shift_duration - t, 0.0) + self._duration
+        if self.phase is StepPhase.SWINGING:
+            return max(self._swing.touchdown_time - t, 0.0)
+        return None
 
     def stance(self) -> Side | None:
         """The only supporting foot while swinging, else None (both feet support)."""
