@@ -9,7 +9,10 @@ policy's, recorded first (untimed) and then replayed in ``--rounds`` timed block
 policy steps, round-robin over the modes so that machine noise hits them alike; episodes reset
 when they end. Every mj_step inside the env is timed too, so each mode's step is also reported as
 a multiple of its own physics (``x mj``: an env step over the mj_steps it ran). Printed: median µs
-per step, steps/s, ``x mj``, and each mode's time per step over the torque mode's.
+per step, steps/s, ``x mj``, and each mode's ``x mj`` over the torque mode's: the cost of a step
+relative to a torque step at equal physics (the modes' trajectories differ: a falling robot has
+more contacts and costlier mj_steps, which the raw times would count against the mode that
+stands).
 
 ``--processes``: steps/s of ``gym.make_vec(..., vectorization_mode="async")`` with that many
 worker processes (dbfc and torque modes, zero actions). ``--memory N``: RSS growth over N dbfc-mode
