@@ -147,12 +147,12 @@ def main() -> None:
         for robot in args.robots:
             for backend in args.backends:
                 costs = step_costs(env_id, robot, backend, args.steps, args.rounds)
-                torque = costs["torque"][0]
+                torque = costs["torque"][1]
                 print(f"\n{name}, {robot}, {backend} backend")
                 print(f"  {'mode':<15}{'µs/step':>9}{'steps/s':>9}{'x mj':>7}{'/ torque':>10}")
                 for mode, (seconds, physics) in costs.items():
                     print(
-                        f"  {mode:<15}{seconds * 1e6:>9.0f}{1 / seconds:>9.0f}{physics:>7.2f}{seconds / torque:>10.2f}"
+                        f"  {mode:<15}{seconds * 1e6:>9.0f}{1 / seconds:>9.0f}{physics:>7.2f}{physics / torque:>10.2f}"
                     )
                 for processes in args.processes:
                     rates = {
