@@ -7,20 +7,28 @@ adds three step fields to C̈_des and L̇_des (``env.unwrapped.action_layout`` d
   the robot keeps stepping; several steps per episode are allowed);
 - ``step_target`` (2) [m, scale 0.3]: the footstep (x, y) relative to the current capture point
   ξ = C + Ċ/ω, world axes;
-- ``step_duration`` (1) [s, scale 0.15]: the swing time (0.35 s at a zero ``dbfc`` action; clamped
-  to [0.2, 0.6] s).
+- ``step_duration`` (1) [s, scale 0.15]: the swing time (``STEP_TIME`` = 0.2 s at a zero ``dbfc``
+  action; clamped to the stepper's [min_duration, max_duration], 0.15-0.6 s).
 
-The swing foot is chosen by rule: the foot on the side of the target (more than 3 cm sideways of
-the centre of the feet, heading frame), else the less loaded one. The step itself runs on the
-walking stack (:class:`~dbfc_gym.walking.stepping.RecoveryStepper`): weight transfer off the
-foot, a minimum-jerk swing through eq (35), touchdown with ground search, weight transfer back;
-after touchdown double-support balance resumes over the new feet.
+The swing foot is chosen by rule (:meth:`RecoverEnv._swing_side`): among the feet whose step
+moves them at least ``min_progress``, while ξ is inside the support polygon the one that lands
+nearest the target, once ξ is outside the one whose step leaves ξ, predicted at touchdown with the
+COP on the other foot, nearest the new polygon (so a side step clamped by the reach is followed by
+the other foot coming in, never the same foot again); ties: the target's side, else the unloaded
+foot. The step itself runs on the walking stack (:class:`~dbfc_gym.walking.stepping.RecoveryStepper`):
+weight transfer off the foot, a minimum-jerk swing through eq (35) (retargeted during its first
+80 %), touchdown with ground search, weight transfer back; the reach (an ellipse around the stance
+foot, never across it) scales with the robot's COM height and stance width
+(:meth:`~dbfc_gym.walking.stepping.StepParameters.for_robot`).
 
 The scripted nominal (``dbfc_residual`` with a zero action; ``agents.scripted``) is capture-point
-stepping (Pratt 2006, Koolen 2012): step when ξ has left the support polygon (shrunk by the COP
-margin) or will within the step time, at ξ predicted at touchdown plus a margin; balance with the
-capture-point law (:mod:`dbfc_gym.laws.capture_point`) before and after, C_des held between the
-stance foot and the target during a step.
+stepping (Pratt 2006, Koolen 2012): step when ξ, predicted at the touchdown of a step started now
+(ξ(T) = p + (ξ - p) e^{ωT}, p the COP nearest ξ on the feet the plant reports loaded), leaves the
+polygon shrunk by ``trigger_margin``; target that ξ plus ``step_margin`` along its escape,
+re-predicted every physics step with the time left and the stance foot. Standing, it balances with
+the capture-point law (:mod:`dbfc_gym.laws.capture_point`); during a step with the paper's COM PD
+(24) towards the stance foot and L̇_des = -K L; blended over the weight transfers.
+:meth:`RecoverEnv.one_step_capture_bound` is the impulse one step can capture, m ω (l + d) e^{-ωT}.
 
 Observation: the base observation plus ``capture_point`` (2): ξ relative to the centre of the
 feet [m]; ``step_phase`` (4): one-hot standing / shifting / swinging / settling; ``step_target``
@@ -33,7 +41,8 @@ Reward and termination: as Balance-v0. ``info`` adds ``step_phase``, ``steps_tak
 Kwargs: those of :class:`envs.base.DBFCEnv` (random pushes on, as Balance-v0), plus ``stepping``: a
 :class:`~dbfc_gym.walking.stepping.StepParameters` or a dict of its fields, ``step_margin`` [m]
 (0.05: how far past the predicted capture point the scripted step lands) and
-``step_time`` [s] (0.35: the scripted steps' duration).
+``step_time`` [s] (0.2: the scripted steps' swing time), ``trigger_margin`` [m] (0.02) and
+``min_progress`` [m] (0.03: the least foot displacement that counts as a step).
 """
 
 from __future__ import annotations
@@ -44,15 +53,31 @@ from typing import Any, ClassVar
 import numpy as np
 
 from dbfc_gym.dbfc.command import Command, TaskWrench
-from dbfc_gym.laws.capture_point import capture_point, closest_point, inside, lipm_frequency, robot_support_polygon
+from dbfc_gym.laws.balance import balance_command
+from dbfc_gym.laws.capture_point import (
+    CapturePointCommand,
+    CapturePointGains,
+    capture_point,
+    capture_point_command,
+    closest_point,
+    inside,
+    lipm_frequency,
+    robot_support_polygon,
+    support_polygon,
+)
 from dbfc_gym.laws.feedback import torso_posture_pd
 from dbfc_gym.spatial import yaw_of, yaw_rotation
+from dbfc_gym.walking.footsteps import other_side
 from dbfc_gym.walking.gait import mean_angle
 from dbfc_gym.walking.stepping import RecoveryStepper, StepParameters, StepPhase
 from envs.actions import CommandField
 from envs.balance import BalanceEnv
 
 PHASES = tuple(StepPhase)
+CONTACT_FORCE = 20.0
+"""Measured F_z [N] above which a foot counts as on the ground (touchdown, the trigger's polygon)."""
+STEP_TIME = 0.2
+"""The scripted steps' swing time and the ``step_duration`` of a zero ``dbfc`` action [s]."""
 
 
 class RecoverEnv(BalanceEnv):
@@ -61,7 +86,7 @@ class RecoverEnv(BalanceEnv):
     task_fields = (
         CommandField("step_trigger", "-", np.array([1.0]), "start a step when > 0 (none in progress)"),
         CommandField("step_target", "m", np.full(2, 0.3), "footstep (x, y) relative to the capture point"),
-        CommandField("step_duration", "s", np.array([0.15]), "swing time of the step", np.array([0.35])),
+        CommandField("step_duration", "s", np.array([0.15]), "swing time of the step", np.array([STEP_TIME])),
     )
     task_observation_sizes: ClassVar[dict[str, int]] = {"capture_point": 2, "step_phase": 4, "step_target": 2}
 
@@ -69,19 +94,30 @@ class RecoverEnv(BalanceEnv):
         self,
         stepping: StepParameters | dict[str, Any] | None = None,
         step_margin: float = 0.05,
-        step_time: float = 0.35,
+        step_time: float = STEP_TIME,
         trigger_margin: float = 0.02,
+        min_progress: float = 0.03,
         **kwargs: Any,
     ) -> None:
-        self.step_params = stepping if isinstance(stepping, StepParameters) else StepParameters(**(stepping or {}))
+        self._stepping = stepping
         self.step_margin, self.step_time = float(step_margin), float(step_time)
         self.trigger_margin = float(trigger_margin)
+        self.min_progress = float(min_progress)
         super().__init__(**kwargs)
 
     # --------------------------------------------------------------------------------- the task
     def _bind_task(self) -> None:
         f_min = max(surface.f_min for surface in self.dbfc.contacts.values())
+        if isinstance(self._stepping, StepParameters):
+            self.step_params = self._stepping
+        else:
+            soles = np.array([self.robot.frame_position(f) for f in self.sole_frames])
+            height = self.com_height - float(soles[:, 2].mean())
+            width = float(np.linalg.norm(soles[0, :2] - soles[1, :2]))
+            self.step_params = StepParameters.for_robot(self.robot, height, width, **(self._stepping or {}))
         self.stepper = RecoveryStepper(self.robot, self.step_params, f_min)
+        self.balance_law_gains = CapturePointGains.of(self.robot.spec)
+        """Gains of the capture-point law that balances before, during and after the steps."""
         self._feet = list(self.robot.spec.feet.values())
         self._side_of = dict(zip(self.robot.spec.feet, range(len(self._feet)), strict=True))
 
@@ -95,26 +131,65 @@ class RecoverEnv(BalanceEnv):
             self.robot.update_from_mujoco(*self.robot_state())
             target = self.capture_point() + values["step_target"]
             if not self.stepper.busy and values["step_trigger"][0] > 0.0:
-                self.stepper.request(t, self.robot, self._swing_side(target), target, float(values["step_duration"][0]))
+                duration = float(values["step_duration"][0])
+                self.stepper.request(t, self.robot, self._swing_side(target, duration), target, duration)
             else:  # the step follows the target (capture-point placement during the swing)
                 self.stepper.retarget(t, self.robot, target)
         if self.stepper.busy:
             # Lift-off and touchdown read the state: refresh the model (in torque/pd modes it is
             # otherwise only updated once per policy step).
             self.robot.update_from_mujoco(*self.robot_state())
-            contact = dict(zip(self.robot.spec.feet, self.plant.foot_wrenches()[:, 2] > 20.0, strict=True))
+            contact = dict(zip(self.robot.spec.feet, self.plant.foot_wrenches()[:, 2] > CONTACT_FORCE, strict=True))
             self.stepper.advance(t, self.robot, contact)
 
-    def _swing_side(self, target: np.ndarray) -> str:
-        """The foot on the target's side (beyond 3 cm of the centre line, heading frame), else the
-        unloaded one."""
-        centre = self.support_center()[:2]
-        heading = mean_angle(*(yaw_of(self.robot.frame_rotation(f)) for f in self.sole_frames))
-        lateral = float(yaw_rotation(heading)[:2, 1] @ (target - centre))
-        if abs(lateral) > 0.03:
-            return "left" if lateral > 0.0 else "right"
-        load = self.plant.foot_wrenches()[:, 2]
-        return "left" if load[self._side_of["left"]] < load[self._side_of["right"]] else "right"
+    def _swing_side(self, target: np.ndarray, duration: float) -> str:
+        """Which foot steps to ``target`` (clamped to its reach around the other foot), among those
+        that the step moves by at least ``min_progress`` (a foot already at the edge of its reach
+        makes no progress: the other one steps, e.g. in after a wide side step):
+
+        - while ξ is still inside the support polygon (a trigger by the prediction; the push may
+          still be acting, so the LIPM prediction alone would underestimate): the foot that lands
+          nearest ``target``;
+        - once ξ is outside: the foot whose step leaves ξ, predicted at touchdown with the COP on
+          the *other* foot (ξ(T) = p + (ξ - p) e^{ωT}), nearest the new support polygon: a stance
+          foot far from ξ lets it diverge faster;
+
+        on a tie (1 cm) the foot on the target's side of the centre line, else the unloaded one."""
+        xi = self.capture_point()
+        diverging = not inside(self._polygon(self._loaded_feet()), xi)
+        horizon = self.step_params.shift_duration + duration
+        score, moves = {}, {}
+        for side in self.robot.spec.feet:
+            stance = other_side(side)
+            landing = self.stepper.reachable(self.robot, side, target)
+            moves[side] = float(np.linalg.norm(landing - self.robot.frame_position(self._sole(side))[:2]))
+            if diverging:
+                predicted, _ = self._predict(xi, self._polygon((stance,)), horizon)
+                frames = [self._sole(stance), self._sole(side)]
+                positions = [self.robot.frame_position(frames[0]), landing]
+                rotations = [self.robot.frame_rotation(f) for f in frames]
+                feet = [self._feet[self._side_of[n]] for n in (stance, side)]
+                polygon = support_polygon(positions, rotations, feet, self.robot.spec.cop_margin)
+                score[side] = float(np.linalg.norm(predicted - closest_point(polygon, predicted)))
+            else:
+                score[side] = float(np.linalg.norm(landing - target))
+        candidates = [s for s in score if moves[s] >= self.min_progress] or list(score)
+        best = min(candidates, key=score.get)
+        if all(score[s] <= score[best] + 0.01 for s in candidates):
+            centre = self.support_center()[:2]
+            heading = mean_angle(*(yaw_of(self.robot.frame_rotation(f)) for f in self.sole_frames))
+            lateral = float(yaw_rotation(heading)[:2, 1] @ (target - centre))
+            if abs(lateral) > 0.03:
+                side = "left" if lateral > 0.0 else "right"
+            else:
+                load = self.plant.foot_wrenches()[:, 2]
+                side = "left" if load[self._side_of["left"]] < load[self._side_of["right"]] else "right"
+            best = side if side in candidates else best
+        return best
+
+    def _sole(self, side: str) -> int:
+        """The controller-model sole frame of foot ``side``."""
+        return self.sole_frames[self._side_of[side]]
 
     # -------------------------------------------------------------------------- capture point
     def omega(self) -> float:
@@ -126,12 +201,53 @@ class RecoverEnv(BalanceEnv):
         robot = self.robot
         return capture_point(robot.com, robot.com_velocity, self.com_height, robot.gravity_magnitude)
 
-    def support_polygon(self) -> np.ndarray:
-        """The supporting feet's soles shrunk by the COP margin, world xy (k, 2) [m]."""
-        names = self._supports()
+    def one_step_capture_bound(self, angle: float) -> float:
+        """The push impulse [N·s] one protective step can capture, for a push at ``angle`` [rad]
+        (world, 0 = +x) from the current state, beside the ankle bound m ω d:
+
+            Δv_max = ω (l + d) e^{-ω T},   impulse = m Δv_max
+
+        with T = ``shift_duration`` + ``step_time`` (trigger to touchdown) [s], l [m] the reach of
+        the better foot along the push from the COM (the stepper's clamp of a far target) and d [m]
+        the sole's half extent along it, less the COP margin. LIPM with the COP held under the COM
+        (no braking by the stance foot, no hip strategy, the push taken as instantaneous)."""
+        robot = self.robot
+        u = np.array([math.cos(angle), math.sin(angle)])
+        com, margin = robot.com[:2], robot.spec.cop_margin
+        reach = 0.0
+        for side in robot.spec.feet:
+            landing = self.stepper.reachable(robot, side, com + 10.0 * u)
+            foot = self._feet[self._side_of[side]]
+            axes = robot.frame_rotation(self._sole(side))[:2, :2]
+            half = np.array([0.5 * foot.length - margin, 0.5 * foot.width - margin])
+            d = float(np.abs(axes.T @ u) @ half)  # the rectangle's support function along u
+            reach = max(reach, float(u @ (landing - com)) + d)
+        T = self.step_params.shift_duration + self.step_time
+        omega = self.omega()
+        return float(robot.mass * omega * reach * math.exp(-omega * T))
+
+    def _predict(self, xi: np.ndarray, polygon: np.ndarray, horizon: float) -> tuple[np.ndarray, np.ndarray]:
+        """(ξ(T), p): ξ after ``horizon`` T [s] with the COP held at the point p of ``polygon``
+        nearest to ξ, ξ(T) = p + (ξ - p) e^{ωT} (the LIPM's divergence, ξ̇ = ω (ξ - p))."""
+        cop = closest_point(polygon, xi)
+        return cop + (xi - cop) * math.exp(self.omega() * horizon), cop
+
+    def _polygon(self, names: tuple[str, ...]) -> np.ndarray:
+        """The soles ``names`` shrunk by the COP margin, world xy (k, 2) [m]."""
         frames = [self.sole_frames[self._side_of[n]] for n in names]
         feet = [self._feet[self._side_of[n]] for n in names]
         return robot_support_polygon(self.robot, frames, feet, self.robot.spec.cop_margin)
+
+    def support_polygon(self) -> np.ndarray:
+        """The supporting feet's soles shrunk by the COP margin, world xy (k, 2) [m]."""
+        return self._polygon(self._supports())
+
+    def _loaded_feet(self) -> tuple[str, ...]:
+        """The feet the plant reports on the ground (F_z > ``CONTACT_FORCE``), both if neither: a
+        foot that the push has lifted supports nothing, whatever the contact schedule says."""
+        load = self.plant.foot_wrenches()[:, 2]
+        names = tuple(n for n in self.robot.spec.feet if load[self._side_of[n]] > CONTACT_FORCE)
+        return names or tuple(self.robot.spec.feet)
 
     def _supports(self) -> tuple[str, ...]:
         stance = self.stepper.stance()
@@ -139,31 +255,58 @@ class RecoverEnv(BalanceEnv):
 
     # --------------------------------------------------------------------------------- commands
     def com_target(self) -> np.ndarray:
-        """C_des: over the centre of the feet; during a step, between the stance foot and the target."""
-        target = self.stepper.swing_target()
-        if target is None:
+        """ξ_des and z_des of the balance law: over the centre of the feet; during a step, over the
+        stance foot (the law then brakes ξ as hard as the stance foot and the hip allow)."""
+        if not self.stepper.busy or self.stepper.phase is StepPhase.SETTLING:
             return super().com_target()
-        stance = next(n for n in self.robot.spec.feet if n != self.stepper.side)
+        stance = other_side(self.stepper.side)
         foot = self.robot.frame_position(self.sole_frames[self._side_of[stance]])[:2]
-        return np.array([*(0.5 * (foot + target)), self.com_height])
+        return np.array([*foot, self.com_height])
+
+    def _law(self, names: tuple[str, ...], target: np.ndarray) -> CapturePointCommand:
+        frames = [self.sole_frames[self._side_of[n]] for n in names]
+        feet = [self._feet[self._side_of[n]] for n in names]
+        margin = self.robot.spec.cop_margin
+        return capture_point_command(self.robot, frames, feet, target, margin, self.balance_law_gains)
+
+    def nominal_values(self) -> dict[str, np.ndarray]:
+        """Standing: C̈_des and L̇_des of the capture-point law (:mod:`dbfc_gym.laws.capture_point`)
+        on both soles; during a step the paper's COM PD (24) towards :meth:`com_target` with
+        L̇_des = -K L (braking with the stance foot alone, the law's hip strategy tilted the torso and
+        lost 10-30 % of the survived push); the two blended over each weight transfer, so the command
+        is continuous at the trigger, lift-off, touchdown and the end of the step. Then the step fields."""
+        stepper = self.stepper
+        acc, rate = balance_command(self.robot, self.com_target(), self.balance_gains)
+        if stepper.phase is not StepPhase.SWINGING:
+            s = stepper.transfer_progress(float(self.data.time))
+            w = {StepPhase.STANDING: 1.0, StepPhase.SHIFTING: 1.0 - s, StepPhase.SETTLING: s}[stepper.phase]
+            law = self._law(tuple(self.robot.spec.feet), super().com_target())
+            acc = w * law.com_acceleration + (1.0 - w) * acc
+            rate = w * law.angular_momentum_rate + (1.0 - w) * rate
+        return {"com_acceleration": acc, "angular_momentum_rate": rate, **self._nominal_task_values()}
 
     def _nominal_task_values(self) -> dict[str, np.ndarray]:
-        """Capture-point stepping: step when ξ is (or will be within the step time) outside the
-        support polygon, to ξ predicted at touchdown plus ``step_margin`` along its escape."""
+        """Capture-point stepping: step when ξ, predicted at the touchdown of a step started now,
+        leaves the support polygon (shrunk by ``trigger_margin``), to that ξ plus ``step_margin``
+        along its escape; during the step the prediction uses the time left and the stance foot."""
         xi = self.capture_point()
-        polygon = self.support_polygon()
-        cop = closest_point(polygon, xi)
-        # ξ diverges from the COP: ξ(T) = p + (ξ - p) e^{ωT} (LIPM with the COP held at p).
-        growth = math.exp(self.omega() * self.step_time)
-        predicted = cop + (xi - cop) * growth
-        escape = predicted - cop
+        stepper = self.stepper
+        left = stepper.time_to_touchdown(float(self.data.time))
+        if left is not None:
+            predicted, cop = self._predict(xi, self._polygon((other_side(stepper.side),)), left)
+            leaving = True
+        else:
+            polygon = self._polygon(self._loaded_feet())
+            predicted, cop = self._predict(xi, polygon, self.step_params.shift_duration + self.step_time)
+            leaving = not stepper.busy and not inside(_shrunk(polygon, self.trigger_margin), predicted)
+        # The margin points along ξ's escape from the COP; while ξ is still inside the polygon (a
+        # trigger by the shrunk polygon), along its way out from the centre of the feet.
+        escape = predicted - cop if np.linalg.norm(predicted - cop) > 1e-3 else predicted - self.support_center()[:2]
         distance = float(np.linalg.norm(escape))
-        # Shrunk by trigger_margin: step before ξ has used up the whole polygon.
-        leaving = not inside(_shrunk(polygon, self.trigger_margin), predicted) and distance > 1e-3
-        offset = predicted - xi + (self.step_margin * escape / distance if leaving else 0.0)
+        margin = self.step_margin * escape / distance if leaving and distance > 1e-3 else 0.0
         return {
-            "step_trigger": np.array([1.0 if leaving and not self.stepper.busy else -1.0]),
-            "step_target": offset,
+            "step_trigger": np.array([1.0 if leaving and not stepper.busy else -1.0]),
+            "step_target": predicted - xi + margin,
             "step_duration": np.array([self.step_time]),
         }
 

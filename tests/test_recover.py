@@ -1,0 +1,120 @@
+"""Recover-v0: protective steps beyond the ankle strategy, on the walking stack."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import dbfc_gym  # noqa: F401
+from agents.scripted import scripted_policy
+
+PUSH_START, PUSH_DURATION = 0.5, 0.1
+
+
+def push_run(env_id: str, impulse: float, robot: str = "humanoid", control_frequency: float = 50.0):
+    """The scripted policy after a forward (+x) torso push of ``impulse`` [N·s] at 0.5 s, to 3 s:
+    (survived, last info, τ per policy step, step phase per policy step)."""
+    env = gym.make(
+        env_id, robot=robot, random_pushes=False, control_frequency=control_frequency, max_episode_steps=10**6
+    )
+    policy = scripted_policy(env)
+    obs, info = env.reset(seed=0)
+    taus, phases = [], []
+    for k in range(round(3.0 * control_frequency)):
+        if k == round(PUSH_START * control_frequency):
+            env.unwrapped.push(np.array([impulse / PUSH_DURATION, 0.0, 0.0]), PUSH_DURATION)
+        obs, _, terminated, _, info = env.step(policy.predict(obs)[0])
+        taus.append(env.unwrapped.last_output.tau.copy())
+        phases.append(info.get("step_phase"))
+        if terminated:
+            break
+    env.close()
+    return not terminated, info, np.array(taus), phases
+
+
+@pytest.fixture(scope="module")
+def recovery():
+    """A 35 N·s forward push (above the humanoid's ankle-strategy bound m ω d ≈ 34 N·s) on
+    Recover-v0, every physics step recorded."""
+    return push_run("dbfc_gym/Recover-v0", 35.0, control_frequency=500.0)
+
+
+def test_a_push_balance_cannot_survive_is_survived_by_a_step(recovery) -> None:
+    survived, _, _, _ = push_run("dbfc_gym/Balance-v0", 35.0)
+    assert not survived
+    survived, info, _, _ = recovery
+    assert survived
+    assert info["steps_taken"] >= 1
+    assert info["com"][0] > 0.15  # it stepped forward with the push instead of staying over the feet
+    # It ends standing: ξ back over the new support, not still running away.
+    assert np.linalg.norm(info["capture_point"] - info["com"][:2]) < 0.05
+
+
+def test_the_swing_foot_lands_within_2_cm_of_its_target(recovery) -> None:
+    _, info, _, _ = recovery
+    assert info["landing_errors"]
+    assert max(info["landing_errors"]) < 0.02
+
+
+def test_torques_are_continuous_at_lift_off_and_touchdown(recovery) -> None:
+    """Lift-off and touchdown happen at about f_min on the foot (the weight transfer before and
+    after), so they add no jump of their own: the largest per-physics-step change of τ within one
+    step of each event stays within 3x the 95th percentile of the changes during the rest of the
+    step (weight transfers and swing; an unramped lift-off of a loaded foot jumps by hundreds of N·m)."""
+    _, _, tau, phases = recovery
+    events = [
+        k
+        for k in range(len(phases) - 1)
+        if (phases[k], phases[k + 1]) in (("shifting", "swinging"), ("swinging", "settling"))
+    ]
+    assert len(events) >= 2
+    jumps = np.abs(np.diff(tau, axis=0)).max(axis=1)
+    near = sorted({j for k in events for j in range(k - 1, k + 2) if 0 <= j < len(jumps)})
+    stepping = [k for k in range(len(jumps)) if phases[k] != "standing" and k not in near]
+    assert jumps[near].max() <= 3.0 * np.percentile(jumps[stepping], 95)
+
+
+def test_step_fields_are_in_the_action_layout_with_units() -> None:
+    env = gym.make("dbfc_gym/Recover-v0", action_mode="dbfc")
+    layout = env.unwrapped.action_layout
+    expected = {"step_trigger": ("-", 1), "step_target": ("m", 2), "step_duration": ("s", 1)}
+    for name, (unit, size) in expected.items():
+        field = layout[name]
+        assert field.unit == unit
+        assert field.slice.stop - field.slice.start == size
+        assert np.all(field.scale > 0)
+    # A zero dbfc action asks for a positive swing time, and no step.
+    assert layout["step_duration"].offset[0] > 0.0
+    assert layout["step_trigger"].offset[0] <= 0.0
+    env.close()
+
+
+def test_a_one_hot_step_trigger_starts_a_step_in_dbfc_mode() -> None:
+    env = gym.make("dbfc_gym/Recover-v0", action_mode="dbfc", random_pushes=False)
+    env.reset(seed=0)
+    layout = env.unwrapped.action_layout
+    trigger = np.zeros(env.action_space.shape, dtype=np.float32)
+    trigger[layout["step_trigger"].slice] = 1.0
+    _, _, _, _, info = env.step(np.zeros(env.action_space.shape, dtype=np.float32))
+    assert info["step_phase"] == "standing"  # no step without the trigger
+    feet_before = [env.unwrapped.robot.frame_position(f).copy() for f in env.unwrapped.sole_frames]
+    _, _, _, _, info = env.step(trigger)
+    assert info["step_phase"] in ("shifting", "swinging")
+    for _ in range(25):  # 0.5 s, trigger released: the step runs to its touchdown
+        _, _, _, _, info = env.step(np.zeros(env.action_space.shape, dtype=np.float32))
+    assert info["steps_taken"] == 1
+    feet_after = [env.unwrapped.robot.frame_position(f) for f in env.unwrapped.sole_frames]
+    moved = max(np.linalg.norm((a - b)[:2]) for a, b in zip(feet_after, feet_before, strict=True))
+    assert moved > 0.02  # a foot was lifted and put down elsewhere (the target is clamped to the reach)
+    env.close()
+
+
+def test_the_g1_steps_out_of_a_push_its_balance_controller_cannot_survive() -> None:
+    """The G1 (reach scaled from its COM height and stance): a 14 N·s forward push, above its
+    ankle-strategy bound (about 11 N·s)."""
+    survived, _, _, _ = push_run("dbfc_gym/Balance-v0", 14.0, robot="g1")
+    assert not survived
+    survived, info, _, _ = push_run("dbfc_gym/Recover-v0", 14.0, robot="g1")
+    assert survived
+    assert info["steps_taken"] >= 1
