@@ -102,13 +102,11 @@ def test_lateral_push_mid_walk_is_survived(force: float) -> None:
 
 
 def test_moment_weighted_least_squares_survives_a_push_that_topples_the_paper_weights() -> None:
-    """160 N x 0.1 s to the right at t = 3 s (right foot in stance): Walk-v0's Q of eq (14), moment
-    rows 10x, keeps the torso upright and walks on; with the paper's Q = I the robot falls. (With
-    the IK at 100 Hz, 150 N made the difference; at the policy rate the walker takes 150 N either
-    way and falls at 170 N either way.)"""
-    _, fell, env = walk(5.0, push=-160.0, push_time=3.0)
+    """150 N x 0.1 s to the right at t = 3 s (right foot in stance): Walk-v0's Q of eq (14), moment
+    rows 10x, keeps the torso upright and walks on; with the paper's Q = I the robot falls."""
+    _, fell, env = walk(5.0, push=-150.0, push_time=3.0)
     env.close()
-    _, fell_identity, env = walk(5.0, push=-160.0, push_time=3.0, residual_weights=(1.0,) * 6)
+    _, fell_identity, env = walk(5.0, push=-150.0, push_time=3.0, residual_weights=(1.0,) * 6)
     env.close()
     assert not fell
     assert fell_identity

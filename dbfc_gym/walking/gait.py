@@ -58,8 +58,9 @@ class WalkingParameters:
         adapt_gain: gain of the capture-point foot placement (0: footsteps from the velocity
             command only).
         adapt_until: fraction of the single support after which the swing target is frozen [-].
-        ik_period: IK update period [s] (once per 50 Hz policy step; q_des is extrapolated with
-            q̇_des in between).
+        ik_period: IK update period [s]; q_des is extrapolated with q̇_des in between. 0.02 (once
+            per policy step) halves the IK's cost but loses robustness: lateral 150 N pushes
+            mid-walk survived 0/5 instead of 3/5 (leftward; 5/5 rightward either way).
         load_transfer: β of the weight-transfer bounds (module docstring), >= 1 so the two feet
             together can carry the weight throughout [-]; 0 switches them off.
         touchdown_search: after the planned touchdown, how long the swing foot may keep
@@ -90,7 +91,7 @@ class WalkingParameters:
     reset_preview: bool = True
     adapt_gain: float = 1.0
     adapt_until: float = 0.6
-    ik_period: float = 0.02
+    ik_period: float = 0.01
     load_transfer: float = 1.5
     touchdown_search: float = 0.1
     touchdown_speed: float = 0.2
