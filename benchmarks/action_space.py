@@ -1,25 +1,32 @@
-"""Action-space benchmark: PPO on Balance-v0 with random pushes, the four action modes side by side.
+"""Action-space benchmark: DBFC vs torque vs PD actions, each mode tuned with an equal budget, PPO
+and SAC, several tasks, on Ray (this machine or a cluster).
 
-    python benchmarks/action_space.py                      # small budget: minutes on 2 cores
-    python benchmarks/action_space.py --large              # >= 300k steps x 3 seeds x 4 modes (hours)
-    python benchmarks/action_space.py --large --workers 2  # two runs at a time, one core each
+    python benchmarks/action_space.py all   [--plan full|small] [--out DIR] [--address HOST:PORT]
+    python benchmarks/action_space.py tune  ...   # the studies only
+    python benchmarks/action_space.py run   ...   # the final runs (tuned settings where a study finished)
+    python benchmarks/action_space.py report ...  # tables and plots of what has finished
 
-Every mode gets the identical budget, seeds and hyperparameters (hyperparams/ppo.yml, no per-mode
-tuning: equal search effort) and random pushes (50-150 N for 0.1 s every 1.5-3 s). During training
-the deterministic policy is evaluated every ``--eval-every`` steps on ``--eval-episodes`` seeded
-episodes. Reported per mode, beside the scripted controller (the paper's balance controller):
+1. **Tuning** (``tune``): per (task, algorithm, action mode) one Optuna study run as Ray Tune trials
+   (:func:`agents.sweep.tune_study`: TPE, the median stopping rule on the survival curve, the space
+   of ``hyperparams/search_space.yml``), the same number of trials and steps per trial for every
+   mode. The best settings go into ``OUT/tuned.yml`` (and, with ``--save-hyperparams``, the
+   default for the full plan, into ``hyperparams/tuned.yml``), the trial tables into
+   ``OUT/tuning``.
+2. **Final runs** (``run``): every mode with its tuned setting (the hand-set ``hyperparams/*.yml``
+   where no study finished, flagged in the report), ``seeds`` seeds, as Ray tasks
+   (:func:`agents.sweep.run_all`); each run keeps its model, VecNormalize statistics, learning curve
+   and one video under ``OUT/runs/<run>``; the scripted controller is evaluated beside them.
+3. **Report** (``report``): per task and algorithm: env steps and training wall-clock to 90 %
+   survival (median over seeds, how many reached it), final survival and return as interquartile
+   means with bootstrap 95 % confidence intervals (rliable), the largest push (push tasks) or the
+   velocity error (Walk-v0), learning curves with their IQM and CI bands; ``OUT/results.md``,
+   ``OUT/<task>_<algo>.png``.
 
-- env steps to 90 % survival (first evaluation at or above it),
-- final survival over ``--final-episodes`` episodes,
-- largest push survived: mean over ``--directions`` directions of the bisected impulse [N·s]
-  (agents.push_sweep), and its fraction of the LIPM ankle-strategy bound.
-
-Writes learning_curves.png, results.json and results.md to --out. results.json is rewritten after
-every (mode, seed) run, and a rerun with the same --out skips the runs already in it (same budget):
-a long benchmark can be continued across sessions. ``--workers N`` trains N (mode, seed) runs at
-once in separate processes with one env each (``--n-envs 1``, one torch thread): on a small machine
-this keeps every core stepping physics, where one run with a SubprocVecEnv leaves its env processes
-waiting on the learner most of the time.
+Everything finished is kept in OUT: a killed or interrupted benchmark resumes where it stopped
+(finished runs are not redone, studies restore Ray Tune's state). ``ray.init()`` on this machine
+by default; ``--address`` joins a cluster started with ``ray start --head`` (then ``ray start
+--address HEAD:6379`` on the other machines). The ``full`` plan is sized to ~8 h on this 2-core
+machine: see :data:`PLANS`.
 """
 
 from __future__ import annotations
@@ -27,212 +34,182 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import time
-from concurrent.futures import ProcessPoolExecutor, as_completed
-from multiprocessing import get_context
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from stable_baselines3.common.callbacks import BaseCallback
-from stable_baselines3.common.vec_env import VecNormalize
 
-from agents.evaluate import evaluate, summarize
-from agents.push_sweep import sweep
-from agents.sb3 import TrainedPolicy, build_model, load_hyperparams, make_venv
-from agents.scripted import scripted_policy
-from envs.base import ACTION_MODES
+from agents.experiment import PUSH_TASKS, WALK, RunSpec
+from agents.sb3 import load_hyperparams
+from envs.actions import ACTION_MODES
 
 
-class SurvivalCurve(BaseCallback):
-    """Evaluate the deterministic policy every ``every`` env steps: (steps, survival, return)."""
+@dataclass(frozen=True)
+class Stage:
+    """A task x algorithm block of the benchmark: its tuning study and its final runs.
 
-    def __init__(self, env_id: str, env_kwargs: dict, every: int, episodes: int) -> None:
-        super().__init__()
-        self.env_id, self.env_kwargs, self.every, self.episodes = env_id, env_kwargs, every, episodes
-        self.points: list[tuple[int, float, float]] = []
-        self._next = every
+    Attributes:
+        env, algo: the task and algorithm.
+        trials, trial_steps: the study per action mode (trials x env steps each; 0 trials: none).
+        seeds, timesteps: the final runs per action mode.
+        eval_every, eval_episodes: the learning curve; final_episodes, directions, iterations: the
+            final evaluation and push sweep; video: one video per mode (of its seed-0 run).
+    """
 
-    def _on_step(self) -> bool:
-        if self.num_timesteps >= self._next:
-            self._next += self.every
-            self.record()
-        return True
-
-    def record(self) -> None:
-        vecnormalize = self.model.get_vec_normalize_env()
-        policy = TrainedPolicy(self.model, vecnormalize)
-        results = evaluate(self.env_id, lambda env: policy, self.episodes, 10_000, self.env_kwargs, progress=False)
-        summary = summarize(results)
-        self.points.append((self.num_timesteps, summary["survival_rate"], summary["mean_return"]))
-
-
-def run_mode(args: argparse.Namespace, mode: str, seed: int) -> dict:
-    hyperparams = load_hyperparams("ppo", args.env)
-    env_kwargs = {"action_mode": mode, "robot": args.robot}
-    venv = make_venv(args.env, args.n_envs, seed, env_kwargs)
-    venv = VecNormalize(venv, norm_obs=True, norm_reward=True, gamma=hyperparams.get("gamma", 0.99))
-    model = build_model("ppo", venv, hyperparams, seed, None)
-    curve = SurvivalCurve(args.env, env_kwargs, args.eval_every, args.eval_episodes)
-    start = time.time()
-    model.learn(total_timesteps=args.timesteps, callback=curve, progress_bar=not args.no_progress)
-    train_seconds = time.time() - start
-    policy = TrainedPolicy(model, venv)
-    venv.training = False
-    final = summarize(evaluate(args.env, lambda env: policy, args.final_episodes, 20_000, env_kwargs, progress=False))
-    pushes = sweep(args.env, lambda env: policy, args.directions, 0.1, args.iterations, env_kwargs, progress=False)
-    venv.close()
-    return {
-        "mode": mode,
-        "seed": seed,
-        "curve": curve.points,
-        "final_survival": final["survival_rate"],
-        "final_return": final["mean_return"],
-        "push_impulse": float(np.mean([r.impulse for r in pushes])),
-        "push_fraction": float(np.mean([r.fraction for r in pushes])),
-        "train_seconds": train_seconds,
-        "timesteps": args.timesteps,
-        "n_envs": args.n_envs,
-    }
+    env: str
+    algo: str
+    trials: int
+    trial_steps: int
+    seeds: int
+    timesteps: int
+    eval_every: int
+    eval_episodes: int = 5
+    final_episodes: int = 20
+    directions: int = 8
+    iterations: int = 4
+    video: bool = True
 
 
-def _single_threaded() -> None:
-    import torch
+PLANS: dict[str, tuple[Stage, ...]] = {
+    # ~8 h on 2 cores (measured rates: a PPO run steps ~400 env steps/s on Balance-v0 in the dbfc
+    # modes, ~250 on Walk-v0, SAC ~80 with its gradient step per env step): tuning ~1 h, PPO on
+    # Balance-v0 and Recover-v0 ~1.3 h each, Walk-v0 ~1.7 h, SAC ~1.3 h, evaluations ~1 h.
+    "full": (
+        Stage("dbfc_gym/Balance-v0", "ppo", trials=6, trial_steps=60_000, seeds=5, timesteps=200_000,
+              eval_every=20_000),
+        Stage("dbfc_gym/Recover-v0", "ppo", trials=0, trial_steps=0, seeds=5, timesteps=200_000, eval_every=20_000),
+        Stage("dbfc_gym/Walk-v0", "ppo", trials=0, trial_steps=0, seeds=3, timesteps=200_000, eval_every=40_000,
+              directions=0),
+        Stage("dbfc_gym/Balance-v0", "sac", trials=4, trial_steps=20_000, seeds=3, timesteps=60_000, eval_every=10_000),
+    ),
+    # What tests/test_sweep.py runs: 2 trials x 2k steps, then a sweep of 3 runs.
+    "test": (
+        Stage("dbfc_gym/Balance-v0", "ppo", trials=2, trial_steps=2048, seeds=3, timesteps=2048, eval_every=1024,
+              eval_episodes=1, final_episodes=1, directions=0, video=False),
+    ),
+    # Minutes: every stage once, to check the machinery end to end.
+    "small": (
+        Stage("dbfc_gym/Balance-v0", "ppo", trials=2, trial_steps=2048, seeds=2, timesteps=4096, eval_every=2048,
+              eval_episodes=2, final_episodes=2, directions=2, iterations=1),
+    ),
+}  # fmt: skip
+"""Recover-v0 and Walk-v0 use the PPO setting tuned on Balance-v0 for the same mode (tuning each task
+would triple the budget); their hand-set entries where none exists."""
 
-    torch.set_num_threads(1)
+
+def hyperparams(stage: Stage, mode: str, out: Path) -> tuple[dict, bool]:
+    """The setting of ``mode`` for ``stage`` and whether it was tuned (on this task or Balance-v0)."""
+    from agents.sweep import tuned_hyperparams
+
+    for env in (stage.env, "dbfc_gym/Balance-v0"):
+        tuned = tuned_hyperparams(stage.algo, env, mode, out / "tuned.yml")
+        if tuned is not None:
+            return tuned, True
+    base_env = stage.env if stage.algo == "ppo" else "dbfc_gym/Balance-v0"
+    return load_hyperparams(stage.algo, base_env), False
 
 
-def run_scripted(args: argparse.Namespace) -> dict:
-    kwargs = {"action_mode": "dbfc_residual", "robot": args.robot}
-    final = summarize(evaluate(args.env, scripted_policy, args.final_episodes, 20_000, kwargs, progress=False))
-    pushes = sweep(args.env, scripted_policy, args.directions, 0.1, args.iterations, kwargs, progress=False)
-    return {
-        "mode": "scripted",
-        "final_survival": final["survival_rate"],
-        "final_return": final["mean_return"],
-        "push_impulse": float(np.mean([r.impulse for r in pushes])),
-        "push_fraction": float(np.mean([r.fraction for r in pushes])),
-    }
+def specs(stage: Stage, modes: list[str], robot: str, folder: Path) -> list[RunSpec]:
+    """The final runs of a stage (tuned settings from ``folder/tuned.yml``)."""
+    out = []
+    for mode in modes:
+        setting, tuned = hyperparams(stage, mode, folder)
+        out += [
+            RunSpec(stage.env, mode, stage.algo, seed, stage.timesteps, setting, robot, stage.eval_every,
+                    stage.eval_episodes, stage.final_episodes, stage.directions, stage.iterations,
+                    stage.video and seed == 0, tuned=tuned)
+            for seed in range(stage.seeds)
+        ]  # fmt: skip
+    return out
 
 
-def steps_to(curve: list, level: float) -> int | None:
-    return next((steps for steps, survival, _ in curve if survival >= level), None)
+def tune(stages: tuple[Stage, ...], modes: list[str], robot: str, out: Path, save: bool) -> None:
+    from agents.sweep import TUNED, record_tuned, tune_study
 
-
-def table(runs: list[dict], scripted: dict) -> str:
-    lines = [
-        "| policy | env steps to 90 % survival | final survival | largest push [N·s] | of LIPM bound |",
-        "| --- | --- | --- | --- | --- |",
-    ]
-    for mode in ACTION_MODES:
-        rows = [r for r in runs if r["mode"] == mode]
-        if not rows:
+    for stage in stages:
+        if not stage.trials:
             continue
-        reached = [steps_to(r["curve"], 0.9) for r in rows]
-        steps = "/".join("-" if s is None else f"{s // 1000}k" for s in reached)
-        lines.append(
-            f"| PPO {mode} | {steps} | {np.mean([r['final_survival'] for r in rows]):.0%} | "
-            f"{np.mean([r['push_impulse'] for r in rows]):.1f} | {np.mean([r['push_fraction'] for r in rows]):.2f} |"
-        )
-    lines.append(
-        f"| scripted (paper) | - | {scripted['final_survival']:.0%} | {scripted['push_impulse']:.1f} | "
-        f"{scripted['push_fraction']:.2f} |"
-    )
-    return "\n".join(lines)
+        base = load_hyperparams(stage.algo, stage.env if stage.algo == "ppo" else "dbfc_gym/Balance-v0")
+        for mode in modes:
+            spec = RunSpec(stage.env, mode, stage.algo, 0, stage.trial_steps, base, robot, stage.eval_every,
+                           stage.eval_episodes)  # fmt: skip
+            print(f"tuning {stage.algo} {mode} on {stage.env}: {stage.trials} x {stage.trial_steps} steps", flush=True)
+            best = tune_study(spec, stage.trials, out / "tuning", grace=1, tuned=out / "tuned.yml")
+            if save:
+                record_tuned(stage.algo, stage.env, mode, best, TUNED)
 
 
-def plot(runs: list[dict], path: Path, scripted: dict, title: str) -> None:
-    import matplotlib.pyplot as plt
+def run(stages: tuple[Stage, ...], modes: list[str], robot: str, out: Path) -> None:
+    from agents.sweep import run_all
 
-    fig, ax = plt.subplots(figsize=(7, 4.5))
-    for i, mode in enumerate(ACTION_MODES):
-        rows = [r for r in runs if r["mode"] == mode and r["curve"]]
-        if not rows:
-            continue
-        n = min(len(r["curve"]) for r in rows)
-        steps = np.array([p[0] for p in rows[0]["curve"][:n]])
-        survival = np.array([[p[1] for p in r["curve"][:n]] for r in rows])
-        color = f"C{i}"
-        ax.plot(steps, survival.mean(axis=0), color=color, label=f"PPO {mode}")
-        if len(rows) > 1:
-            ax.fill_between(steps, survival.min(axis=0), survival.max(axis=0), color=color, alpha=0.2)
-    ax.axhline(scripted["final_survival"], color="k", ls="--", label="scripted (paper's controller)")
-    ax.axhline(0.9, color="0.7", lw=0.8)
-    ax.set_xlabel("env steps")
-    ax.set_ylabel("survival rate (random pushes)")
-    ax.set_ylim(-0.05, 1.05)
-    ax.legend(fontsize=8)
-    ax.set_title(title)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    every = [spec for stage in stages for spec in specs(stage, modes, robot, out)]
+    print(f"{len(every)} final runs ({sum(not (out / 'runs' / s.name / 'result.json').exists() for s in every)} "
+          "left)", flush=True)  # fmt: skip
+    run_all(every, out / "runs", on_done=lambda spec, result: print(f"done {spec.name}", flush=True))
+    for stage in stages:
+        scripted_baseline(stage, robot, out)
+
+
+def scripted_baseline(stage: Stage, robot: str, out: Path) -> dict:
+    """The scripted controller on the stage's task (dbfc_residual, zero action), once per task."""
+    from agents.evaluate import evaluate, summarize
+    from agents.experiment import velocity_error
+    from agents.push_sweep import sweep
+    from agents.scripted import scripted_policy
+
+    path = out / "scripted" / f"{stage.env.split('/')[-1]}_{robot}.json"
+    if path.exists():
+        return json.loads(path.read_text())
+    kwargs = {"action_mode": "dbfc_residual", "robot": robot}
+    final = summarize(evaluate(stage.env, scripted_policy, stage.final_episodes, 20_000, kwargs, progress=False))
+    result = {"final_survival": final["survival_rate"], "final_return": final["mean_return"]}
+    if stage.env in PUSH_TASKS and stage.directions:
+        pushes = sweep(stage.env, scripted_policy, stage.directions, 0.1, stage.iterations, kwargs, progress=False)
+        result["push_impulse"] = float(np.mean([r.impulse for r in pushes]))
+        result["push_fraction"] = float(np.mean([r.fraction for r in pushes]))
+    if stage.env == WALK:
+        import gymnasium as gym
+
+        env = gym.make(stage.env, **kwargs)
+        result["velocity_error"] = velocity_error(stage.env, scripted_policy(env), kwargs, stage.final_episodes)
+        env.close()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(result, indent=2))
+    return result
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--env", default="dbfc_gym/Balance-v0")
-    parser.add_argument("--robot", default="humanoid", help="a robot description: humanoid, g1")
+    parser.add_argument("command", choices=["all", "tune", "run", "report"])
+    parser.add_argument("--plan", choices=sorted(PLANS), default="small")
     parser.add_argument("--modes", nargs="*", default=list(ACTION_MODES), choices=ACTION_MODES)
-    parser.add_argument("--timesteps", type=int, default=20_000)
-    parser.add_argument("--seeds", type=int, default=1)
-    parser.add_argument("--n-envs", type=int, default=2)
-    parser.add_argument("--eval-every", type=int, default=5_000)
-    parser.add_argument("--eval-episodes", type=int, default=5)
-    parser.add_argument("--final-episodes", type=int, default=10)
-    parser.add_argument("--directions", type=int, default=4)
-    parser.add_argument("--iterations", type=int, default=4)
-    parser.add_argument("--large", action="store_true", help="300k steps x 3 seeds, 20 eval episodes, 8 directions")
-    parser.add_argument("--out", type=Path, default=Path("outputs/action_space"))
-    parser.add_argument("--workers", type=int, default=1, help="runs trained at once (each with --n-envs 1)")
-    parser.add_argument("--no-progress", action="store_true")
-    parser.add_argument("--report-only", action="store_true", help="table and plot of the finished runs, no training")
+    parser.add_argument("--robot", default="humanoid")
+    parser.add_argument("--out", type=Path, default=Path("benchmarks/results/action_space"))
+    parser.add_argument("--address", default=None, help="a Ray cluster's head (host:port); default: this machine")
+    parser.add_argument("--num-cpus", type=int, default=None, help="CPUs of the local Ray (default: all)")
+    parser.add_argument(
+        "--save-hyperparams",
+        action=argparse.BooleanOptionalAction,
+        default=None,
+        help="also write the tuned settings into hyperparams/tuned.yml (default: with --plan full)",
+    )
     args = parser.parse_args()
-    if args.workers > 1:
-        if args.n_envs != 1:
-            parser.error("--workers > 1 runs one env per run: pass --n-envs 1")
-        args.no_progress = True
-    if args.large:
-        args.timesteps, args.seeds, args.eval_every = max(args.timesteps, 300_000), max(args.seeds, 3), 25_000
-        args.eval_episodes, args.final_episodes, args.directions = 10, 20, 8
     os.environ.setdefault("MUJOCO_GL", "egl")
+    stages = PLANS[args.plan]
     args.out.mkdir(parents=True, exist_ok=True)
+    if args.command != "report":
+        from agents.sweep import connect
 
-    results_path = args.out / "results.json"
-    runs = json.loads(results_path.read_text()).get("runs", []) if results_path.exists() else []
-    runs = [r for r in runs if r.get("timesteps") == args.timesteps and r.get("n_envs", 2) == args.n_envs]
-    pending = []
-    for seed in range(args.seeds):
-        for mode in args.modes:
-            if any(r["mode"] == mode and r["seed"] == seed for r in runs):
-                print(f"PPO {mode}, seed {seed}: already in {results_path}")
-            elif not args.report_only:
-                pending.append((mode, seed))
+        connect(args.address, args.num_cpus)
+    if args.command in ("all", "tune"):
+        save = args.plan == "full" if args.save_hyperparams is None else args.save_hyperparams
+        tune(stages, args.modes, args.robot, args.out, save)
+    if args.command in ("all", "run"):
+        run(stages, args.modes, args.robot, args.out)
+    from agents.report import report
 
-    def done(run: dict) -> None:
-        runs.append(run)
-        results_path.write_text(json.dumps({"runs": runs}, indent=2))
-        print(f"PPO {run['mode']}, seed {run['seed']}: final survival {run['final_survival']:.0%}, "
-              f"{run['train_seconds']:.0f} s", flush=True)  # fmt: skip
-
-    if args.workers > 1:
-        with ProcessPoolExecutor(args.workers, get_context("spawn"), initializer=_single_threaded) as pool:
-            futures = [pool.submit(run_mode, args, mode, seed) for mode, seed in pending]
-            print(f"training {len(futures)} runs of {args.timesteps} steps, {args.workers} at a time", flush=True)
-            for future in as_completed(futures):
-                done(future.result())
-    else:
-        for mode, seed in pending:
-            print(f"training PPO {mode}, seed {seed}, {args.timesteps} steps", flush=True)
-            done(run_mode(args, mode, seed))
-    scripted = run_scripted(args)
-    report = {"runs": runs, "scripted": scripted, "args": vars(args)}
-    results_path.write_text(json.dumps(report, indent=2, default=str))
-    n_seeds = len({r["seed"] for r in runs})
-    title = f"{args.env}: PPO, {args.timesteps // 1000}k steps x {n_seeds} seed(s)"
-    plot(runs, args.out / "learning_curves.png", scripted, title)
-    md = table(runs, scripted)
-    (args.out / "results.md").write_text(f"{title}\n\n{md}\n")
-    print(md)
-    print(f"plot: {args.out / 'learning_curves.png'}")
+    blocks = list(dict.fromkeys((stage.env, stage.algo) for stage in stages))
+    print(report(blocks, args.modes, args.robot, args.out))
 
 
 if __name__ == "__main__":

@@ -1,0 +1,63 @@
+"""The action-space benchmark on a local Ray (2 CPUs): a 2-trial x 2k-step tuning study and a sweep of
+seeded runs end to end, and a sweep killed mid-way that resumes without redoing a finished run."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+import yaml
+
+pytest.importorskip("ray", reason="the sweep extra is not installed")
+
+ROOT = Path(__file__).resolve().parents[1]
+BENCHMARK = [sys.executable, str(ROOT / "benchmarks" / "action_space.py")]
+COMMON = ["--plan", "test", "--modes", "dbfc", "--num-cpus", "2", "--no-save-hyperparams"]
+
+
+def _run(command: str, out: Path, **kwargs) -> subprocess.Popen:
+    env = {**os.environ, "MUJOCO_GL": "egl", "RAY_DEDUP_LOGS": "0"}
+    return subprocess.Popen([*BENCHMARK, command, *COMMON, "--out", str(out)], cwd=ROOT, env=env,
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, **kwargs)  # fmt: skip
+
+
+def test_tuning_and_sweep_end_to_end_and_resume_after_a_kill(tmp_path: Path) -> None:
+    out = tmp_path / "benchmark"
+    tuning = _run("tune", out)
+    log, _ = tuning.communicate(timeout=600)
+    assert tuning.returncode == 0, log
+    tuned = yaml.safe_load((out / "tuned.yml").read_text())
+    setting = tuned["ppo"]["dbfc_gym/Balance-v0"]["dbfc"]
+    assert "learning_rate" in setting and "log_std_init" in setting["policy_kwargs"]
+    trials = (out / "tuning" / "Balance-v0_humanoid_ppo_dbfc_trials.csv").read_text().splitlines()
+    assert len(trials) == 1 + 2  # header + the two trials
+
+    # The sweep: 3 runs on 2 CPUs; killed once the first run has finished, then resumed.
+    runs = out / "runs"
+    sweep = _run("run", out, start_new_session=True)
+    deadline = time.time() + 600
+    while not list(runs.glob("*/result.json")):
+        assert sweep.poll() is None and time.time() < deadline, sweep.communicate()[0]
+        time.sleep(0.5)
+    os.killpg(sweep.pid, signal.SIGKILL)  # the driver and its Ray workers
+    sweep.wait()
+    finished = {p.parent.name: p.stat().st_mtime_ns for p in runs.glob("*/result.json")}
+    assert 1 <= len(finished) < 3
+    resumed = _run("run", out)
+    log, _ = resumed.communicate(timeout=600)
+    assert resumed.returncode == 0, log
+    results = sorted(runs.glob("*/result.json"))
+    assert len(results) == 3
+    for path in results:
+        if path.parent.name in finished:  # not redone
+            assert path.stat().st_mtime_ns == finished[path.parent.name]
+        result = json.loads(path.read_text())
+        assert result["spec"]["tuned"] and result["curve"] and result["train_seconds"] > 0
+        assert (path.parent / "model.zip").exists() and (path.parent / "model_vecnormalize.pkl").exists()
+    assert "PPO dbfc" in (out / "results.md").read_text()
