@@ -71,8 +71,9 @@ class ActionMode:
     def _layout(self) -> dict[str, ActionField]:
         raise NotImplementedError
 
-    def control(self, values: dict[str, np.ndarray]) -> np.ndarray:
-        """Actuator torques [N·m] for one physics step from the action's physical field ``values``."""
+    def control(self, values: dict[str, np.ndarray], substep: int = 0) -> np.ndarray:
+        """Actuator torques [N·m] for physics step ``substep`` of the policy step from the action's
+        physical field ``values``."""
         raise NotImplementedError
 
     def scripted_action(self) -> np.ndarray:
@@ -126,8 +127,10 @@ class DBFCMode(ActionMode):
     def _command_values(self, values: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
         return values
 
-    def control(self, values: dict[str, np.ndarray]) -> np.ndarray:
+    def control(self, values: dict[str, np.ndarray], substep: int = 0) -> np.ndarray:
         env = self.env
+        if substep % env.dbfc_every and self.last_output is not None:
+            return self.last_output.ctrl  # held between DBFC solves (dbfc_frequency)
         env.dbfc.update(*env.robot_state())
         values = self._command_values(values)
         self.last_values = values
@@ -169,7 +172,7 @@ class TorqueMode(ActionMode):
             )
         }
 
-    def control(self, values: dict[str, np.ndarray]) -> np.ndarray:
+    def control(self, values: dict[str, np.ndarray], substep: int = 0) -> np.ndarray:
         return values["joint_torque"]
 
     def scripted_action(self) -> np.ndarray:
@@ -208,7 +211,7 @@ class PDMode(ActionMode):
             )
         }  # fmt: skip
 
-    def control(self, values: dict[str, np.ndarray]) -> np.ndarray:
+    def control(self, values: dict[str, np.ndarray], substep: int = 0) -> np.ndarray:
         qpos, qvel = self.env.robot_state()
         q, qd = qpos[7:][self._dofs], qvel[6:][self._dofs]
         return np.clip(self._kp * (values["joint_position"] - q) - self._kd * qd, -self._limit, self._limit)

@@ -47,9 +47,11 @@ from dbfc_gym.model.native import robot_model
 from dbfc_gym.model.robots import RobotSpec, robot_spec
 from dbfc_gym.sim.plant import Plant, scale_masses
 from dbfc_gym.sim.pushes import PushSchedule, RandomPushes
+from envs import rewards
 from envs.actions import ACTION_MODES, ActionField, CommandField, DBFCMode, make_action_mode
 from envs.observation import base_observation, observation_layout
 from envs.rendering import RENDER_MODES, PlantRenderer
+from envs.rewards import com_over_support
 
 __all__ = ["ACTION_MODES", "ActionField", "CommandField", "DBFCEnv"]
 
@@ -63,6 +65,8 @@ class DBFCEnv(gym.Env):
         action_mode: one of ``ACTION_MODES``.
         control_frequency: policy rate [Hz] (50).
         physics_frequency: physics and DBFC rate [Hz] (500); a multiple of control_frequency.
+        dbfc_frequency: rate of the DBFC layer in the dbfc modes [Hz] (the physics rate); a
+            divisor of it, the torques held in between (250: half the layer's cost per step).
         random_pushes: apply random horizontal pushes; their size, duration, interval and body
             are set by ``push_force`` (min, max) [N] (the robot's by default: 50-150 N on the
             humanoid, the same fraction of its weight on the G1), ``push_duration`` [s],
@@ -95,6 +99,7 @@ class DBFCEnv(gym.Env):
         action_mode: str = "dbfc_residual",
         control_frequency: float = 50.0,
         physics_frequency: float = 500.0,
+        dbfc_frequency: float | None = None,
         random_pushes: bool = True,
         push_force: tuple[float, float] | None = None,
         push_duration: float = 0.1,
@@ -125,6 +130,11 @@ class DBFCEnv(gym.Env):
         self.balance_gains = BalanceGains.of(spec)
         """Gains of the nominal standing law (COM PD (24), L̇_des = -K L)."""
         self.n_substeps = round(substeps)
+        every = physics_frequency / (dbfc_frequency or physics_frequency)
+        if abs(every - round(every)) > 1e-9 or every < 1 or self.n_substeps % round(every):
+            raise ConfigurationError("dbfc_frequency must divide physics_frequency, and its period the policy's")
+        self.dbfc_every = round(every)
+        """Physics steps per DBFC solve (the torques are held in between)."""
         self.dt = 1.0 / control_frequency
         self.reset_noise_scale = float(reset_noise_scale)
         self.tilt_limit = float(tilt_limit)
@@ -329,8 +339,8 @@ class DBFCEnv(gym.Env):
         push_force = np.zeros(3)
         effort = 0.0
         inverse_limit = self._inverse_ctrl_limit
-        for _ in range(self.n_substeps):
-            ctrl = self.actions.control(values)
+        for substep in range(self.n_substeps):
+            ctrl = self.actions.control(values, substep)
             push_force = self.pushes.apply(self.data)
             try:
                 self.plant.step(ctrl)
@@ -349,7 +359,7 @@ class DBFCEnv(gym.Env):
         terminated = diverged or fallen or tilt > self.tilt_limit
         info = self._info(push_force, diverged=diverged, fallen=fallen or tilt > self.tilt_limit, tilt=tilt)
         info["effort"] = effort / (self.n_substeps * len(inverse_limit))
-        reward_terms = self._reward_terms(info)
+        reward_terms = rewards.reward_terms(info, self._motion_reward(info), self._task_reward(info))
         info["reward_terms"] = reward_terms
         reward = float(sum(reward_terms.values()))
         if self.render_mode == "human":
@@ -400,22 +410,7 @@ class DBFCEnv(gym.Env):
     # -------------------------------------------------------------------------------- reward
     def _motion_reward(self, info: dict[str, Any]) -> dict[str, float]:
         """The reward for where the body goes: standing tasks keep the COM over the support."""
-        com_error = np.linalg.norm(info["com"][:2] - self.support_center()[:2])
-        return {"com_over_support": 0.5 * float(np.exp(-((com_error / 0.05) ** 2)))}
-
-    def _reward_terms(self, info: dict[str, Any]) -> dict[str, float]:
-        """alive 1, :meth:`_motion_reward`, uprightness, effort, the task's terms; -10 on a fall or
-        divergence."""
-        terms = {
-            "alive": 1.0,
-            **self._motion_reward(info),
-            "upright": 0.5 * float(np.exp(-((info["torso_tilt"] / 0.2) ** 2))),
-            "effort": -0.1 * info.get("effort", 0.0),
-            **self._task_reward(info),
-        }
-        if info["fallen"] or info["diverged"]:
-            terms["fall"] = -10.0
-        return terms
+        return {"com_over_support": com_over_support(info["com"], self.support_center())}
 
     # -------------------------------------------------------------------------------- render
     def render(self):

@@ -162,3 +162,19 @@ def test_rgb_rendering_and_record_video(tmp_path) -> None:
         env.step(np.zeros(6))
     env.close()
     assert list(tmp_path.glob("*.mp4"))
+
+
+def test_dbfc_frequency_solves_every_k_physics_steps_and_holds_the_torques() -> None:
+    env = gym.make("dbfc_gym/Balance-v0", action_mode="dbfc", dbfc_frequency=250.0, random_pushes=False).unwrapped
+    env.reset(seed=0)
+    solves, applied = [], []
+    solve, step = env.dbfc.solve, env.plant.step
+    env.dbfc.solve = lambda command: solves.append(1) or solve(command)
+    env.plant.step = lambda ctrl=None, n=1: applied.append(np.array(ctrl)) or step(ctrl, n)
+    env.step(np.zeros(env.action_space.shape))
+    assert len(solves) == env.n_substeps // 2 and len(applied) == env.n_substeps
+    for first, second in zip(applied[0::2], applied[1::2], strict=True):
+        np.testing.assert_array_equal(first, second)
+    assert not np.array_equal(applied[0], applied[2])
+    with pytest.raises(ValueError, match="dbfc_frequency"):
+        gym.make("dbfc_gym/Balance-v0", dbfc_frequency=300.0)
