@@ -134,7 +134,7 @@ def tune(stages: tuple[Stage, ...], modes: list[str], robot: str, out: Path, sav
             spec = RunSpec(stage.env, mode, stage.algo, 0, stage.trial_steps, base, robot, stage.eval_every,
                            stage.eval_episodes)  # fmt: skip
             print(f"tuning {stage.algo} {mode} on {stage.env}: {stage.trials} x {stage.trial_steps} steps", flush=True)
-            best = tune_study(spec, stage.trials, out / "tuning", grace=1, tuned=out / "tuned.yml")
+            best = tune_study(spec, stage.trials, out / "tuning", grace=2, tuned=out / "tuned.yml")
             if save:
                 record_tuned(stage.algo, stage.env, mode, best, TUNED)
 
