@@ -16,6 +16,8 @@ this module.
 
 from __future__ import annotations
 
+import math
+
 import json
 import shutil
 import tempfile
@@ -106,8 +108,16 @@ def tune_study(
         searcher = OptunaSearch(metric="score", mode="max", sampler=optuna.samplers.TPESampler(seed=seed))
         if concurrency:
             searcher = ConcurrencyLimiter(searcher, max_concurrent=concurrency)
+        # An infinite min_time_slice: a trial with too few others to compare against keeps running
+        # instead of pausing (Ray's last-pause time starts at -inf), since a paused function
+        # trainable without checkpoints restarts from zero.
         scheduler = MedianStoppingRule(
-            time_attr="steps", metric="score", mode="max", grace_period=grace * spec.eval_every, min_samples_required=2
+            time_attr="steps",
+            metric="score",
+            mode="max",
+            grace_period=grace * spec.eval_every,
+            min_samples_required=2,
+            min_time_slice=math.inf,
         )
         tuner = tune.Tuner(
             trainable,

@@ -84,7 +84,7 @@ PLANS: dict[str, tuple[Stage, ...]] = {
     ),
     # What tests/test_sweep.py runs: 2 trials x 2k steps, then a sweep of 3 runs.
     "test": (
-        Stage("dbfc_gym/Balance-v0", "ppo", trials=2, trial_steps=2048, seeds=3, timesteps=2048, eval_every=1024,
+        Stage("dbfc_gym/Balance-v0", "ppo", trials=3, trial_steps=3072, seeds=3, timesteps=2048, eval_every=1024,
               eval_episodes=1, final_episodes=1, directions=0, video=False),
     ),
     # Minutes: every stage once, to check the machinery end to end.

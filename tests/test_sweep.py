@@ -1,4 +1,4 @@
-"""The action-space benchmark on a local Ray (2 CPUs): a 2-trial x 2k-step tuning study and a sweep of
+"""The action-space benchmark on a local Ray (2 CPUs): a 3-trial x 3k-step tuning study and a sweep of
 seeded runs end to end, and a sweep killed mid-way that resumes without redoing a finished run."""
 
 from __future__ import annotations
@@ -36,7 +36,11 @@ def test_tuning_and_sweep_end_to_end_and_resume_after_a_kill(tmp_path: Path) -> 
     setting = tuned["ppo"]["dbfc_gym/Balance-v0"]["dbfc"]
     assert "learning_rate" in setting and "log_std_init" in setting["policy_kwargs"]
     trials = (out / "tuning" / "Balance-v0_humanoid_ppo_dbfc_trials.csv").read_text().splitlines()
-    assert len(trials) == 1 + 2  # header + the two trials
+    assert len(trials) == 1 + 3  # header + the three trials
+    # 3 trials on 2 CPUs, the median rule from 2048 steps: no trial is paused and restarted from zero.
+    for progress in (out / "tuning" / "Balance-v0_humanoid_ppo_dbfc").glob("*/progress.csv"):
+        steps = [int(line.split(",")[0]) for line in progress.read_text().splitlines()[1:]]
+        assert steps == sorted(set(steps)), (progress.parent.name, steps)
 
     # The sweep: 3 runs on 2 CPUs; killed once the first run has finished, then resumed.
     runs = out / "runs"
