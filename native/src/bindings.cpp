@@ -153,6 +153,31 @@ struct CommandArgs {
   }
 };
 
+/// Binds one of the Controller's solves (same command arguments, a StepResult back) as ``name``.
+template <void (Controller::*Solve)(const StepCommand&, StepResult&)>
+void def_solve(nb::class_<Controller>& cls, const char* name, const char* doc) {
+  cls.def(
+      name,
+      [](Controller& ctl, std::vector<int64_t> contacts, const DArray& com_acceleration,
+         const DArray& angular_momentum_rate, std::vector<int64_t> task_frames, const DArray& task_points,
+         const DArray& task_wrenches, std::vector<int64_t> swing_contacts, const DArray& swing_accelerations,
+         std::vector<int64_t> force_limit_contacts, const DArray& force_limits, const DArray& joint_targets,
+         const DArray& joint_velocity_targets) {
+        CommandArgs args(ctl, std::move(contacts), com_acceleration, angular_momentum_rate, std::move(task_frames),
+                         task_points, task_wrenches, std::move(swing_contacts), swing_accelerations,
+                         std::move(force_limit_contacts), force_limits, joint_targets, joint_velocity_targets);
+        auto result = std::make_unique<StepResult>();
+        (ctl.*Solve)(args.cmd, *result);
+        return result;
+      },
+      "contacts"_a, "com_acceleration"_a, "angular_momentum_rate"_a, "task_frames"_a = std::vector<int64_t>(),
+      "task_points"_a.none() = nb::none(), "task_wrenches"_a.none() = nb::none(),
+      "swing_contacts"_a = std::vector<int64_t>(), "swing_accelerations"_a.none() = nb::none(),
+      "force_limit_contacts"_a = std::vector<int64_t>(), "force_limits"_a.none() = nb::none(),
+      "joint_targets"_a.none() = nb::none(), "joint_velocity_targets"_a.none() = nb::none(),
+      doc);
+}
+
 }  // namespace
 }  // namespace dbfc
 
@@ -308,9 +333,9 @@ NB_MODULE(_core, m) {
         return view(nb::cast<const StepResult&>(s).centroidal_target.data(), {6}, s);
       }, "u of eq (5)/(21)");
 
-  nb::class_<Controller>(m, "Controller",
-                         "DBFC with VMC tasks, compiled: the two-stage step (contact QP, eq 6-15, then eq 20)\n"
-                         "and the joint QP of eq (18), at the robot's last update.")
+  auto controller = nb::class_<Controller>(m, "Controller",
+                                           "DBFC with VMC tasks, compiled: the two-stage step (contact QP, eq 6-15, then eq 20)\n"
+                                           "and the joint QP of eq (18), at the robot's last update.")
       .def(
           "__init__",
           [](Controller* self, std::shared_ptr<RobotModel> robot, std::vector<int> contact_frames,
@@ -339,45 +364,10 @@ NB_MODULE(_core, m) {
           "contact_frames: Pinocchio frame ids of the contact surfaces; local_rows: per contact the rows\n"
           "(B_local (k x 6), c_local (k,)) of B f <= c on its local wrench (ContactSurface.local_inequalities).")
       .def_prop_ro("robot", &Controller::robot)
-      .def_prop_ro("contact_frames", [](const Controller& c) { return c.config().contact_frames; })
-      .def(
-          "solve",
-          [](Controller& ctl, std::vector<int64_t> contacts, const DArray& com_acceleration,
-             const DArray& angular_momentum_rate, std::vector<int64_t> task_frames, const DArray& task_points,
-             const DArray& task_wrenches, std::vector<int64_t> swing_contacts, const DArray& swing_accelerations,
-             std::vector<int64_t> force_limit_contacts, const DArray& force_limits, const DArray& joint_targets,
-             const DArray& joint_velocity_targets) {
-            CommandArgs args(ctl, std::move(contacts), com_acceleration, angular_momentum_rate, std::move(task_frames),
-                             task_points, task_wrenches, std::move(swing_contacts), swing_accelerations,
-                             std::move(force_limit_contacts), force_limits, joint_targets, joint_velocity_targets);
-            auto result = std::make_unique<StepResult>();
-            ctl.solve(args.cmd, *result);
-            return result;
-          },
-          "contacts"_a, "com_acceleration"_a, "angular_momentum_rate"_a, "task_frames"_a = std::vector<int64_t>(),
-          "task_points"_a.none() = nb::none(), "task_wrenches"_a.none() = nb::none(),
-          "swing_contacts"_a = std::vector<int64_t>(), "swing_accelerations"_a.none() = nb::none(),
-          "force_limit_contacts"_a = std::vector<int64_t>(), "force_limits"_a.none() = nb::none(),
-          "joint_targets"_a.none() = nb::none(), "joint_velocity_targets"_a.none() = nb::none(),
-          "The two-stage DBFC step: contact wrenches by eq (6)-(15), then eq (20), feedback (25), clipping.")
-      .def(
-          "solve_full_qp",
-          [](Controller& ctl, std::vector<int64_t> contacts, const DArray& com_acceleration,
-             const DArray& angular_momentum_rate, std::vector<int64_t> task_frames, const DArray& task_points,
-             const DArray& task_wrenches, std::vector<int64_t> swing_contacts, const DArray& swing_accelerations,
-             std::vector<int64_t> force_limit_contacts, const DArray& force_limits, const DArray& joint_targets,
-             const DArray& joint_velocity_targets) {
-            CommandArgs args(ctl, std::move(contacts), com_acceleration, angular_momentum_rate, std::move(task_frames),
-                             task_points, task_wrenches, std::move(swing_contacts), swing_accelerations,
-                             std::move(force_limit_contacts), force_limits, joint_targets, joint_velocity_targets);
-            auto result = std::make_unique<StepResult>();
-            ctl.solve_full_qp(args.cmd, *result);
-            return result;
-          },
-          "contacts"_a, "com_acceleration"_a, "angular_momentum_rate"_a, "task_frames"_a = std::vector<int64_t>(),
-          "task_points"_a.none() = nb::none(), "task_wrenches"_a.none() = nb::none(),
-          "swing_contacts"_a = std::vector<int64_t>(), "swing_accelerations"_a.none() = nb::none(),
-          "force_limit_contacts"_a = std::vector<int64_t>(), "force_limits"_a.none() = nb::none(),
-          "joint_targets"_a.none() = nb::none(), "joint_velocity_targets"_a.none() = nb::none(),
-          "The joint QP of eq (18): q̈, τ, F̂ together, torque limits as inequalities (pyramid friction).");
+      .def_prop_ro("contact_frames", [](const Controller& c) { return c.config().contact_frames; });
+  def_solve<&Controller::solve>(
+      controller, "solve", "The two-stage DBFC step: contact wrenches by eq (6)-(15), then eq (20), feedback (25), clipping.");
+  def_solve<&Controller::solve_full_qp>(
+      controller, "solve_full_qp",
+      "The joint QP of eq (18): q̈, τ, F̂ together, torque limits as inequalities (pyramid friction).");
 }
