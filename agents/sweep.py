@@ -16,9 +16,8 @@ this module.
 
 from __future__ import annotations
 
-import math
-
 import json
+import math
 import shutil
 import tempfile
 from collections.abc import Callable, Sequence

@@ -49,6 +49,7 @@ from dbfc_gym.sim.plant import Plant, scale_masses
 from dbfc_gym.sim.pushes import PushSchedule, RandomPushes
 from envs import rewards
 from envs.actions import ACTION_MODES, ActionField, CommandField, DBFCMode, make_action_mode
+from envs.info import step_info
 from envs.observation import base_observation, observation_layout
 from envs.rendering import RENDER_MODES, PlantRenderer
 from envs.rewards import com_over_support
@@ -157,6 +158,7 @@ class DBFCEnv(gym.Env):
 
         # 2. The controller's model and the DBFC layer.
         self.robot = robot_model(spec, backend)
+        self._support: tuple[int, np.ndarray] = (-1, np.zeros(3))  # (model update, support_center())
         self.nominal_joint_positions: np.ndarray = self.robot.keyframes[self.keyframe][7:].copy()
         """q_des of eq (25) and the PD-mode offset: the keyframe's joint angles [rad]."""
         self.dbfc = DBFCController(
@@ -194,6 +196,8 @@ class DBFCEnv(gym.Env):
         self.measured_wrenches = np.zeros((len(self.sole_frames), 6))
         """The plant's foot wrenches at the last observation (n_feet, 6) [N, N·m]."""
         self._inverse_ctrl_limit = 1.0 / self.robot.torque_limit[self.robot.actuator_dofs]
+        self._applied_ctrl = np.zeros((self.n_substeps, len(self._inverse_ctrl_limit)))
+        """The torques of each physics step of the current policy step (the effort term)."""
 
     # ----------------------------------------------------------------------- Gymnasium-style access
     @property
@@ -279,7 +283,9 @@ class DBFCEnv(gym.Env):
 
     def com_target(self) -> np.ndarray:
         """C_des of the nominal COM PD (24) [m]: above the centre of the feet by default."""
-        return np.array([*self.support_center()[:2], self.com_height])
+        target = self.support_center().copy()
+        target[2] = self.com_height
+        return target
 
     # ------------------------------------------------------------------------------- commands
     def command_fields(self) -> tuple[CommandField, ...]:
@@ -303,8 +309,15 @@ class DBFCEnv(gym.Env):
         return Command(values["com_acceleration"], values["angular_momentum_rate"], tasks=self._task_wrenches(values))
 
     def support_center(self) -> np.ndarray:
-        """Centre of the sole frames [m] (controller model state)."""
-        return support_center(self.robot, self.sole_frames)
+        """Centre of the sole frames [m] (controller model state), read-only."""
+        # The observation, the reward, the info and the nominal command all ask for it: once a
+        # model update.
+        updates, center = self._support
+        if updates != self.robot.updates:
+            center = support_center(self.robot, self.sole_frames)
+            center.flags.writeable = False
+            self._support = (self.robot.updates, center)
+        return center
 
     # ----------------------------------------------------------------------------------- pushes
     def push(self, force: np.ndarray, duration: float, body: str | None = None) -> None:
@@ -324,7 +337,7 @@ class DBFCEnv(gym.Env):
         self.robot.update_from_mujoco(*self.robot_state())
         self.measured_wrenches = self.plant.foot_wrenches()
         self.actions.reset()
-        info = self._info(np.zeros(3), diverged=False, fallen=False)
+        info = step_info(self, np.zeros(3), diverged=False, fallen=False, tilt=self.torso_tilt())
         return self._observation(), info
 
     def step(self, action: np.ndarray):
@@ -335,10 +348,12 @@ class DBFCEnv(gym.Env):
             raise InvalidCommandError(f"action must be finite, got {action}")
         action = np.clip(action, -1.0, 1.0)
         values = self.values_from_action(action)
-        diverged = fallen = False
+        diverged = False
         push_force = np.zeros(3)
-        effort = 0.0
-        inverse_limit = self._inverse_ctrl_limit
+        applied = self._applied_ctrl
+        applied[:] = 0.0
+        # Only what must happen every physics step is in this loop (it dominates a torque step):
+        # the fall is checked once the policy step is done, the effort summed over the record.
         for substep in range(self.n_substeps):
             ctrl = self.actions.control(values, substep)
             push_force = self.pushes.apply(self.data)
@@ -348,17 +363,15 @@ class DBFCEnv(gym.Env):
                 diverged = True
                 break
             self._after_physics_step()
-            scaled = ctrl * inverse_limit
-            effort += float(scaled @ scaled)
-            if self.plant.has_fallen():
-                fallen = True
-                break
+            applied[substep] = ctrl
+        fallen = not diverged and self.plant.has_fallen()
         self.robot.update_from_mujoco(*self.robot_state())
         self.measured_wrenches = self.plant.foot_wrenches()
         tilt = self.torso_tilt()
         terminated = diverged or fallen or tilt > self.tilt_limit
-        info = self._info(push_force, diverged=diverged, fallen=fallen or tilt > self.tilt_limit, tilt=tilt)
-        info["effort"] = effort / (self.n_substeps * len(inverse_limit))
+        info = step_info(self, push_force, diverged=diverged, fallen=fallen or tilt > self.tilt_limit, tilt=tilt)
+        scaled = applied * self._inverse_ctrl_limit
+        info["effort"] = float(np.vdot(scaled, scaled)) / scaled.size
         reward_terms = rewards.reward_terms(info, self._motion_reward(info), self._task_reward(info))
         info["reward_terms"] = reward_terms
         reward = float(sum(reward_terms.values()))
@@ -378,34 +391,6 @@ class DBFCEnv(gym.Env):
         for name, value in parts.items():
             obs[self.observation_layout[name]] = value
         return obs
-
-    def _info(self, push_force: np.ndarray, diverged: bool, fallen: bool, tilt: float | None = None) -> dict[str, Any]:
-        measured = self.measured_wrenches
-        out = self.last_output
-        desired = np.zeros_like(measured)  # per foot, zero for a foot not in support (in swing)
-        if out is not None:
-            names = list(self.dbfc.contacts)
-            for name, wrench in zip(out.contact_names, out.contact.wrenches, strict=True):
-                desired[names.index(name)] = wrench
-        return {
-            "desired_wrenches": desired,
-            "measured_wrenches": measured,
-            "foot_contact": measured[:, 2] > 1.0,
-            "desired_cops": self.plant.foot_cops(desired),
-            "measured_cops": self.plant.foot_cops(measured),
-            "qp_path": out.contact.path.value if out is not None else "none",
-            "qp_status": out.contact.status if out is not None else "none",
-            "qp_residual": out.contact.residual if out is not None else 0.0,
-            "n_clipped": out.n_clipped if out is not None else 0,
-            "push_force": push_force,
-            "com": self.robot.com.copy(),
-            "com_target": self.com_target(),
-            "torso_tilt": self.torso_tilt() if tilt is None else tilt,
-            "diverged": diverged,
-            "fallen": fallen,
-            "time": float(self.data.time),
-            **self._task_info(),
-        }
 
     # -------------------------------------------------------------------------------- reward
     def _motion_reward(self, info: dict[str, Any]) -> dict[str, float]:

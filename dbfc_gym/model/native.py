@@ -94,6 +94,7 @@ class NativeRobotModel(RobotModel):
 
     def _compute(self, q: np.ndarray, v: np.ndarray) -> None:
         self.engine.update(q, v)
+        self.updates += 1
 
     def update_from_mujoco(self, qpos: np.ndarray, qvel: np.ndarray) -> None:
         # The compiled model checks shapes and finiteness itself (every physics step, so not twice);
@@ -102,6 +103,7 @@ class NativeRobotModel(RobotModel):
             self.engine.update_from_mujoco(qpos, qvel)
         except (TypeError, ValueError):
             self.engine.update_from_mujoco(finite_vector(qpos, self.nq, "qpos"), finite_vector(qvel, self.nv, "qvel"))
+        self.updates += 1
 
     q = property(lambda self: self.engine.q, doc=RobotModel.q.__doc__)
     v = property(lambda self: self.engine.v, doc=RobotModel.v.__doc__)

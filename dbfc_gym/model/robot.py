@@ -111,6 +111,8 @@ class RobotModel:
         self.joint_names: list[str] = [self.model.names[i] for i in range(2, self.model.njoints)]
         self._damping = np.array(self.model.damping)
         self._zero_v = np.zeros(self.nv)
+        self.updates: int = 0
+        """How many states the model has been updated to: a cache key for what is derived from one."""
 
         # Actuator limits live in <actuator>, which Pinocchio does not read; MuJoCo's compiler is
         # the authoritative MJCF parser, used here for names and limits only (no physics).
@@ -146,6 +148,7 @@ class RobotModel:
 
     def _compute(self, q: np.ndarray, v: np.ndarray) -> None:
         self._q, self._v = q, v
+        self.updates += 1
         pin.computeAllTerms(self.model, self.data, q, v)
         # Classical accelerations with q̈ = 0 are the drift terms J̇q̇ of eq (17).
         pin.forwardKinematics(self.model, self.data, q, v, self._zero_v)

@@ -41,6 +41,10 @@ class RandomPushes:
     body: str
 
 
+_NO_FORCE = np.zeros(3)
+_NO_FORCE.flags.writeable = False
+
+
 class PushSchedule:
     """The pushes acting on ``model``'s bodies: those scheduled by :meth:`add` and, optionally, a
     :class:`RandomPushes` process drawn from a generator handed to :meth:`reset`."""
@@ -51,6 +55,8 @@ class PushSchedule:
         self._pushes: list[Push] = []
         self._applied = False
         self._next_random = np.inf
+        self._next_change = -np.inf
+        self._total = _NO_FORCE
         self._rng: np.random.Generator | None = None
         if random is not None:
             model.body(random.body)  # KeyError for an unknown body at construction
@@ -60,6 +66,7 @@ class PushSchedule:
         self._pushes = []
         self._applied = True  # clear whatever a previous episode left in xfrc_applied
         self._next_random = np.inf
+        self._next_change = -np.inf
         self._rng = rng
         if self.random is not None:
             self._schedule_random(t)
@@ -73,14 +80,22 @@ class PushSchedule:
             raise InvalidCommandError(f"push duration must be positive, got {duration}")
         self.model.body(body)  # raises KeyError for an unknown body before anything is scheduled
         self._pushes.append(Push(force, t, float(duration), body))
+        self._next_change = min(self._next_change, t)
 
     def _schedule_random(self, t: float) -> None:
         lo, hi = self.random.interval
         self._next_random = t + self._rng.uniform(lo, hi)
 
     def apply(self, data: mujoco.MjData) -> np.ndarray:
-        """Write the pushes active at ``data.time`` into ``data.xfrc_applied``; their total [N]."""
+        """Write the pushes active at ``data.time`` into ``data.xfrc_applied``; their total [N]
+        (read-only: the same array until the active set changes).
+
+        It runs every physics step, so it only does work when a push starts or ends (or the next
+        random push is due); in between ``xfrc_applied`` already holds the right forces.
+        """
         t = data.time
+        if t < self._next_change:
+            return self._total
         random = self.random
         if random is not None and t >= self._next_random:
             angle = self._rng.uniform(-np.pi, np.pi)
@@ -88,17 +103,18 @@ class PushSchedule:
             force = magnitude * np.array([np.cos(angle), np.sin(angle), 0.0])
             self._pushes.append(Push(force, t, random.duration, random.body))
             self._schedule_random(t)
-        if not self._pushes:
-            if self._applied:  # the last push just ended
-                data.xfrc_applied[:] = 0.0
-                self._applied = False
-            return np.zeros(3)
-        data.xfrc_applied[:] = 0.0
+        self._pushes = [p for p in self._pushes if t < p.start + p.duration]
+        if self._applied or self._pushes:
+            data.xfrc_applied[:] = 0.0
         total = np.zeros(3)
         for push in self._pushes:
             if push.active(t):
                 data.xfrc_applied[self.model.body(push.body).id, 0:3] += push.force
                 total += push.force
-        self._applied = True
-        self._pushes = [p for p in self._pushes if t < p.start + p.duration]
+        self._applied = bool(self._pushes)
+        total.flags.writeable = False
+        self._total = total
+        self._next_change = min(
+            [self._next_random, *(p.start if p.start > t else p.start + p.duration for p in self._pushes)]
+        )
         return total
