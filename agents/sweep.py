@@ -63,14 +63,15 @@ def search_space(algo: str, path: Path = SEARCH_SPACE) -> dict[str, Any]:
 
 def hyperparams_of(algo: str, sample: dict[str, Any], base: dict[str, Any]) -> dict[str, Any]:
     """Zoo-style hyperparameters: ``base`` with a sample of the search space (``net_width`` and
-    ``log_std_init`` into policy_kwargs)."""
+    ``log_std_init`` into policy_kwargs), one env (as every trial and run of the benchmark trains:
+    a rollout of ``n_steps`` means the same with ``train.py``)."""
     sample = dict(sample)
     width = int(sample.pop("net_width", 128))
     log_std = float(sample.pop("log_std_init", -1.0))
     net = f"dict(pi=[{width}, {width}], vf=[{width}, {width}])" if algo == "ppo" else f"[{width}, {width}]"
     if algo == "sac":
         sample["gradient_steps"] = sample.get("train_freq", 1)
-    return {**base, **sample, "policy_kwargs": f"dict(net_arch={net}, log_std_init={log_std})"}
+    return {**base, **sample, "n_envs": 1, "policy_kwargs": f"dict(net_arch={net}, log_std_init={log_std})"}
 
 
 def tune_study(
