@@ -1,5 +1,6 @@
 """Rendering of a plant: offscreen RGB frames (``rgb_array``, headless with MUJOCO_GL=egl) or
-MuJoCo's passive viewer (``human``, needs a display), from a camera tracking the robot."""
+MuJoCo's passive viewer (``human``, needs a display), from a camera tracking the robot; an
+external push (``xfrc_applied``) is drawn as a red arrow ending at the body it hits."""
 
 from __future__ import annotations
 
@@ -7,6 +8,29 @@ import mujoco
 import numpy as np
 
 RENDER_MODES = ("human", "rgb_array")
+
+ARROW_LENGTH = 0.004
+"""Push arrows: length per newton [m/N] (a 150 N push: 0.6 m), capped at 1 m."""
+_RED = np.array([0.9, 0.1, 0.1, 1.0], dtype=np.float32)
+
+
+def add_push_arrows(scene: mujoco.MjvScene, model: mujoco.MjModel, data: mujoco.MjData) -> int:
+    """Append to ``scene`` one arrow per body with an applied force, pointing along the force and
+    ending at the body's COM; returns how many were drawn (as many as the scene has room for)."""
+    drawn = 0
+    for body in np.flatnonzero(np.any(data.xfrc_applied[:, 0:3] != 0.0, axis=1)):
+        if scene.ngeom >= scene.maxgeom:
+            break
+        force = data.xfrc_applied[body, 0:3]
+        magnitude = float(np.linalg.norm(force))
+        tip = data.xipos[body]
+        tail = tip - force / magnitude * min(1.0, ARROW_LENGTH * magnitude)
+        geom = scene.geoms[scene.ngeom]
+        mujoco.mjv_initGeom(geom, mujoco.mjtGeom.mjGEOM_ARROW, np.zeros(3), np.zeros(3), np.eye(3).ravel(), _RED)
+        mujoco.mjv_connector(geom, mujoco.mjtGeom.mjGEOM_ARROW, 0.03, tail, tip)
+        scene.ngeom += 1
+        drawn += 1
+    return drawn
 
 
 class PlantRenderer:
@@ -45,11 +69,15 @@ class PlantRenderer:
             if self._renderer is None:
                 self._renderer = mujoco.Renderer(self.model, self.height, self.width)
             self._renderer.update_scene(self.data, self.camera)
+            add_push_arrows(self._renderer.scene, self.model, self.data)
             return self._renderer.render()
         if self._viewer is None:
             from mujoco import viewer  # needs a display: imported only for render_mode="human"
 
             self._viewer = viewer.launch_passive(self.model, self.data)
+        with self._viewer.lock():
+            self._viewer.user_scn.ngeom = 0
+            add_push_arrows(self._viewer.user_scn, self.model, self.data)
         self._viewer.sync()
         return None
 

@@ -1,6 +1,7 @@
-"""The push schedule against a direct evaluation: at every physics step ``xfrc_applied`` and the
+"""Pushes. The schedule against a direct evaluation: at every physics step ``xfrc_applied`` and the
 reported total are exactly what the active pushes add up to (the schedule only does work when a
-push starts or ends or a random push is due, so this checks its bookkeeping of those events)."""
+push starts or ends or a random push is due, so this checks its bookkeeping of those events);
+the arrow that draws a push in rendered frames."""
 
 from __future__ import annotations
 
@@ -57,3 +58,25 @@ def test_applied_forces_are_the_active_pushes_at_every_physics_step(seed: int) -
     for force, steps in runs:
         assert force[2] == 0.0 and 10.0 <= np.linalg.norm(force) <= 50.0
         assert steps in (15, 16)  # 0.03 s / 2 ms, up to the rounding of the end time
+
+
+def test_a_push_is_drawn_as_an_arrow_ending_at_the_body_it_hits() -> None:
+    from envs.rendering import ARROW_LENGTH, add_push_arrows
+
+    model = mujoco.MjModel.from_xml_string(XML)
+    data = mujoco.MjData(model)
+    mujoco.mj_forward(model, data)
+    scene = mujoco.MjvScene(model, maxgeom=50)
+    mujoco.mjv_updateScene(model, data, mujoco.MjvOption(), None, mujoco.MjvCamera(), mujoco.mjtCatBit.mjCAT_ALL, scene)
+    before = scene.ngeom
+    assert add_push_arrows(scene, model, data) == 0 and scene.ngeom == before
+    b = model.body("b").id
+    data.xfrc_applied[b, 0:3] = [0.0, 100.0, 0.0]
+    assert add_push_arrows(scene, model, data) == 1 and scene.ngeom == before + 1
+    arrow = scene.geoms[before]
+    assert arrow.type == mujoco.mjtGeom.mjGEOM_ARROW
+    # The connector starts at the tail, ARROW_LENGTH per newton back along the force, and its
+    # z axis points along the force.
+    np.testing.assert_allclose(arrow.pos, data.xipos[b] - [0.0, 100.0 * ARROW_LENGTH, 0.0], atol=1e-6)
+    np.testing.assert_allclose(arrow.mat.reshape(3, 3)[:, 2], [0.0, 1.0, 0.0], atol=1e-6)
+    np.testing.assert_allclose(arrow.size[2], 100.0 * ARROW_LENGTH, rtol=1e-5)
