@@ -2,6 +2,7 @@
 
     python -m agents.push_sweep --policy scripted [--controller paper|capture_point] [--robot humanoid|g1]
     python -m agents.push_sweep --policy runs/<run>/final_model.zip
+    python -m agents.push_sweep --compare a/push_sweep.json b/push_sweep.json --out figures/x.png
 
 For each of ``--directions`` horizontal directions (0 = forward, i.e. a push from behind; counter-
 clockwise seen from above), bisect on the force magnitude of a push of fixed ``--duration`` on the
@@ -13,8 +14,11 @@ a fraction of the LIPM capture-point bound for ankle strategy (DESIGN.md):
 with d the distance from the COM's ground projection to the edge of the support polygon (convex
 hull of both feet) in the push direction, taken where the push starts: after the 0.5 s of standing
 under the same policy (at reset the COM is up to 1 cm off the support centre, which would bias the
-bound by up to ±8 % per direction). Hip/angular-momentum strategy can add some 20-40 %.
-Writes ``push_sweep.json`` and a polar plot ``push_sweep.png``.
+bound by up to ±8 % per direction). Hip/angular-momentum strategy can add some 20-40 %. On an
+env that can step (Recover-v0) the one-step capture bound of
+:meth:`~envs.recover.RecoverEnv.one_step_capture_bound` is recorded beside it.
+Writes ``push_sweep.json`` and a polar plot ``push_sweep.png``; ``--compare`` draws several
+sweeps' JSON files on one polar plot.
 """
 
 from __future__ import annotations
@@ -40,11 +44,13 @@ RECOVER_STEPS = 150
 
 @dataclass(frozen=True)
 class DirectionResult:
-    """Largest survived push in one direction: angle [rad], impulse [N·s], LIPM bound [N·s]."""
+    """Largest survived push in one direction: angle [rad], impulse [N·s], LIPM ankle bound [N·s]
+    and, where the env can step, the one-step capture bound [N·s]."""
 
     angle: float
     impulse: float
     bound: float
+    step_bound: float | None = None
 
     @property
     def fraction(self) -> float:
@@ -105,6 +111,8 @@ def sweep(
     for angle in tqdm(np.arange(directions) * 2 * np.pi / directions, desc="push sweep", disable=not progress):
         settle(env, policy, seed)
         bound = capture_point_bound(env, angle)
+        one_step = getattr(env.unwrapped, "one_step_capture_bound", None)
+        step_bound = None if one_step is None else one_step(angle)
         unit = np.array([np.cos(angle), np.sin(angle), 0.0])
         lo, hi = 0.0, 2.0 * bound / duration
         while survives(env, policy, hi * unit, duration, seed) and hi < 20.0 * bound / duration:
@@ -115,22 +123,32 @@ def sweep(
                 lo = mid
             else:
                 hi = mid
-        results.append(DirectionResult(float(angle), lo * duration, bound))
+        results.append(DirectionResult(float(angle), lo * duration, bound, step_bound))
     env.close()
     return results
 
 
-def plot_sweep(results: list[DirectionResult], path: Path, title: str) -> Path:
-    """Polar plot of survived impulse and the capture-point bound per direction."""
+def plot_sweeps(sweeps: dict[str, list[DirectionResult]], path: Path, title: str) -> Path:
+    """Polar plot of the survived impulse per direction of each sweep (label -> results), with the
+    first sweep's LIPM ankle bound and any one-step capture bound."""
     import matplotlib.pyplot as plt
 
-    angles = np.array([r.angle for r in results] + [results[0].angle])
-    fig = plt.figure(figsize=(5.5, 5.5))
+    def closed(values: list[float]) -> list[float]:
+        return [*values, values[0]]
+
+    fig = plt.figure(figsize=(6.0, 6.0))
     ax = fig.add_subplot(projection="polar")
-    ax.plot(angles, [r.impulse for r in results] + [results[0].impulse], "o-", label="survived impulse")
-    ax.plot(angles, [r.bound for r in results] + [results[0].bound], "--", label="LIPM ankle bound m ω d")
-    ax.set_title(f"{title}\npush direction (0° = from behind) [N·s]")
-    ax.legend(loc="lower right", fontsize=8)
+    first = next(iter(sweeps.values()))
+    angles = closed([r.angle for r in first])
+    for label, results in sweeps.items():
+        ax.plot(closed([r.angle for r in results]), closed([r.impulse for r in results]), "o-", label=label)
+    ax.plot(angles, closed([r.bound for r in first]), "k--", lw=1, label="LIPM ankle bound m ω d")
+    for results in sweeps.values():
+        if results[0].step_bound is not None:
+            ax.plot(angles, closed([r.step_bound for r in results]), "k:", lw=1, label="one-step capture bound")
+            break
+    ax.set_title(f"{title}\nlargest survived 0.1 s push [N·s] by direction (0° = from behind)", fontsize=10)
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.06), ncol=2, fontsize=8)
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=110)
@@ -138,8 +156,16 @@ def plot_sweep(results: list[DirectionResult], path: Path, title: str) -> Path:
     return path
 
 
+def load_sweep(path: Path) -> tuple[dict[str, Any], list[DirectionResult]]:
+    """A ``push_sweep.json``: its report and its results."""
+    report = json.loads(Path(path).read_text())
+    fields = DirectionResult.__dataclass_fields__
+    return report, [DirectionResult(**{k: v for k, v in row.items() if k in fields}) for row in report["results"]]
+
+
 def main(argv: list[str] | None = None) -> int:
     from agents.evaluate import policy_factory, run_config
+    from agents.provenance import provenance
     from agents.scripted import CONTROLLERS, scripted_policy
 
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -152,7 +178,19 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--duration", type=float, default=0.1, help="push duration [s]")
     parser.add_argument("--iterations", type=int, default=6, help="bisection steps per direction")
     parser.add_argument("--out", type=Path, default=Path("outputs/push_sweep"))
+    parser.add_argument("--compare", type=Path, nargs="+", help="push_sweep.json files: one polar plot to --out")
+    parser.add_argument("--labels", nargs="+", help="with --compare: one per file (default: policy on env)")
+    parser.add_argument("--title", default="push recovery", help="with --compare")
     args = parser.parse_args(argv)
+    if args.compare:
+        if args.labels and len(args.labels) != len(args.compare):
+            parser.error("--labels needs one label per --compare file")
+        sweeps = {}
+        for k, path in enumerate(args.compare):
+            report, results = load_sweep(path)
+            sweeps[args.labels[k] if args.labels else f"{report['policy']} on {report['env'].split('/')[-1]}"] = results
+        print(plot_sweeps(sweeps, args.out, args.title))
+        return 0
     config = {} if args.policy == "scripted" else run_config(args.policy)
     env_id = args.env or config.get("env", "dbfc_gym/Balance-v0")
     skip = ("random_pushes", "max_episode_steps")  # the sweep sets both itself
@@ -176,14 +214,16 @@ def main(argv: list[str] | None = None) -> int:
         "results": rows,
         "mean_fraction": float(np.mean(fractions)),
         "min_fraction": float(np.min(fractions)),
+        **provenance(),
     }
     (args.out / "push_sweep.json").write_text(json.dumps(report, indent=2))
     robot = env_kwargs.get("robot", "humanoid")
-    plot_sweep(results, args.out / "push_sweep.png", f"{env_id} ({robot}) [{env_kwargs['action_mode']}] {label}")
+    plot_sweeps({label: results}, args.out / "push_sweep.png", f"{env_id} ({robot}) [{env_kwargs['action_mode']}]")
     print(f"{env_id} ({robot}, {env_kwargs['action_mode']}), {label}")
-    print(f"{'direction':>10}{'impulse N·s':>13}{'bound N·s':>11}{'fraction':>10}")
+    print(f"{'direction':>10}{'impulse N·s':>13}{'bound N·s':>11}{'fraction':>10}{'one-step N·s':>14}")
     for r in results:
-        print(f"{np.degrees(r.angle):>9.0f}°{r.impulse:>13.1f}{r.bound:>11.1f}{r.fraction:>10.2f}")
+        step = "" if r.step_bound is None else f"{r.step_bound:>14.1f}"
+        print(f"{np.degrees(r.angle):>9.0f}°{r.impulse:>13.1f}{r.bound:>11.1f}{r.fraction:>10.2f}{step}")
     print(f"fraction of the ankle-strategy bound: mean {np.mean(fractions):.2f}, min {np.min(fractions):.2f}")
     return 0
 
