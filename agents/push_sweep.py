@@ -200,7 +200,8 @@ def main(argv: list[str] | None = None) -> int:
         env_kwargs["robot"] = args.robot
     if args.policy == "scripted":
         make_policy = functools.partial(scripted_policy, controller=args.controller)
-        label = f"scripted ({args.controller})"
+        # "paper" is each task's own scripted controller (on Recover-v0: the stepper).
+        label = "scripted" if args.controller == "paper" else f"scripted ({args.controller})"
     else:
         make_policy, label = policy_factory(args.policy), args.policy
     results = sweep(env_id, make_policy, args.directions, args.duration, args.iterations, env_kwargs)
@@ -210,6 +211,7 @@ def main(argv: list[str] | None = None) -> int:
     report = {
         "env": env_id,
         "policy": label,
+        "policy_source": {"policy": args.policy, "controller": args.controller},
         "env_kwargs": env_kwargs,
         "results": rows,
         "mean_fraction": float(np.mean(fractions)),
