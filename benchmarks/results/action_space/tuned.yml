@@ -1,0 +1,16 @@
+ppo:
+  dbfc_gym/Balance-v0:
+    dbfc:
+      batch_size: 128
+      clip_range: 0.2
+      ent_coef: 0.00010103277456997324
+      gae_lambda: 0.95
+      gamma: 0.99
+      learning_rate: 0.0008985084719406059
+      n_envs: 2
+      n_epochs: 10
+      n_steps: 512
+      n_timesteps: 30000
+      normalize: true
+      policy: MlpPolicy
+      policy_kwargs: dict(net_arch=dict(pi=[64, 64], vf=[64, 64]), log_std_init=-1.7364042751912157)
