@@ -14,3 +14,17 @@ ppo:
       normalize: true
       policy: MlpPolicy
       policy_kwargs: dict(net_arch=dict(pi=[64, 64], vf=[64, 64]), log_std_init=-1.7364042751912157)
+    dbfc_residual:
+      batch_size: 256
+      clip_range: 0.3
+      ent_coef: 2.2980148444982666e-08
+      gae_lambda: 0.95
+      gamma: 0.99
+      learning_rate: 1.7240460099242286e-05
+      n_envs: 2
+      n_epochs: 10
+      n_steps: 1024
+      n_timesteps: 30000
+      normalize: true
+      policy: MlpPolicy
+      policy_kwargs: dict(net_arch=dict(pi=[64, 64], vf=[64, 64]), log_std_init=-0.6664665691086646)
