@@ -18,3 +18,4 @@ dbfc_gym/Balance-v0: &default
 dbfc_gym/Posture-v0: *default
 dbfc_gym/Lift-v0: *default
 dbfc_gym/Walk-v0: *default
+dbfc_gym/Recover-v0: *default

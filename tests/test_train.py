@@ -20,7 +20,8 @@ from stable_baselines3.common.callbacks import BaseCallback
 
 import train
 from agents.evaluate import evaluate, policy_factory, summarize
-from agents.sb3 import TrainedPolicy, vecnormalize_path
+from agents.sb3 import ALGOS, TrainedPolicy, load_hyperparams, vecnormalize_path
+from dbfc_gym._registration import ENV_IDS
 
 ROOT = Path(__file__).resolve().parent.parent
 TINY = {
@@ -112,3 +113,10 @@ def test_sigint_on_the_cli_saves_a_checkpoint(config: Path, tmp_path: Path) -> N
     proc.send_signal(signal.SIGINT)
     assert proc.wait(timeout=60) == 130
     assert TrainedPolicy.load(out / "checkpoints" / "interrupted.zip").model.num_timesteps >= 128
+
+
+@pytest.mark.parametrize("algo", sorted(ALGOS))
+def test_every_env_has_hyperparameters_for_every_algorithm(algo: str) -> None:
+    for env_id in ENV_IDS:
+        hyperparams = load_hyperparams(algo, env_id)
+        assert hyperparams["n_timesteps"] > 0 and hyperparams["policy"] == "MlpPolicy", env_id

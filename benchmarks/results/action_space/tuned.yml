@@ -28,3 +28,17 @@ ppo:
       normalize: true
       policy: MlpPolicy
       policy_kwargs: dict(net_arch=dict(pi=[64, 64], vf=[64, 64]), log_std_init=-0.6664665691086646)
+    torque:
+      batch_size: 256
+      clip_range: 0.3
+      ent_coef: 2.393505584344658e-06
+      gae_lambda: 0.9
+      gamma: 0.98
+      learning_rate: 0.00014894497971271945
+      n_envs: 2
+      n_epochs: 10
+      n_steps: 512
+      n_timesteps: 30000
+      normalize: true
+      policy: MlpPolicy
+      policy_kwargs: dict(net_arch=dict(pi=[128, 128], vf=[128, 128]), log_std_init=-0.23779360577767683)
