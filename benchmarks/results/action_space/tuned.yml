@@ -28,6 +28,20 @@ ppo:
       normalize: true
       policy: MlpPolicy
       policy_kwargs: dict(net_arch=dict(pi=[64, 64], vf=[64, 64]), log_std_init=-0.6664665691086646)
+    pd:
+      batch_size: 128
+      clip_range: 0.3
+      ent_coef: 3.8247905243798514e-08
+      gae_lambda: 0.95
+      gamma: 0.98
+      learning_rate: 4.274218324036843e-05
+      n_envs: 2
+      n_epochs: 5
+      n_steps: 2048
+      n_timesteps: 30000
+      normalize: true
+      policy: MlpPolicy
+      policy_kwargs: dict(net_arch=dict(pi=[128, 128], vf=[128, 128]), log_std_init=-0.3241101850023922)
     torque:
       batch_size: 256
       clip_range: 0.3
