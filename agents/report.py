@@ -3,11 +3,13 @@ intervals (rliable, Agarwal et al. 2021), steps and wall-clock to a survival lev
 with bands.
 
 Reads the ``result.json`` of every run under ``OUT/runs`` (written by
-:func:`agents.experiment.train_run`) and the scripted baselines under ``OUT/scripted``.
+:func:`agents.experiment.train_run`), the scripted baselines under ``OUT/scripted`` and the tuning
+studies' trial tables ``OUT/tuning/*_trials.csv`` (:func:`agents.sweep.tune_study`).
 """
 
 from __future__ import annotations
 
+import csv
 import json
 from collections.abc import Sequence
 from pathlib import Path
@@ -116,6 +118,31 @@ def plot_curves(runs: list[dict], modes: Sequence[str], path: Path, title: str, 
     return path
 
 
+def tuning_table(out: Path) -> str:
+    """Markdown table of the tuning studies under ``out/tuning``: per study the trials, how many the
+    median rule stopped early, the best trial's final survival and return and its main settings."""
+    lines = [
+        "| study | trials (stopped early) | best: survival | return | learning rate | log_std_init | width |",
+        "| --- | --- | --- | --- | --- | --- | --- |",
+    ]
+    for path in sorted((Path(out) / "tuning").glob("*_trials.csv")):
+        with path.open() as f:
+            trials = list(csv.DictReader(f))
+        if not trials:
+            continue
+        # A trial the rule stopped has fewer evaluations than one that ran its budget (the steps
+        # themselves differ by the rounding of the budget to whole rollouts).
+        evaluations = max(int(t["training_iteration"]) for t in trials)
+        stopped = sum(int(t["training_iteration"]) < evaluations for t in trials)
+        best = max(trials, key=lambda t: float(t["score"]))
+        lines.append(
+            f"| {path.name.removesuffix('_trials.csv')} | {len(trials)} ({stopped}) | {float(best['survival']):.0%} | "
+            f"{float(best['return']):.0f} | {float(best['config/learning_rate']):.2g} | "
+            f"{float(best['config/log_std_init']):.2f} | {best['config/net_width']} |"
+        )
+    return "\n".join(lines) if len(lines) > 2 else ""
+
+
 def report(blocks: Sequence[tuple[str, str]], modes: Sequence[str], robot: str, out: Path) -> str:
     """``OUT/results.md`` and one plot per (task, algorithm) block; returns the markdown."""
     out = Path(out)
@@ -133,6 +160,9 @@ def report(blocks: Sequence[tuple[str, str]], modes: Sequence[str], robot: str, 
         title = f"{env} ({robot}): {algo.upper()}, {steps // 1000}k steps x {seeds} seed(s)"
         plot_curves(rows, modes, out / f"{name}.png", title, scripted)
         sections.append(f"### {title}\n\n{block_table(rows, scripted, modes)}\n\n![{name}]({name}.png)\n")
-    text = "\n".join(sections)
+    tuning = tuning_table(out)
+    if tuning:
+        sections.append(f"### Tuning studies (equal budget per mode; best trial at its last evaluation)\n\n{tuning}\n")
+    text = "\n".join(sections) if sections else "No finished runs or studies yet.\n"
     (out / "results.md").write_text(text)
     return text

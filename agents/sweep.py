@@ -5,7 +5,9 @@ tasks, on this machine (``ray.init()``, no set-up) or a cluster (``address``).
   Tune's ``OptunaSearch``, the median stopping rule on the survival curve (a trial whose survival
   falls below the median of the others at the same step is stopped: Optuna's median pruner), the
   search space of ``hyperparams/search_space.yml``; every trial the same steps. Its state lives in
-  ``out`` (Ray Tune's experiment folder): a killed study resumes where it stopped.
+  ``out`` (Ray Tune's experiment folder): a killed study resumes where it stopped. TPE draws its
+  first 10 trials at random (Optuna's startup), from the same sampler seed in every study: a study
+  of at most 10 trials tries every mode on the same random settings, a paired comparison.
 - :func:`run_all`: the seeded runs, one Ray task each (one CPU, one env, one torch thread); a run
   whose ``result.json`` exists is never redone, so a killed sweep resumes. The workers send their
   result and files back, so no shared file system is needed on a cluster.

@@ -64,4 +64,6 @@ def test_tuning_and_sweep_end_to_end_and_resume_after_a_kill(tmp_path: Path) -> 
         result = json.loads(path.read_text())
         assert result["spec"]["tuned"] and result["curve"] and result["train_seconds"] > 0
         assert (path.parent / "model.zip").exists() and (path.parent / "model_vecnormalize.pkl").exists()
-    assert "PPO dbfc" in (out / "results.md").read_text()
+    text = (out / "results.md").read_text()
+    assert "PPO dbfc" in text
+    assert "| Balance-v0_humanoid_ppo_dbfc | 3 (" in text  # the tuning study's row
