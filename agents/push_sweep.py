@@ -51,6 +51,21 @@ class DirectionResult:
     impulse: float
     bound: float
     step_bound: float | None = None
+    grid: tuple[tuple[float, bool], ...] | None = None
+    """With a grid: (impulse [N·s], survived) at each grid point, ascending."""
+
+    @property
+    def sure_impulse(self) -> float | None:
+        """The largest grid impulse [N·s] below which every grid push was survived (None without
+        a grid): a floor that does not assume survival is monotonic in the impulse."""
+        if self.grid is None:
+            return None
+        sure = 0.0
+        for impulse, survived in self.grid:
+            if not survived:
+                break
+            sure = impulse
+        return sure
 
     @property
     def fraction(self) -> float:
@@ -103,8 +118,12 @@ def sweep(
     env_kwargs: dict[str, Any] | None = None,
     seed: int = 0,
     progress: bool = True,
+    grid_step: float = 0.0,
 ) -> list[DirectionResult]:
-    """Bisect the survivable push impulse in each direction (see the module docstring)."""
+    """Bisect the survivable push impulse in each direction (see the module docstring); with
+    ``grid_step`` > 0 also try every multiple of ``grid_step`` x the ankle bound up to 3x the bound
+    (or 1.25x the bisected impulse, the larger), since on some directions survival is not
+    monotonic in the impulse and the bisection then lands on one of several edges."""
     env = gym.make(env_id, random_pushes=False, max_episode_steps=10**6, **(env_kwargs or {}))
     policy = make_policy(env)
     results = []
@@ -123,7 +142,12 @@ def sweep(
                 lo = mid
             else:
                 hi = mid
-        results.append(DirectionResult(float(angle), lo * duration, bound, step_bound))
+        grid = None
+        if grid_step > 0.0:
+            top = max(3.0 * bound, 1.25 * lo * duration)
+            impulses = np.arange(1, int(top / (grid_step * bound)) + 1) * grid_step * bound
+            grid = tuple((float(i), survives(env, policy, i / duration * unit, duration, seed)) for i in impulses)
+        results.append(DirectionResult(float(angle), lo * duration, bound, step_bound, grid))
     env.close()
     return results
 
@@ -178,6 +202,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--duration", type=float, default=0.1, help="push duration [s]")
     parser.add_argument("--iterations", type=int, default=6, help="bisection steps per direction")
     parser.add_argument("--out", type=Path, default=Path("outputs/push_sweep"))
+    parser.add_argument("--grid-step", type=float, default=0.0, help="also a grid of this x the ankle bound")
     parser.add_argument("--compare", type=Path, nargs="+", help="push_sweep.json files: one polar plot to --out")
     parser.add_argument("--labels", nargs="+", help="with --compare: one per file (default: policy on env)")
     parser.add_argument("--title", default="push recovery", help="with --compare")
@@ -204,9 +229,11 @@ def main(argv: list[str] | None = None) -> int:
         label = "scripted" if args.controller == "paper" else f"scripted ({args.controller})"
     else:
         make_policy, label = policy_factory(args.policy), args.policy
-    results = sweep(env_id, make_policy, args.directions, args.duration, args.iterations, env_kwargs)
+    results = sweep(
+        env_id, make_policy, args.directions, args.duration, args.iterations, env_kwargs, grid_step=args.grid_step
+    )
     args.out.mkdir(parents=True, exist_ok=True)
-    rows = [{**asdict(r), "fraction": r.fraction} for r in results]
+    rows = [{**asdict(r), "fraction": r.fraction, "sure_impulse": r.sure_impulse} for r in results]
     fractions = [r.fraction for r in results]
     report = {
         "env": env_id,
@@ -222,10 +249,13 @@ def main(argv: list[str] | None = None) -> int:
     robot = env_kwargs.get("robot", "humanoid")
     plot_sweeps({label: results}, args.out / "push_sweep.png", f"{env_id} ({robot}) [{env_kwargs['action_mode']}]")
     print(f"{env_id} ({robot}, {env_kwargs['action_mode']}), {label}")
-    print(f"{'direction':>10}{'impulse N·s':>13}{'bound N·s':>11}{'fraction':>10}{'one-step N·s':>14}")
+    grid = results[0].grid is not None
+    print(f"{'direction':>10}{'impulse N·s':>13}{'bound N·s':>11}{'fraction':>10}{'one-step N·s':>14}"
+          + (f"{'all below N·s':>15}{'grid survived':>15}" if grid else ""))  # fmt: skip
     for r in results:
-        step = "" if r.step_bound is None else f"{r.step_bound:>14.1f}"
-        print(f"{np.degrees(r.angle):>9.0f}°{r.impulse:>13.1f}{r.bound:>11.1f}{r.fraction:>10.2f}{step}")
+        step = f"{r.step_bound:>14.1f}" if r.step_bound is not None else f"{'-':>14}"
+        extra = f"{r.sure_impulse:>15.1f}{sum(s for _, s in r.grid):>10}/{len(r.grid)}" if grid else ""
+        print(f"{np.degrees(r.angle):>9.0f}°{r.impulse:>13.1f}{r.bound:>11.1f}{r.fraction:>10.2f}{step}{extra}")
     print(f"fraction of the ankle-strategy bound: mean {np.mean(fractions):.2f}, min {np.min(fractions):.2f}")
     return 0
 

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 import dbfc_gym  # noqa: F401
-from agents.push_sweep import capture_point_bound, settle, survives
+from agents.push_sweep import DirectionResult, capture_point_bound, settle, survives, sweep
 from agents.scripted import scripted_policy
 from dbfc_gym.errors import ConfigurationError
 from dbfc_gym.laws.capture_point import (
@@ -178,3 +178,20 @@ def test_capture_point_policy_refuses_pd_mode_and_the_walker() -> None:
         scripted_policy(gym.make("dbfc_gym/Walk-v0"), controller="capture_point")
     with pytest.raises(ConfigurationError):
         scripted_policy(gym.make("dbfc_gym/Balance-v0"), controller="lqr")
+
+
+def test_sure_impulse_stops_at_the_first_grid_push_that_fell() -> None:
+    grid = ((10.0, True), (20.0, True), (30.0, False), (40.0, True))
+    assert DirectionResult(0.0, 40.0, 30.0, grid=grid).sure_impulse == 20.0
+    assert DirectionResult(0.0, 40.0, 30.0).sure_impulse is None
+    assert DirectionResult(0.0, 5.0, 30.0, grid=((10.0, False),)).sure_impulse == 0.0
+
+
+def test_push_sweep_grid_brackets_the_paper_controllers_forward_push() -> None:
+    """Forward, the paper's controller survives half its ankle bound and falls at three times it;
+    the grid's floor is then at least that half and below the fall."""
+    (result,) = sweep("dbfc_gym/Balance-v0", scripted_policy, 1, 0.1, 2, progress=False, grid_step=0.5)
+    impulses = [i for i, _ in result.grid]
+    assert np.allclose(np.diff(impulses), 0.5 * result.bound) and impulses[0] == pytest.approx(0.5 * result.bound)
+    assert result.grid[0][1] and not result.grid[-1][1]
+    assert 0.5 * result.bound <= result.sure_impulse < impulses[[s for _, s in result.grid].index(False)]
