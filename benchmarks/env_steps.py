@@ -46,8 +46,7 @@ def _timed_step(self: Plant, ctrl: np.ndarray | None = None, n: int = 1) -> None
     if ctrl is not None:
         self.data.ctrl[:] = ctrl
     start = time.perf_counter()
-    for _ in range(n):
-        mujoco.mj_step(self.model, self.data)
+    mujoco.mj_step(self.model, self.data, nstep=n)
     _physics[0] += time.perf_counter() - start
     self.check_divergence()
 

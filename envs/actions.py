@@ -23,6 +23,7 @@ from typing import TYPE_CHECKING, ClassVar
 
 import numpy as np
 
+from dbfc_gym.dbfc.command import Command
 from dbfc_gym.dbfc.controller import ControlOutput
 from dbfc_gym.errors import ConfigurationError
 
@@ -62,6 +63,9 @@ class ActionMode:
     """
 
     name: ClassVar[str]
+    holds_control: ClassVar[bool] = False
+    """The ctrl is the action's alone, the same every physics step of a policy step (the env may
+    then run those physics steps in one call)."""
 
     def __init__(self, env: DBFCEnv) -> None:
         self.env = env
@@ -109,6 +113,8 @@ class DBFCMode(ActionMode):
         super().__init__(env)
         self.last_output: ControlOutput | None = None
         self.last_values: dict[str, np.ndarray] | None = None
+        self._values_in: dict[str, np.ndarray] | None = None
+        self._last_command: Command | None = None
 
     def _layout(self) -> dict[str, ActionField]:
         layout, start = {}, 0
@@ -123,6 +129,7 @@ class DBFCMode(ActionMode):
     def reset(self) -> None:
         self.last_output = None
         self.last_values = None
+        self._values_in = None
 
     def _command_values(self, values: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
         return values
@@ -132,10 +139,19 @@ class DBFCMode(ActionMode):
         if substep % env.dbfc_every and self.last_output is not None:
             return self.last_output.ctrl  # held between DBFC solves (dbfc_frequency)
         env.dbfc.update(*env.robot_state())
-        values = self._command_values(values)
-        self.last_values = values
-        self.last_output = env.dbfc.solve(env.command_from_values(values))
+        self.last_output = env.dbfc.solve(self._command(values))
         return self.last_output.ctrl
+
+    def _command(self, values: dict[str, np.ndarray]) -> Command:
+        """The Command of this control step. The action's ``values`` are one dict a policy step:
+        where neither the command fields (a residual adds the state's nominal) nor the env's
+        command read the state, the Command is built once for the policy step."""
+        if values is self._values_in and not (self._residual or self.env.command_reads_state):
+            return self._last_command
+        self._values_in = values
+        self.last_values = self._command_values(values)
+        self._last_command = self.env.command_from_values(self.last_values)
+        return self._last_command
 
     def scripted_action(self) -> np.ndarray:
         env = self.env
@@ -162,6 +178,7 @@ class TorqueMode(ActionMode):
     """Joint torques in actuator order, scaled by the actuator limits."""
 
     name = "torque"
+    holds_control = True
 
     def _layout(self) -> dict[str, ActionField]:
         robot = self.env.robot

@@ -93,6 +93,10 @@ class DBFCEnv(gym.Env):
     """The task's observation terms (name -> size), after the shared ones."""
     holds_object: ClassVar[bool] = False
     """Start from the robot's lifting keyframe (both hands in front) instead of its standing one."""
+    command_reads_state: ClassVar[bool] = False
+    """Whether :meth:`command_from_values` reads the state or the time (a walker's contact phase,
+    swing feet, posture tasks) besides the values; where it does not, the absolute ``dbfc`` mode
+    builds the :class:`Command` once a policy step."""
 
     def __init__(
         self,
@@ -158,6 +162,13 @@ class DBFCEnv(gym.Env):
 
         # 2. The controller's model and the DBFC layer.
         self.robot = robot_model(spec, backend)
+        data = self.plant.data
+        self._timestep = float(model.opt.timestep)
+        self._task_steps = type(self)._after_physics_step is not DBFCEnv._after_physics_step
+        """The task advances its state every physics step (which then run one at a time)."""
+        # Views into MjData's own buffers (they live as long as it does): robot_state() runs every
+        # physics step.
+        self._robot_state = (data.qpos[: self.robot.nq], data.qvel[: self.robot.nv])
         self._support: tuple[int, np.ndarray] = (-1, np.zeros(3))  # (model update, support_center())
         self.nominal_joint_positions: np.ndarray = self.robot.keyframes[self.keyframe][7:].copy()
         """q_des of eq (25) and the PD-mode offset: the keyframe's joint angles [rad]."""
@@ -231,8 +242,9 @@ class DBFCEnv(gym.Env):
         return self.actions.last_values if isinstance(self.actions, DBFCMode) else None
 
     def robot_state(self) -> tuple[np.ndarray, np.ndarray]:
-        """The humanoid's own (qpos, qvel): the first entries, before any task object's joints."""
-        return self.data.qpos[: self.robot.nq], self.data.qvel[: self.robot.nv]
+        """The humanoid's own (qpos, qvel): the first entries, before any task object's joints
+        (views into MjData, valid until the next physics step)."""
+        return self._robot_state
 
     def action_from_values(self, values: dict[str, np.ndarray]) -> np.ndarray:
         """The normalised action for physical field ``values`` (missing fields: offset), unclipped."""
@@ -354,16 +366,21 @@ class DBFCEnv(gym.Env):
         applied[:] = 0.0
         # Only what must happen every physics step is in this loop (it dominates a torque step):
         # the fall is checked once the policy step is done, the effort summed over the record.
-        for substep in range(self.n_substeps):
+        # Where nothing changes between physics steps (torque mode, no per-step task work), they
+        # run in one mj_step call up to the next push event.
+        substep, steady = 0, self.actions.holds_control and not self._task_steps
+        while substep < self.n_substeps:
             ctrl = self.actions.control(values, substep)
             push_force = self.pushes.apply(self.data)
+            n = self.pushes.steady_steps(self.data.time, self._timestep, self.n_substeps - substep) if steady else 1
             try:
-                self.plant.step(ctrl)
+                self.plant.step(ctrl, n)
             except SimulationDivergedError:
                 diverged = True
                 break
             self._after_physics_step()
-            applied[substep] = ctrl
+            applied[substep : substep + n] = ctrl
+            substep += n
         fallen = not diverged and self.plant.has_fallen()
         self.robot.update_from_mujoco(*self.robot_state())
         self.measured_wrenches = self.plant.foot_wrenches()

@@ -88,6 +88,7 @@ class RecoverEnv(BalanceEnv):
         CommandField("step_target", "m", np.full(2, 0.3), "footstep (x, y) relative to the capture point"),
         CommandField("step_duration", "s", np.array([0.15]), "swing time of the step", np.array([STEP_TIME])),
     )
+    command_reads_state = True  # the stepper's contacts and swing foot, the torso task
     task_observation_sizes: ClassVar[dict[str, int]] = {"capture_point": 2, "step_phase": 4, "step_target": 2}
 
     def __init__(

@@ -60,6 +60,7 @@ from envs.base import DBFCEnv
 class WalkEnv(DBFCEnv):
     """Walk at a commanded velocity with the preview-control / DBFC-VMC walker of Section V-E."""
 
+    command_reads_state = True  # the walker's contact phase, swing feet and IK targets
     task_observation_sizes: ClassVar[dict[str, int]] = {
         "commanded_velocity": 3,
         "velocity_error": 2,

@@ -115,3 +115,37 @@ def test_an_action_changes_the_next_observation(mode: str) -> None:
         return obs
 
     assert not np.allclose(first_obs(0.0), first_obs(0.3))
+
+
+ALL_IDS = (*STANDING_IDS, "dbfc_gym/Walk-v0", "dbfc_gym/Recover-v0")
+
+
+def _fields(command: Command) -> list:
+    tasks = [(t.frame, t.force, t.torque, t.point) for t in command.tasks]
+    return [command.com_acceleration, command.angular_momentum_rate, tasks, command.contacts,
+            command.swing_accelerations, command.joint_targets, command.normal_force_limits]  # fmt: skip
+
+
+@pytest.mark.parametrize("env_id", ALL_IDS)
+def test_an_env_whose_command_reads_no_state_gives_the_same_command_in_another_state(env_id: str) -> None:
+    """The absolute dbfc mode builds the Command once a policy step where ``command_reads_state``
+    is False: that is only right if the same values give the same Command anywhere, anytime."""
+    env = _env(env_id, "dbfc")
+    values = env.values_from_action(np.full(env.action_space.shape, 0.3))
+    before = _fields(env.command_from_values(values))
+    for _ in range(40):  # walking starts its steps; standing tasks sway under the action
+        env.step(np.full(env.action_space.shape, 0.3))
+    env.robot.update_from_mujoco(*env.robot_state())
+    same = repr(_fields(env.command_from_values(values))) == repr(before)
+    assert same != env.command_reads_state
+
+
+def test_the_absolute_mode_solves_one_command_a_policy_step_and_the_residual_mode_one_a_physics_step() -> None:
+    for mode, distinct in (("dbfc", 1), ("dbfc_residual", 10)):
+        env = _env("dbfc_gym/Balance-v0", mode)
+        commands = []
+        solve = env.dbfc.solve
+        env.dbfc.solve = lambda command, seen=commands, solve=solve: seen.append(command) or solve(command)
+        env.step(np.zeros(env.action_space.shape))
+        assert len(commands) == env.n_substeps == 10
+        assert len({id(c) for c in commands}) == distinct

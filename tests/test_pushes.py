@@ -80,3 +80,33 @@ def test_a_push_is_drawn_as_an_arrow_ending_at_the_body_it_hits() -> None:
     np.testing.assert_allclose(arrow.pos, data.xipos[b] - [0.0, 100.0 * ARROW_LENGTH, 0.0], atol=1e-6)
     np.testing.assert_allclose(arrow.mat.reshape(3, 3)[:, 2], [0.0, 1.0, 0.0], atol=1e-6)
     np.testing.assert_allclose(arrow.size[2], 100.0 * ARROW_LENGTH, rtol=1e-5)
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_steady_steps_batch_the_physics_exactly_between_push_events(seed: int) -> None:
+    """Physics run in batches of ``steady_steps`` (as a torque-mode env step does) is bit-identical
+    to applying the schedule before every physics step, and each batch stops at a push event."""
+    model = mujoco.MjModel.from_xml_string(XML)
+    runs = []
+    for batched in (False, True):
+        data = mujoco.MjData(model)
+        schedule = PushSchedule(model, RandomPushes((10.0, 50.0), 0.013, (0.02, 0.05), "b"))
+        schedule.reset(0.0, np.random.default_rng(seed))
+        schedule.add(np.array([5.0, 1.0, 0.0]), 0.0071, 0.0333, "a")
+        forces, batches, step = [], [], 0
+        while step < 400:
+            schedule.apply(data)
+            n = schedule.steady_steps(data.time, model.opt.timestep, min(10, 400 - step)) if batched else 1
+            forces += [data.xfrc_applied.copy()] * n
+            batches.append(n)
+            mujoco.mj_step(model, data, nstep=n)
+            step += n
+        runs.append((np.array(forces), data.qpos.copy(), data.time, batches))
+    (f_one, q_one, t_one, _), (f_batch, q_batch, t_batch, batches) = runs
+    np.testing.assert_array_equal(f_batch, f_one)
+    np.testing.assert_array_equal(q_batch, q_one)
+    assert t_batch == t_one
+    assert max(batches) == 10 and len(batches) < 150  # it did batch, and split at the ~30 events
+    changes = np.flatnonzero(np.any(np.diff(f_one, axis=0) != 0, axis=(1, 2))) + 1
+    starts = set(np.cumsum([0, *batches[:-1]]))
+    assert set(changes) <= starts  # every change of the applied force starts a batch

@@ -66,8 +66,7 @@ class Plant:
         """
         if ctrl is not None:
             self.data.ctrl[:] = ctrl
-        for _ in range(n):
-            mujoco.mj_step(self.model, self.data)
+        mujoco.mj_step(self.model, self.data, nstep=n)
         self.check_divergence()
 
     def check_divergence(self) -> None:

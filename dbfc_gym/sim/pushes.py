@@ -118,3 +118,16 @@ class PushSchedule:
             [self._next_random, *(p.start if p.start > t else p.start + p.duration for p in self._pushes)]
         )
         return total
+
+    def steady_steps(self, t: float, timestep: float, limit: int) -> int:
+        """How many physics steps from ``t`` [s] on (the one at ``t`` included, after :meth:`apply`
+        at ``t``), at most ``limit``, leave ``xfrc_applied`` as it is: the simulated clock is
+        advanced exactly as MuJoCo advances ``data.time``, so a push starts and ends on the same
+        physics step as when :meth:`apply` runs before every one."""
+        steps = 1
+        while steps < limit:
+            t += timestep
+            if t >= self._next_change:
+                break
+            steps += 1
+        return steps
