@@ -11,8 +11,9 @@ from __future__ import annotations
 
 import csv
 import json
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -118,9 +119,19 @@ def plot_curves(runs: list[dict], modes: Sequence[str], path: Path, title: str, 
     return path
 
 
+def best_trial(trials: Sequence[Mapping[str, Any]]) -> Mapping[str, Any]:
+    """A study's best trial: the highest last ``score`` among the trials that ran their whole
+    budget (the most evaluations, ``training_iteration``; one the median rule stopped early is out,
+    as Optuna leaves pruned trials out of its best). Never the best intermediate evaluation: an
+    untrained policy can score well early (zero pd action holds the pose) and fall later."""
+    evaluations = max(int(t["training_iteration"]) for t in trials)
+    return max((t for t in trials if int(t["training_iteration"]) == evaluations), key=lambda t: float(t["score"]))
+
+
 def tuning_table(out: Path) -> str:
     """Markdown table of the tuning studies under ``out/tuning``: per study the trials, how many the
-    median rule stopped early, the best trial's final survival and return and its main settings."""
+    median rule stopped early, the best trial's (:func:`best_trial`) final survival and return and
+    its main settings."""
     lines = [
         "| study | trials (stopped early) | best: survival | return | learning rate | log_std_init | width |",
         "| --- | --- | --- | --- | --- | --- | --- |",
@@ -134,7 +145,7 @@ def tuning_table(out: Path) -> str:
         # themselves differ by the rounding of the budget to whole rollouts).
         evaluations = max(int(t["training_iteration"]) for t in trials)
         stopped = sum(int(t["training_iteration"]) < evaluations for t in trials)
-        best = max(trials, key=lambda t: float(t["score"]))
+        best = best_trial(trials)
         lines.append(
             f"| {path.name.removesuffix('_trials.csv')} | {len(trials)} ({stopped}) | {float(best['survival']):.0%} | "
             f"{float(best['return']):.0f} | {float(best['config/learning_rate']):.2g} | "

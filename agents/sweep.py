@@ -30,6 +30,7 @@ from typing import Any
 import yaml
 
 from agents.experiment import RunSpec, train_run
+from agents.report import best_trial
 from agents.sb3 import HYPERPARAMS_DIR
 
 SEARCH_SPACE = HYPERPARAMS_DIR / "search_space.yml"
@@ -130,8 +131,9 @@ def tune_study(
     results = tuner.fit()
     table = results.get_dataframe()
     table.to_csv(out / f"{name}_trials.csv", index=False)
-    best = results.get_best_result(metric="score", mode="max", scope="all")
-    hyperparams = hyperparams_of(spec.algo, best.config, base)
+    trials = [{**r.metrics, "config": r.config} for r in results if r.metrics]
+    best = best_trial(trials)
+    hyperparams = hyperparams_of(spec.algo, best["config"], base)
     record_tuned(spec.algo, spec.env, spec.mode, hyperparams, tuned)
     return hyperparams
 

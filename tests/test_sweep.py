@@ -3,6 +3,7 @@ seeded runs end to end, and a sweep killed mid-way that resumes without redoing 
 
 from __future__ import annotations
 
+import csv
 import json
 import os
 import signal
@@ -15,6 +16,8 @@ import pytest
 import yaml
 
 pytest.importorskip("ray", reason="the sweep extra is not installed")
+
+from agents.report import best_trial
 
 ROOT = Path(__file__).resolve().parents[1]
 BENCHMARK = [sys.executable, str(ROOT / "benchmarks" / "action_space.py")]
@@ -37,6 +40,9 @@ def test_tuning_and_sweep_end_to_end_and_resume_after_a_kill(tmp_path: Path) -> 
     assert "learning_rate" in setting and "log_std_init" in setting["policy_kwargs"]
     trials = (out / "tuning" / "Balance-v0_humanoid_ppo_dbfc_trials.csv").read_text().splitlines()
     assert len(trials) == 1 + 3  # header + the three trials
+    with (out / "tuning" / "Balance-v0_humanoid_ppo_dbfc_trials.csv").open() as f:
+        best = best_trial(list(csv.DictReader(f)))
+    assert setting["learning_rate"] == pytest.approx(float(best["config/learning_rate"]), rel=1e-12)
     # 3 trials on 2 CPUs, the median rule from 2048 steps: no trial is paused and restarted from zero.
     for progress in (out / "tuning" / "Balance-v0_humanoid_ppo_dbfc").glob("*/progress.csv"):
         steps = [int(line.split(",")[0]) for line in progress.read_text().splitlines()[1:]]
@@ -67,3 +73,13 @@ def test_tuning_and_sweep_end_to_end_and_resume_after_a_kill(tmp_path: Path) -> 
     text = (out / "results.md").read_text()
     assert "PPO dbfc" in text
     assert "| Balance-v0_humanoid_ppo_dbfc | 3 (" in text  # the tuning study's row
+
+
+def test_the_best_trial_ran_its_budget_and_is_judged_by_its_last_evaluation() -> None:
+    trials = [
+        {"trial": "stopped early, best score", "training_iteration": 2, "score": 1.09},
+        {"trial": "stood early, fell at the end", "training_iteration": 4, "score": 0.03},
+        {"trial": "stands at the end", "training_iteration": 4, "score": 1.05},
+    ]
+    assert best_trial(trials)["trial"] == "stands at the end"
+    assert best_trial(trials[:1])["trial"] == "stopped early, best score"  # all stopped: the best of them
