@@ -15,7 +15,9 @@ moves them at least ``min_progress``, while ξ is inside the support polygon the
 nearest the target, once ξ is outside the one whose step leaves ξ, predicted at touchdown with the
 COP on the other foot, nearest the new polygon (so a side step clamped by the reach is followed by
 the other foot coming in, never the same foot again); ties: the target's side, else the unloaded
-foot. The step itself runs on the walking stack (:class:`~dbfc_gym.walking.stepping.RecoveryStepper`):
+foot. An unloaded foot that is off the ground (rolled onto its edge by the capture-point law's
+COP at the other foot, or lifted by the push; ``LIFTED``) always steps: the loaded one cannot
+hand it the weight. The step itself runs on the walking stack (:class:`~dbfc_gym.walking.stepping.RecoveryStepper`):
 weight transfer off the foot, a minimum-jerk swing through eq (35) (retargeted during its first
 80 %), touchdown with ground search, weight transfer back; the reach (an ellipse around the stance
 foot, never across it) scales with the robot's COM height and stance width
@@ -76,6 +78,8 @@ from envs.balance import BalanceEnv
 PHASES = tuple(StepPhase)
 CONTACT_FORCE = 20.0
 """Measured F_z [N] above which a foot counts as on the ground (touchdown, the trigger's polygon)."""
+LIFTED = 0.01
+"""Height [m] of an unloaded sole above the loaded one beyond which it is off the ground."""
 STEP_TIME = 0.2
 """The scripted steps' swing time and the ``step_duration`` of a zero ``dbfc`` action [s]."""
 
@@ -155,7 +159,8 @@ class RecoverEnv(BalanceEnv):
           the *other* foot (ξ(T) = p + (ξ - p) e^{ωT}), nearest the new support polygon: a stance
           foot far from ξ lets it diverge faster;
 
-        on a tie (1 cm) the foot on the target's side of the centre line, else the unloaded one."""
+        on a tie (1 cm) the foot on the target's side of the centre line, else the unloaded one; but
+        an unloaded foot more than ``LIFTED`` above the loaded one always steps."""
         xi = self.capture_point()
         diverging = not inside(self._polygon(self._loaded_feet()), xi)
         horizon = self.step_params.shift_duration + duration
@@ -175,6 +180,14 @@ class RecoverEnv(BalanceEnv):
             else:
                 score[side] = float(np.linalg.norm(landing - target))
         candidates = [s for s in score if moves[s] >= self.min_progress] or list(score)
+        loaded = self._loaded_feet()
+        if len(loaded) == 1:
+            # An unloaded foot off the ground (rolled onto an edge, lifted by the push) cannot take
+            # the weight for the other to lift off: it is the one that steps.
+            free = other_side(loaded[0])
+            rise = self.robot.frame_position(self._sole(free))[2] - self.robot.frame_position(self._sole(loaded[0]))[2]
+            if rise > LIFTED:
+                candidates = [free]
         best = min(candidates, key=score.get)
         if all(score[s] <= score[best] + 0.01 for s in candidates):
             centre = self.support_center()[:2]

@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 import dbfc_gym  # noqa: F401
+from agents.push_sweep import survives
 from agents.scripted import scripted_policy
 
 PUSH_START, PUSH_DURATION = 0.5, 0.1
@@ -118,3 +119,29 @@ def test_the_g1_steps_out_of_a_push_its_balance_controller_cannot_survive() -> N
     survived, info, _, _ = push_run("dbfc_gym/Recover-v0", 14.0, robot="g1")
     assert survived
     assert info["steps_taken"] >= 1
+
+
+def test_a_foot_off_the_ground_steps_instead_of_the_one_carrying_the_weight() -> None:
+    """Back-right, 34 N·s (0.8 of the ankle bound there): the capture-point law loads the right foot
+    and the left one rolls onto its edge. Lifting the right foot then drops the robot (it fell this
+    way before the rule); the left foot steps instead, and the robot recovers."""
+    env = gym.make("dbfc_gym/Recover-v0", random_pushes=False, max_episode_steps=10**6)
+    recover = env.unwrapped
+    requests = []
+    request = recover.stepper.request
+
+    def recording_request(t, robot, side, target, duration):
+        loaded = recover._loaded_feet()
+        heights = {s: robot.frame_position(recover._sole(s))[2] for s in robot.spec.feet}
+        requests.append((side, loaded, heights))
+        return request(t, robot, side, target, duration)
+
+    recover.stepper.request = recording_request
+    policy = scripted_policy(env)
+    survived = survives(env, policy, 340.0 * np.array([-np.sqrt(0.5), -np.sqrt(0.5), 0.0]), PUSH_DURATION, 0)
+    assert survived and recover.stepper.steps_taken >= 1
+    lifted = [
+        (side, loaded) for side, loaded, z in requests if len(loaded) == 1 and max(z.values()) - min(z.values()) > 0.01
+    ]
+    assert lifted, "the situation the rule is for did not occur"
+    assert all(side not in loaded for side, loaded in lifted)
