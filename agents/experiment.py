@@ -180,6 +180,13 @@ def velocity_error(env_id: str, policy: Any, kwargs: dict[str, Any], episodes: i
 
 
 def steps_to(curve: list[dict[str, float]], level: float) -> tuple[int, float] | None:
-    """(env steps, training seconds) of the first evaluation at or above ``level`` survival."""
-    point = next((p for p in curve if p["survival"] >= level), None)
+    """(env steps, training seconds) of the first evaluation from which survival stays at or
+    above ``level`` to the end of the curve; None if the last one is below. Sustained, not first
+    touched: a policy whose zero action already stands (``dbfc_residual``, ``pd`` holding the
+    pose) passes at its first evaluation and may unlearn it later."""
+    point = None
+    for p in reversed(curve):
+        if p["survival"] < level:
+            break
+        point = p
     return None if point is None else (point["steps"], point["train_seconds"])

@@ -21,6 +21,14 @@ from agents.experiment import steps_to
 
 LEVEL = 0.9
 """The survival level of "steps to" and "wall-clock to"."""
+LEGEND = (
+    "Steps and wall-clock to 90 %: from the first evaluation after which survival stays >= 90 % to the "
+    "end (`agents.experiment.steps_to`), median over the seeds that get there (how many of all); "
+    "wall-clock is training time, evaluations excluded, one CPU a run. Survival and return: interquartile "
+    "mean over seeds with its stratified-bootstrap 95 % interval (rliable). Push: the mean over 8 "
+    "directions of the largest survived 0.1 s torso push, and its fraction of the LIPM ankle bound; "
+    "scripted: the task's own scripted controller (on Recover-v0 the stepping one)."
+)
 
 
 def load_runs(out: Path) -> list[dict]:
@@ -55,8 +63,8 @@ def _fmt(value: float, lo: float, hi: float, pct: bool = False) -> str:
 def block_table(runs: list[dict], scripted: dict | None, modes: Sequence[str]) -> str:
     """Markdown table of one task x algorithm block (module docstring)."""
     lines = [
-        "| policy | steps to 90 % | wall-clock to 90 % | final survival (IQM, 95 % CI) | final return | push [N·s] "
-        "(of ankle bound) | velocity error [m/s] | tuned |",
+        "| policy | steps to 90 % (held) | wall-clock to 90 % | final survival (IQM, 95 % CI) | final return "
+        "| push [N·s] (of ankle bound) | velocity error [m/s] | tuned |",
         "| --- | --- | --- | --- | --- | --- | --- | --- |",
     ]
     for mode in modes:
@@ -82,7 +90,7 @@ def block_table(runs: list[dict], scripted: dict | None, modes: Sequence[str]) -
                 if "push_impulse" in scripted else "-")  # fmt: skip
         velocity = f"{scripted['velocity_error']:.3f}" if "velocity_error" in scripted else "-"
         survival, ret = f"{scripted['final_survival']:.0%}", f"{scripted['final_return']:.3g}"
-        lines.append(f"| scripted (paper) | - | - | {survival} | {ret} | {push} | {velocity} | - |")
+        lines.append(f"| scripted | - | - | {survival} | {ret} | {push} | {velocity} | - |")
     return "\n".join(lines)
 
 
@@ -170,10 +178,13 @@ def report(blocks: Sequence[tuple[str, str]], modes: Sequence[str], robot: str, 
         steps = rows[0]["spec"]["timesteps"]
         title = f"{env} ({robot}): {algo.upper()}, {steps // 1000}k steps x {seeds} seed(s)"
         plot_curves(rows, modes, out / f"{name}.png", title, scripted)
-        sections.append(f"### {title}\n\n{block_table(rows, scripted, modes)}\n\n![{name}]({name}.png)\n")
+        sections.append(f"### {title}\n\n{block_table(rows, scripted, modes)}\n\n{LEGEND}\n\n![{name}]({name}.png)\n")
     tuning = tuning_table(out)
     if tuning:
-        sections.append(f"### Tuning studies (equal budget per mode; best trial at its last evaluation)\n\n{tuning}\n")
+        sections.append(
+            "### Tuning studies (equal budget per mode; the best trial: the highest last evaluation among "
+            f"those that ran their budget)\n\n{tuning}\n"
+        )
     text = "\n".join(sections) if sections else "No finished runs or studies yet.\n"
     (out / "results.md").write_text(text)
     return text

@@ -17,6 +17,7 @@ import yaml
 
 pytest.importorskip("ray", reason="the sweep extra is not installed")
 
+from agents.experiment import steps_to
 from agents.report import best_trial
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -83,3 +84,12 @@ def test_the_best_trial_ran_its_budget_and_is_judged_by_its_last_evaluation() ->
     ]
     assert best_trial(trials)["trial"] == "stands at the end"
     assert best_trial(trials[:1])["trial"] == "stopped early, best score"  # all stopped: the best of them
+
+
+def test_steps_to_a_level_counts_from_where_survival_stays_above_it() -> None:
+    curve = [
+        {"steps": k * 10, "survival": s, "train_seconds": float(k)} for k, s in enumerate([1.0, 1.0, 0.4, 0.9, 1.0], 1)
+    ]
+    assert steps_to(curve, 0.9) == (40, 4.0)  # not the first evaluation: it fell below again
+    assert steps_to(curve[:3], 0.9) is None  # ends below
+    assert steps_to(curve[:2], 0.9) == (10, 1.0)
