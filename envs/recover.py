@@ -25,9 +25,10 @@ foot, never across it) scales with the robot's COM height and stance width
 
 The scripted nominal (``dbfc_residual`` with a zero action; ``agents.scripted``) is capture-point
 stepping (Pratt 2006, Koolen 2012): step when ξ, predicted at the touchdown of a step started now
-(ξ(T) = p + (ξ - p) e^{ωT}, p the COP nearest ξ on the feet the plant reports loaded), leaves the
-polygon shrunk by ``trigger_margin``; target that ξ plus ``step_margin`` along its escape,
-re-predicted every physics step with the time left and the stance foot. Standing, it balances with
+(ξ(T) = p + (ξ - p) e^{ωT}, p the COP nearest ξ on the feet on the ground: loaded, or resting
+within ``LIFTED`` of the lowest sole), leaves the polygon shrunk by ``trigger_margin``; target
+that ξ plus ``step_margin`` along its escape, re-predicted every physics step with the time left
+and the stance foot. Standing, it balances with
 the capture-point law (:mod:`dbfc_gym.laws.capture_point`); during a step with the paper's COM PD
 (24) towards the stance foot and L̇_des = -K L; blended over the weight transfers.
 :meth:`RecoverEnv.one_step_capture_bound` is the impulse one step can capture, m ω (l + d) e^{-ωT}.
@@ -162,7 +163,7 @@ class RecoverEnv(BalanceEnv):
         on a tie (1 cm) the foot on the target's side of the centre line, else the unloaded one; but
         an unloaded foot more than ``LIFTED`` above the loaded one always steps."""
         xi = self.capture_point()
-        diverging = not inside(self._polygon(self._loaded_feet()), xi)
+        diverging = not inside(self._polygon(self._grounded_feet()), xi)
         horizon = self.step_params.shift_duration + duration
         score, moves = {}, {}
         for side in self.robot.spec.feet:
@@ -256,6 +257,18 @@ class RecoverEnv(BalanceEnv):
         """The supporting feet's soles shrunk by the COP margin, world xy (k, 2) [m]."""
         return self._polygon(self._supports())
 
+    def _grounded_feet(self) -> tuple[str, ...]:
+        """The loaded feet and those resting on the ground unloaded (sole within ``LIFTED`` of the
+        lowest): a foot the capture-point law has unloaded can take the weight back, one the push
+        lifted cannot."""
+        load = self.plant.foot_wrenches()[:, 2]
+        heights = {n: self.robot.frame_position(self._sole(n))[2] for n in self.robot.spec.feet}
+        ground = min(heights.values())
+        names = tuple(
+            n for n in self.robot.spec.feet if load[self._side_of[n]] > CONTACT_FORCE or heights[n] - ground <= LIFTED
+        )
+        return names or tuple(self.robot.spec.feet)
+
     def _loaded_feet(self) -> tuple[str, ...]:
         """The feet the plant reports on the ground (F_z > ``CONTACT_FORCE``), both if neither: a
         foot that the push has lifted supports nothing, whatever the contact schedule says."""
@@ -310,7 +323,7 @@ class RecoverEnv(BalanceEnv):
             predicted, cop = self._predict(xi, self._polygon((other_side(stepper.side),)), left)
             leaving = True
         else:
-            polygon = self._polygon(self._loaded_feet())
+            polygon = self._polygon(self._grounded_feet())
             predicted, cop = self._predict(xi, polygon, self.step_params.shift_duration + self.step_time)
             leaving = not stepper.busy and not inside(_shrunk(polygon, self.trigger_margin), predicted)
         # The margin points along ξ's escape from the COP; while ξ is still inside the polygon (a

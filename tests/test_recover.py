@@ -145,3 +145,17 @@ def test_a_foot_off_the_ground_steps_instead_of_the_one_carrying_the_weight() ->
     ]
     assert lifted, "the situation the rule is for did not occur"
     assert all(side not in loaded for side, loaded in lifted)
+
+
+@pytest.mark.parametrize("robot", ["humanoid", "g1"])
+def test_standing_without_a_push_takes_no_step(robot: str) -> None:
+    """From the reset's joint noise a foot's load can dip below the contact threshold while it rests
+    on the ground: it still supports (the G1 used to step in place here, narrowing its stance)."""
+    env = gym.make("dbfc_gym/Recover-v0", robot=robot, random_pushes=False)
+    policy = scripted_policy(env)
+    for seed in range(3):
+        obs, _ = env.reset(seed=seed)
+        for _ in range(60):
+            obs, _, terminated, _, info = env.step(policy.predict(obs)[0])
+            assert not terminated
+        assert info["steps_taken"] == 0, seed
