@@ -9,6 +9,7 @@ import pytest
 import dbfc_gym  # noqa: F401
 from agents.push_sweep import survives
 from agents.scripted import scripted_policy
+from dbfc_gym.spatial import yaw_of, yaw_rotation
 
 PUSH_START, PUSH_DURATION = 0.5, 0.1
 
@@ -159,3 +160,48 @@ def test_standing_without_a_push_takes_no_step(robot: str) -> None:
             obs, _, terminated, _, info = env.step(policy.predict(obs)[0])
             assert not terminated
         assert info["steps_taken"] == 0, seed
+
+
+def test_a_target_past_the_stance_foot_is_a_crossover_in_front_or_behind_within_the_reach() -> None:
+    env = gym.make("dbfc_gym/Recover-v0", random_pushes=False)
+    env.reset(seed=0)
+    recover = env.unwrapped
+    stepper, robot, p = recover.stepper, recover.robot, recover.step_params
+    stance = robot.frame_position(recover._sole("left"))[:2]
+    heading = yaw_rotation(yaw_of(robot.frame_rotation(recover._sole("left"))))[:2, :2]
+    for target, behind in ((stance + np.array([0.0, 0.5]), False), (stance + np.array([-0.4, 0.3]), True)):
+        local = heading.T @ (stepper.reachable(robot, "right", target) - stance)  # the right foot, past the left
+        assert 0.0 < local[1] <= p.crossover + 1e-12  # across, no further than allowed
+        assert abs(local[0]) >= p.cross_offset - 1e-12 and (local[0] < 0.0) == behind
+        assert (local[0] / p.max_reach) ** 2 + (local[1] / p.max_width) ** 2 <= 1.0 + 1e-9
+    no_cross = gym.make("dbfc_gym/Recover-v0", random_pushes=False, stepping={"crossover": 0.0}).unwrapped
+    no_cross.reset(seed=0)
+    landing = heading.T @ (no_cross.stepper.reachable(no_cross.robot, "right", stance + np.array([0.0, 0.5])) - stance)
+    assert landing[1] == pytest.approx(-no_cross.step_params.min_width)  # stays on its own side
+
+
+def test_a_sideways_push_one_outward_step_cannot_catch_is_caught_by_a_crossover() -> None:
+    """Leftward, 40 N·s (1.3x the ankle bound): the left foot's step is reach-limited and ξ ends past
+    it; bringing the right foot alongside cannot move the support past ξ (the robot falls without
+    crossovers), crossing it in front of the left foot can."""
+    force = np.array([0.0, 40.0 / PUSH_DURATION, 0.0])
+    outcomes = {}
+    for crossover in (0.0, None):
+        stepping = None if crossover is None else {"crossover": crossover}
+        env = gym.make("dbfc_gym/Recover-v0", random_pushes=False, max_episode_steps=10**6, stepping=stepping)
+        recover = env.unwrapped
+        crossed = []
+        advance = recover.stepper.advance
+
+        def recording_advance(t, robot, contact=None, recover=recover, crossed=crossed, advance=advance):
+            stepper = recover.stepper
+            before = stepper.steps_taken
+            advance(t, robot, contact)
+            if stepper.steps_taken > before:  # a touchdown: is the landed foot past the other one?
+                y = {s: robot.frame_position(recover._sole(s))[1] for s in robot.spec.feet}
+                crossed.append(y["right"] > y["left"])
+
+        recover.stepper.advance = recording_advance
+        outcomes[crossover] = (survives(env, scripted_policy(env), force, PUSH_DURATION, 0), any(crossed))
+    assert outcomes[0.0] == (False, False)
+    assert outcomes[None] == (True, True)

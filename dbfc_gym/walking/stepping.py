@@ -16,8 +16,10 @@ It then runs through four phases, each a piece of the walker's machinery:
 - ``standing``: double support, no bound: the balance law of the task resumes.
 
 Targets are clamped to the reachable region around the stance foot (an ellipse of ``max_reach``
-forward and backward, ``max_width`` sideways, and never closer than ``min_width`` sideways, so the
-feet cannot cross); during the first ``retarget_until`` of the swing the target may move
+forward and backward, ``max_width`` sideways, and never closer than ``min_width`` sideways); a
+target past the stance foot, on its far side, is a crossover step: at most ``crossover`` past its
+centre line, and at least ``cross_offset`` in front of it (behind it for a target behind) so the
+feet pass each other; during the first ``retarget_until`` of the swing the target may move
 (:meth:`RecoveryStepper.retarget`, capture-point placement), blended in by minimum-jerk profiles.
 The joint feedback of eq (25) holds the posture of the last touchdown (the standing keyframe
 before the first step) and is pure damping while a foot swings, so it never pulls the swing leg
@@ -70,6 +72,10 @@ class StepParameters:
         max_width: largest lateral distance of the target from the stance foot [m]; between the
             two the reachable region is the ellipse (x / max_reach)² + (y / max_width)² <= 1.
         min_width: least lateral distance of the target from the stance foot, heading frame [m].
+        crossover: how far past the stance foot's centre line, on its far side, a crossover step
+            may land [m] (0: the feet never cross).
+        cross_offset: least forward or backward distance of a crossover step from the stance foot
+            [m] (the feet pass each other).
         retarget_until: fraction of the swing after which the target is frozen [-] (a late
             retarget would need a large foot acceleration over the little time left).
         swing_kp, swing_kd, swing_rot_kp, swing_rot_kd: the swing PD of eq (35) [1/s², 1/s].
@@ -86,6 +92,8 @@ class StepParameters:
     max_reach: float = 0.55
     max_width: float = 0.45
     min_width: float = 0.12
+    crossover: float = 0.15
+    cross_offset: float = 0.22
     retarget_until: float = 0.8
     swing_kp: float = 200.0
     swing_kd: float = 30.0
@@ -102,6 +110,8 @@ class StepParameters:
             raise ConfigurationError("min_duration must not exceed max_duration")
         if not 0.0 <= self.min_width < min(self.max_reach, self.max_width):
             raise ConfigurationError("min_width must lie in [0, min(max_reach, max_width))")
+        if not 0.0 <= self.crossover < self.max_width or not 0.0 <= self.cross_offset <= self.max_reach:
+            raise ConfigurationError("crossover must lie in [0, max_width), cross_offset in [0, max_reach]")
         if not 0.0 <= self.retarget_until <= 1.0:
             raise ConfigurationError("retarget_until must lie in [0, 1]")
 
@@ -111,15 +121,19 @@ class StepParameters:
         with its standing COM height above the soles ``com_height`` [m] (about its leg length); the
         lateral reach as its standing distance between the feet ``stance_width`` [m] plus the
         humanoid's reach beyond its own stance, scaled the same way; the least width a sole width
-        plus a 2 cm gap. Then ``overrides``."""
+        plus a 2 cm gap; the crossover with the leg, its offset a sole length less 2 cm. Then
+        ``overrides``."""
         k = positive(com_height, "com_height") / REFERENCE_COM_HEIGHT
         width = max(foot.width for foot in robot.spec.feet.values())
+        length = max(foot.length for foot in robot.spec.feet.values())
         base = cls()
         scaled = {
             "max_reach": base.max_reach * k,
             "max_width": positive(stance_width, "stance_width") + (base.max_width - REFERENCE_STANCE_WIDTH) * k,
             "apex_height": base.apex_height * k,
             "min_width": width + 0.02,
+            "crossover": base.crossover * k,
+            "cross_offset": length - 0.02,
         }
         return cls(**{**scaled, **overrides})
 
@@ -174,6 +188,15 @@ class RecoveryStepper:
         R = yaw_rotation(yaw_of(robot.frame_rotation(frame)))[:2, :2]
         local = R.T @ (np.asarray(target_xy, dtype=float) - origin)
         p, sign = self.params, lateral_sign(side)
+        if p.crossover > 0.0 and sign * local[1] < -p.min_width:
+            # Past the stance foot: a crossover, as far across as allowed, in front of the stance
+            # foot (behind it for a target more than half the offset behind), inside the same
+            # ellipse. In front caught more sideways pushes than behind (35 vs 29 of 64 on a grid).
+            local[1] = -sign * min(-sign * local[1], p.crossover)
+            reach = p.max_reach * math.sqrt(1.0 - (local[1] / p.max_width) ** 2)
+            front = local[0] > -0.5 * p.cross_offset
+            local[0] = math.copysign(min(max(abs(local[0]), p.cross_offset), reach), 1.0 if front else -1.0)
+            return origin + R @ local
         # Sideways first (never across the stance foot), then into the ellipse along the same ray,
         # then the lateral floor again with the forward reach that is left at that width.
         local[1] = sign * max(sign * local[1], p.min_width)
