@@ -86,6 +86,20 @@ sac:
       policy_kwargs: dict(net_arch=[128, 128], log_std_init=-2.759753980265092)
       tau: 0.01
       train_freq: 8
+    pd:
+      batch_size: 128
+      buffer_size: 300000
+      gamma: 0.99
+      gradient_steps: 1
+      learning_rate: 0.0005176340429875835
+      learning_starts: 1000
+      n_envs: 1
+      n_timesteps: 50000
+      normalize: true
+      policy: MlpPolicy
+      policy_kwargs: dict(net_arch=[256, 256], log_std_init=-2.782176750746148)
+      tau: 0.01
+      train_freq: 1
     torque:
       batch_size: 256
       buffer_size: 300000
