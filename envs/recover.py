@@ -11,16 +11,14 @@ adds three step fields to C̈_des and L̇_des (``env.unwrapped.action_layout`` d
   action; clamped to the stepper's [min_duration, max_duration], 0.15-0.6 s).
 
 The swing foot is chosen by rule (:meth:`RecoverEnv._swing_side`): among the feet whose step
-moves them at least ``min_progress``, while ξ is inside the support polygon the one that lands
-nearest the target, once ξ is outside the one whose step leaves ξ, predicted at touchdown with the
+moves them at least ``min_progress``, the one whose step leaves ξ, predicted at touchdown with the
 COP on the other foot, nearest the new polygon (so a side step clamped by the reach is followed by
-the other foot coming in, never the same foot again); ties: the target's side, else the unloaded
-foot. An unloaded foot that is off the ground (rolled onto its edge by the capture-point law's
-COP at the other foot, or lifted by the push; ``LIFTED``) always steps: the loaded one cannot
-hand it the weight. The step itself runs on the walking stack (:class:`~dbfc_gym.walking.stepping.RecoveryStepper`):
-weight transfer off the foot, a minimum-jerk swing through eq (35) (retargeted during its first
-80 %), touchdown with ground search, weight transfer back; the reach (an ellipse around the stance
-foot, never across it) scales with the robot's COM height and stance width
+the other foot coming in or across, never the same foot again, and the foot under ξ stays down);
+ties: the target's side, else the unloaded foot. The step itself runs on the walking stack
+(:class:`~dbfc_gym.walking.stepping.RecoveryStepper`): weight transfer off the foot, a
+minimum-jerk swing through eq (35) (retargeted during its first 80 %), touchdown with ground
+search, weight transfer back; the reach (an ellipse around the stance foot, and crossover steps
+past it) scales with the robot's COM height and stance width
 (:meth:`~dbfc_gym.walking.stepping.StepParameters.for_robot`).
 
 The scripted nominal (``dbfc_residual`` with a zero action; ``agents.scripted``) is capture-point
@@ -80,7 +78,7 @@ PHASES = tuple(StepPhase)
 CONTACT_FORCE = 20.0
 """Measured F_z [N] above which a foot counts as on the ground (touchdown, the trigger's polygon)."""
 LIFTED = 0.01
-"""Height [m] of an unloaded sole above the loaded one beyond which it is off the ground."""
+"""Height [m] of a sole above the lowest one beyond which it is off the ground (not a support)."""
 STEP_TIME = 0.2
 """The scripted steps' swing time and the ``step_duration`` of a zero ``dbfc`` action [s]."""
 
@@ -153,42 +151,27 @@ class RecoverEnv(BalanceEnv):
         that the step moves by at least ``min_progress`` (a foot already at the edge of its reach
         makes no progress: the other one steps, e.g. in after a wide side step):
 
-        - while ξ is still inside the support polygon (a trigger by the prediction; the push may
-          still be acting, so the LIPM prediction alone would underestimate): the foot that lands
-          nearest ``target``;
-        - once ξ is outside: the foot whose step leaves ξ, predicted at touchdown with the COP on
-          the *other* foot (ξ(T) = p + (ξ - p) e^{ωT}), nearest the new support polygon: a stance
-          foot far from ξ lets it diverge faster;
+        the foot whose step leaves ξ, predicted at touchdown with the COP on the *other* foot
+        (ξ(T) = p + (ξ - p) e^{ωT}), nearest the new support polygon: a stance foot far from ξ
+        lets it diverge faster (scoring by the landing's distance to ``target`` while ξ was still
+        inside the feet lifted the foot under ξ: 35 vs 40 of 64 grid pushes survived);
 
-        on a tie (1 cm) the foot on the target's side of the centre line, else the unloaded one; but
-        an unloaded foot more than ``LIFTED`` above the loaded one always steps."""
+        on a tie (1 cm) the foot on the target's side of the centre line, else the unloaded one."""
         xi = self.capture_point()
-        diverging = not inside(self._polygon(self._grounded_feet()), xi)
         horizon = self.step_params.shift_duration + duration
         score, moves = {}, {}
         for side in self.robot.spec.feet:
             stance = other_side(side)
             landing = self.stepper.reachable(self.robot, side, target)
             moves[side] = float(np.linalg.norm(landing - self.robot.frame_position(self._sole(side))[:2]))
-            if diverging:
-                predicted, _ = self._predict(xi, self._polygon((stance,)), horizon)
-                frames = [self._sole(stance), self._sole(side)]
-                positions = [self.robot.frame_position(frames[0]), landing]
-                rotations = [self.robot.frame_rotation(f) for f in frames]
-                feet = [self._feet[self._side_of[n]] for n in (stance, side)]
-                polygon = support_polygon(positions, rotations, feet, self.robot.spec.cop_margin)
-                score[side] = float(np.linalg.norm(predicted - closest_point(polygon, predicted)))
-            else:
-                score[side] = float(np.linalg.norm(landing - target))
+            predicted, _ = self._predict(xi, self._polygon((stance,)), horizon)
+            frames = [self._sole(stance), self._sole(side)]
+            positions = [self.robot.frame_position(frames[0]), landing]
+            rotations = [self.robot.frame_rotation(f) for f in frames]
+            feet = [self._feet[self._side_of[n]] for n in (stance, side)]
+            polygon = support_polygon(positions, rotations, feet, self.robot.spec.cop_margin)
+            score[side] = float(np.linalg.norm(predicted - closest_point(polygon, predicted)))
         candidates = [s for s in score if moves[s] >= self.min_progress] or list(score)
-        loaded = self._loaded_feet()
-        if len(loaded) == 1:
-            # An unloaded foot off the ground (rolled onto an edge, lifted by the push) cannot take
-            # the weight for the other to lift off: it is the one that steps.
-            free = other_side(loaded[0])
-            rise = self.robot.frame_position(self._sole(free))[2] - self.robot.frame_position(self._sole(loaded[0]))[2]
-            if rise > LIFTED:
-                candidates = [free]
         best = min(candidates, key=score.get)
         if all(score[s] <= score[best] + 0.01 for s in candidates):
             centre = self.support_center()[:2]
@@ -267,13 +250,6 @@ class RecoverEnv(BalanceEnv):
         names = tuple(
             n for n in self.robot.spec.feet if load[self._side_of[n]] > CONTACT_FORCE or heights[n] - ground <= LIFTED
         )
-        return names or tuple(self.robot.spec.feet)
-
-    def _loaded_feet(self) -> tuple[str, ...]:
-        """The feet the plant reports on the ground (F_z > ``CONTACT_FORCE``), both if neither: a
-        foot that the push has lifted supports nothing, whatever the contact schedule says."""
-        load = self.plant.foot_wrenches()[:, 2]
-        names = tuple(n for n in self.robot.spec.feet if load[self._side_of[n]] > CONTACT_FORCE)
         return names or tuple(self.robot.spec.feet)
 
     def _supports(self) -> tuple[str, ...]:

@@ -122,32 +122,6 @@ def test_the_g1_steps_out_of_a_push_its_balance_controller_cannot_survive() -> N
     assert info["steps_taken"] >= 1
 
 
-def test_a_foot_off_the_ground_steps_instead_of_the_one_carrying_the_weight() -> None:
-    """Back-right, 34 N·s (0.8 of the ankle bound there): the capture-point law loads the right foot
-    and the left one rolls onto its edge. Lifting the right foot then drops the robot (it fell this
-    way before the rule); the left foot steps instead, and the robot recovers."""
-    env = gym.make("dbfc_gym/Recover-v0", random_pushes=False, max_episode_steps=10**6)
-    recover = env.unwrapped
-    requests = []
-    request = recover.stepper.request
-
-    def recording_request(t, robot, side, target, duration):
-        loaded = recover._loaded_feet()
-        heights = {s: robot.frame_position(recover._sole(s))[2] for s in robot.spec.feet}
-        requests.append((side, loaded, heights))
-        return request(t, robot, side, target, duration)
-
-    recover.stepper.request = recording_request
-    policy = scripted_policy(env)
-    survived = survives(env, policy, 340.0 * np.array([-np.sqrt(0.5), -np.sqrt(0.5), 0.0]), PUSH_DURATION, 0)
-    assert survived and recover.stepper.steps_taken >= 1
-    lifted = [
-        (side, loaded) for side, loaded, z in requests if len(loaded) == 1 and max(z.values()) - min(z.values()) > 0.01
-    ]
-    assert lifted, "the situation the rule is for did not occur"
-    assert all(side not in loaded for side, loaded in lifted)
-
-
 @pytest.mark.parametrize("robot", ["humanoid", "g1"])
 def test_standing_without_a_push_takes_no_step(robot: str) -> None:
     """From the reset's joint noise a foot's load can dip below the contact threshold while it rests
@@ -205,3 +179,24 @@ def test_a_sideways_push_one_outward_step_cannot_catch_is_caught_by_a_crossover(
         outcomes[crossover] = (survives(env, scripted_policy(env), force, PUSH_DURATION, 0), any(crossed))
     assert outcomes[0.0] == (False, False)
     assert outcomes[None] == (True, True)
+
+
+def test_the_foot_under_the_capture_point_stays_down() -> None:
+    """Rightward, 33 N·s (1.0x the ankle bound). Scored by its landing alone, the right foot stepped
+    out and then again, leaving the robot on its far left foot while ξ ran away (it fell); scored
+    by where ξ goes with the COP on the stance foot, the feet alternate (here: the left crosses in
+    front of the right, the right steps out behind) and the robot recovers."""
+    env = gym.make("dbfc_gym/Recover-v0", random_pushes=False, max_episode_steps=10**6)
+    recover = env.unwrapped
+    sides = []
+    request = recover.stepper.request
+
+    def recording_request(t, robot, side, target, duration):
+        accepted = request(t, robot, side, target, duration)
+        if accepted:
+            sides.append(side)
+        return accepted
+
+    recover.stepper.request = recording_request
+    assert survives(env, scripted_policy(env), np.array([0.0, -330.0, 0.0]), PUSH_DURATION, 0)
+    assert len(sides) >= 2 and sides[0] != sides[1]
