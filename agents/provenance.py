@@ -10,15 +10,22 @@ from pathlib import Path
 from typing import Any
 
 ROOT = Path(__file__).resolve().parents[1]
+OUTPUTS = ("benchmarks/results", "figures")
+"""Folders that results are written to, left out of the ``-dirty`` check."""
+
+
+def _git(*args: str) -> str:
+    return subprocess.run(["git", *args], cwd=ROOT, capture_output=True, text=True, check=True).stdout.strip()
 
 
 def provenance() -> dict[str, Any]:
-    """``commit`` (``git describe --always --dirty`` of this checkout, None outside git), ``machine``
-    (processor, CPU count, Python) and ``date`` (UTC, ISO 8601)."""
+    """``commit`` (this checkout's short hash, ``-dirty`` when a tracked source file differs from
+    it; the result folders being written, ``benchmarks/results`` and ``figures``, do not count;
+    None outside git), ``machine`` (processor, CPU count, Python) and ``date`` (UTC, ISO 8601)."""
     try:
-        commit = subprocess.run(
-            ["git", "describe", "--always", "--dirty"], cwd=ROOT, capture_output=True, text=True, check=True
-        ).stdout.strip()
+        head = _git("rev-parse", "--short", "HEAD")
+        changed = _git("status", "--porcelain", "--untracked-files=no", "--", ".", *(f":(exclude){p}" for p in OUTPUTS))
+        commit = head + ("-dirty" if changed else "")
     except (OSError, subprocess.CalledProcessError):
         commit = None
     cpu = platform.processor() or platform.machine()
