@@ -10,8 +10,8 @@ from pathlib import Path
 from typing import Any
 
 ROOT = Path(__file__).resolve().parents[1]
-OUTPUTS = ("benchmarks/results", "figures")
-"""Folders that results are written to, left out of the ``-dirty`` check."""
+OUTPUTS = ("benchmarks/results", "figures", "*.md")
+"""What results and notes are written to, left out of the ``-dirty`` check."""
 
 
 def _git(*args: str) -> str:
@@ -20,7 +20,8 @@ def _git(*args: str) -> str:
 
 def provenance() -> dict[str, Any]:
     """``commit`` (this checkout's short hash, ``-dirty`` when a tracked source file differs from
-    it; the result folders being written, ``benchmarks/results`` and ``figures``, do not count;
+    it; the result folders being written, ``benchmarks/results`` and ``figures``, and the Markdown
+    notes do not count;
     None outside git), ``machine`` (processor, CPU count, Python) and ``date`` (UTC, ISO 8601)."""
     try:
         head = _git("rev-parse", "--short", "HEAD")

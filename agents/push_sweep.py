@@ -229,6 +229,7 @@ def main(argv: list[str] | None = None) -> int:
         label = "scripted" if args.controller == "paper" else f"scripted ({args.controller})"
     else:
         make_policy, label = policy_factory(args.policy), args.policy
+    source = provenance()  # the code the sweep runs, before anything changes beside it
     results = sweep(
         env_id, make_policy, args.directions, args.duration, args.iterations, env_kwargs, grid_step=args.grid_step
     )
@@ -243,7 +244,7 @@ def main(argv: list[str] | None = None) -> int:
         "results": rows,
         "mean_fraction": float(np.mean(fractions)),
         "min_fraction": float(np.min(fractions)),
-        **provenance(),
+        **source,
     }
     (args.out / "push_sweep.json").write_text(json.dumps(report, indent=2))
     robot = env_kwargs.get("robot", "humanoid")

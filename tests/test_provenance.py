@@ -17,6 +17,7 @@ def test_dirty_means_a_changed_source_file_not_a_result_being_written(tmp_path: 
     (tmp_path / "benchmarks" / "results").mkdir(parents=True)
     (tmp_path / "benchmarks" / "results" / "r.json").write_text("{}")
     (tmp_path / "code.py").write_text("x = 1\n")
+    (tmp_path / "README.md").write_text("")
     git("init", "-q")
     git("add", ".")
     git("commit", "-qm", "init")
@@ -24,6 +25,8 @@ def test_dirty_means_a_changed_source_file_not_a_result_being_written(tmp_path: 
     head = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=tmp_path, capture_output=True, text=True)
     assert prov.provenance()["commit"] == head.stdout.strip()
     (tmp_path / "benchmarks" / "results" / "r.json").write_text('{"a": 1}')
+    assert prov.provenance()["commit"] == head.stdout.strip()
+    (tmp_path / "README.md").write_text("notes")
     assert prov.provenance()["commit"] == head.stdout.strip()
     (tmp_path / "code.py").write_text("x = 2\n")
     assert prov.provenance()["commit"] == head.stdout.strip() + "-dirty"
