@@ -42,7 +42,7 @@ def main() -> None:
     env = gym.make(args.env, robot=args.robot, random_pushes=False, max_episode_steps=10**6, **args.env_kwargs)
     policy = scripted_policy(env)
     print(f"{args.env} ({args.robot}), scripted, {args.env_kwargs or 'defaults'}; {provenance()}")
-    print(f"{'direction':>10}{'survived':>10}{'floor':>8}")
+    print(f"{'direction':>10}{'survived':>10}{'all below':>11}")
     total, floors = 0, []
     for k in range(8):
         angle = k * np.pi / 4
@@ -57,7 +57,7 @@ def main() -> None:
             floor = float(f)
         total += sum(survived)
         floors.append(floor)
-        print(f"{45 * k:>9}°{sum(survived):>6}/{len(fractions)}{floor:>8.2f}")
+        print(f"{45 * k:>9}°{sum(survived):>6}/{len(fractions)}{floor:>11.2f}")
     print(f"survived {total} of {8 * len(fractions)}, mean floor {np.mean(floors):.2f} x the ankle bound")
     env.close()
 
