@@ -32,6 +32,7 @@ import yaml
 from agents.experiment import RunSpec, train_run
 from agents.report import best_trial
 from agents.sb3 import HYPERPARAMS_DIR
+from dbfc_gym.errors import ConfigurationError
 
 SEARCH_SPACE = HYPERPARAMS_DIR / "search_space.yml"
 TUNED = HYPERPARAMS_DIR / "tuned.yml"
@@ -172,15 +173,30 @@ def _remote_run(spec_fields: dict[str, Any]) -> tuple[dict, dict[str, bytes]]:
 
 def run_all(specs: Sequence[RunSpec], out: Path, on_done: Callable[[RunSpec, dict], None] | None = None) -> list[dict]:
     """Every run of ``specs`` whose ``out/<name>/result.json`` does not exist yet, as Ray tasks;
-    each finished run's files are written as soon as it returns. Returns all results."""
+    each finished run's files are written as soon as it returns. Returns all results.
+
+    Raises:
+        ConfigurationError: a finished run in ``out`` was made with another spec (budget, setting,
+            evaluation) than asked for now: resuming would mix the two silently.
+    """
     import ray
 
     out = Path(out)
-    remote = ray.remote(num_cpus=1)(_remote_run)
-    pending = {}
+    todo = []
     for spec in specs:
-        if not (out / spec.name / "result.json").exists():
-            pending[remote.remote(asdict(spec))] = spec
+        path = out / spec.name / "result.json"
+        if not path.exists():
+            todo.append(spec)
+            continue
+        stored, wanted = json.loads(path.read_text())["spec"], json.loads(json.dumps(asdict(spec)))
+        if stored != wanted:
+            changed = sorted(k for k in wanted.keys() | stored.keys() if stored.get(k) != wanted.get(k))
+            raise ConfigurationError(
+                f"{path} was run with other {', '.join(changed)} than asked for now; "
+                "use another output folder or remove that run"
+            )
+    remote = ray.remote(num_cpus=1)(_remote_run)
+    pending = {remote.remote(asdict(spec)): spec for spec in todo}
     while pending:
         done, _ = ray.wait(list(pending), num_returns=1)
         spec = pending.pop(done[0])

@@ -10,6 +10,7 @@ import signal
 import subprocess
 import sys
 import time
+from dataclasses import asdict, replace
 from pathlib import Path
 
 import pytest
@@ -93,3 +94,17 @@ def test_steps_to_a_level_counts_from_where_survival_stays_above_it() -> None:
     assert steps_to(curve, 0.9) == (40, 4.0)  # not the first evaluation: it fell below again
     assert steps_to(curve[:3], 0.9) is None  # ends below
     assert steps_to(curve[:2], 0.9) == (10, 1.0)
+
+
+def test_a_finished_run_of_another_spec_is_not_taken_for_the_one_asked(tmp_path: Path) -> None:
+    from agents.experiment import RunSpec
+    from agents.sweep import run_all
+    from dbfc_gym.errors import ConfigurationError
+
+    spec = RunSpec("dbfc_gym/Balance-v0", "dbfc", "ppo", 0, 2048, {"learning_rate": 3e-4})
+    folder = tmp_path / spec.name
+    folder.mkdir()
+    (folder / "result.json").write_text(json.dumps({"spec": asdict(spec), "curve": []}))
+    assert run_all([spec], tmp_path) == [{"spec": json.loads(json.dumps(asdict(spec))), "curve": []}]
+    with pytest.raises(ConfigurationError, match="timesteps"):
+        run_all([replace(spec, timesteps=4096)], tmp_path)
