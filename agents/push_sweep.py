@@ -26,7 +26,7 @@ from __future__ import annotations
 import argparse
 import functools
 import json
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
@@ -58,18 +58,22 @@ class DirectionResult:
     def sure_impulse(self) -> float | None:
         """The largest grid impulse [N·s] below which every grid push was survived (None without
         a grid): a floor that does not assume survival is monotonic in the impulse."""
-        if self.grid is None:
-            return None
-        sure = 0.0
-        for impulse, survived in self.grid:
-            if not survived:
-                break
-            sure = impulse
-        return sure
+        return None if self.grid is None else grid_floor(self.grid)
 
     @property
     def fraction(self) -> float:
         return self.impulse / self.bound
+
+
+def grid_floor(grid: Sequence[tuple[float, bool]]) -> float:
+    """The largest grid value below which every push was survived (0 if the first fell), for a
+    grid of (value, survived) in ascending order."""
+    floor = 0.0
+    for value, survived in grid:
+        if not survived:
+            break
+        floor = value
+    return floor
 
 
 def support_polygon(env: gym.Env) -> np.ndarray:

@@ -22,7 +22,7 @@ import numpy as np
 
 import dbfc_gym  # noqa: F401
 from agents.provenance import provenance
-from agents.push_sweep import capture_point_bound, settle, survives
+from agents.push_sweep import capture_point_bound, grid_floor, settle, survives
 from agents.scripted import scripted_policy
 
 DURATION = 0.1
@@ -50,11 +50,7 @@ def main() -> None:
         bound = capture_point_bound(env, angle)
         unit = np.array([np.cos(angle), np.sin(angle), 0.0])
         survived = [survives(env, policy, f * bound / DURATION * unit, DURATION, args.seed) for f in fractions]
-        floor = 0.0
-        for f, ok in zip(fractions, survived, strict=True):
-            if not ok:
-                break
-            floor = float(f)
+        floor = grid_floor(list(zip(fractions.tolist(), survived, strict=True)))
         total += sum(survived)
         floors.append(floor)
         print(f"{45 * k:>9}°{sum(survived):>6}/{len(fractions)}{floor:>11.2f}")
