@@ -19,10 +19,9 @@ def _git(*args: str) -> str:
 
 
 def provenance() -> dict[str, Any]:
-    """``commit`` (this checkout's short hash, ``-dirty`` when a tracked source file differs from
-    it; the result folders being written, ``benchmarks/results`` and ``figures``, and the Markdown
-    notes do not count;
-    None outside git), ``machine`` (processor, CPU count, Python) and ``date`` (UTC, ISO 8601)."""
+    """``commit`` (this checkout's short hash, ``-dirty`` when a tracked file outside ``OUTPUTS``
+    differs from it; None outside git), ``machine`` (processor, CPU count, Python) and ``date``
+    (UTC, ISO 8601)."""
     try:
         head = _git("rev-parse", "--short", "HEAD")
         changed = _git("status", "--porcelain", "--untracked-files=no", "--", ".", *(f":(exclude){p}" for p in OUTPUTS))

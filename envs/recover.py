@@ -26,9 +26,9 @@ stepping (Pratt 2006, Koolen 2012): step when ξ, predicted at the touchdown of 
 (ξ(T) = p + (ξ - p) e^{ωT}, p the COP nearest ξ on the feet on the ground: loaded, or resting
 within ``LIFTED`` of the lowest sole), leaves the polygon shrunk by ``trigger_margin``; target
 that ξ plus ``step_margin`` along its escape, re-predicted every physics step with the time left
-and the stance foot. Standing, it balances with
-the capture-point law (:mod:`dbfc_gym.laws.capture_point`); during a step with the paper's COM PD
-(24) towards the stance foot and L̇_des = -K L; blended over the weight transfers.
+and the stance foot. Standing, it balances with the capture-point law
+(:mod:`dbfc_gym.laws.capture_point`); during a step with the paper's COM PD (24) towards the stance
+foot and L̇_des = -K L; blended over the weight transfers.
 :meth:`RecoverEnv.one_step_capture_bound` is the impulse one step can capture, m ω (l + d) e^{-ωT}.
 
 Observation: the base observation plus ``capture_point`` (2): ξ relative to the centre of the
@@ -76,7 +76,7 @@ from envs.balance import BalanceEnv
 
 PHASES = tuple(StepPhase)
 CONTACT_FORCE = 20.0
-"""Measured F_z [N] above which a foot counts as on the ground (touchdown, the trigger's polygon)."""
+"""Measured F_z [N] above which a foot counts as loaded (touchdown; with ``LIFTED``, the support)."""
 LIFTED = 0.01
 """Height [m] of a sole above the lowest one beyond which it is off the ground (not a support)."""
 STEP_TIME = 0.2
