@@ -7,7 +7,8 @@
 For every env x robot x backend, each action mode gets its own env. The actions are the scripted
 policy's, recorded first (untimed) and then replayed in ``--rounds`` timed blocks of ``--steps``
 policy steps, round-robin over the modes so that machine noise hits them alike; episodes reset
-when they end. Every mj_step inside the env is timed too, so each mode's step is also reported as
+when they end. Every mj_step inside the env is timed too (in Python, and in the compiled closed loop
+of the dbfc mode by its own clock), so each mode's step is also reported as
 a multiple of its own physics (``x mj``: an env step over the mj_steps it ran). Printed: median µs
 per step, steps/s, ``x mj``, and each mode's ``x mj`` over the torque mode's: the cost of a step
 relative to a torque step at equal physics (the modes' trajectories differ: a falling robot has
@@ -36,6 +37,9 @@ from agents.scripted import scripted_policy
 from dbfc_gym.model.native import native_available
 from dbfc_gym.sim.plant import Plant
 from envs.actions import ACTION_MODES
+
+PYTHON_LOOP = "dbfc, py loop"
+"""The dbfc mode on the native backend without its closed loop (controller and mj_step in C++)."""
 
 _physics = [0.0]
 """Seconds spent in mj_step since the last reset of the counter."""
@@ -67,22 +71,34 @@ def _recorded_actions(env: gym.Env, steps: int, seed: int) -> list[np.ndarray]:
 def step_costs(env_id: str, robot: str, backend: str, steps: int, rounds: int) -> dict[str, tuple[float, float]]:
     """Mode -> (median seconds per env step, median env step / its mj_steps)."""
     envs = {mode: gym.make(env_id, robot=robot, backend=backend, action_mode=mode) for mode in ACTION_MODES}
-    actions = {mode: _recorded_actions(env, steps, seed=i) for i, (mode, env) in enumerate(envs.items())}
+    if getattr(envs["dbfc"].unwrapped.actions, "closed_loop", None) is not None:
+        # The same mode with its physics steps driven from Python: what the closed loop saves.
+        envs[PYTHON_LOOP] = gym.make(env_id, robot=robot, backend=backend, action_mode="dbfc")
+        envs[PYTHON_LOOP].unwrapped.actions.closed_loop = None
+    seeds = {mode: ACTION_MODES.index(mode) if mode in ACTION_MODES else 0 for mode in envs}
+    actions = {mode: _recorded_actions(env, steps, seed=seeds[mode]) for mode, env in envs.items()}
+    links = {mode: getattr(env.unwrapped.actions, "closed_loop", None) for mode, env in envs.items()}
+    links = {mode: loop.link for mode, loop in links.items() if loop is not None}
+    for link in links.values():
+        link.timed = True
     per_step: dict[str, list[float]] = {mode: [] for mode in envs}
     per_physics: dict[str, list[float]] = {mode: [] for mode in envs}
     for _ in range(rounds):
-        for i, (mode, env) in enumerate(envs.items()):
-            env.reset(seed=i)
+        for mode, env in envs.items():
+            env.reset(seed=seeds[mode])
             elapsed = 0.0
             _physics[0] = 0.0
+            if mode in links:
+                links[mode].physics_seconds = 0.0
             for action in actions[mode]:
                 start = time.perf_counter()
                 _, _, terminated, truncated, _ = env.step(action)
                 elapsed += time.perf_counter() - start
                 if terminated or truncated:
                     env.reset()
+            physics = _physics[0] + (links[mode].physics_seconds if mode in links else 0.0)
             per_step[mode].append(elapsed / steps)
-            per_physics[mode].append(elapsed / _physics[0])
+            per_physics[mode].append(elapsed / physics)
     for env in envs.values():
         env.close()
     return {mode: (float(np.median(per_step[mode])), float(np.median(per_physics[mode]))) for mode in envs}

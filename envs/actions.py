@@ -25,7 +25,9 @@ import numpy as np
 
 from dbfc_gym.dbfc.command import Command
 from dbfc_gym.dbfc.controller import ControlOutput
+from dbfc_gym.dbfc.native_step import ClosedLoop
 from dbfc_gym.errors import ConfigurationError
+from dbfc_gym.sim.plant import DIVERGENCE_WARNINGS, mj_step_address
 
 if TYPE_CHECKING:
     from envs.base import DBFCEnv
@@ -64,8 +66,7 @@ class ActionMode:
 
     name: ClassVar[str]
     holds_control: ClassVar[bool] = False
-    """The ctrl is the action's alone, the same every physics step of a policy step (the env may
-    then run those physics steps in one call)."""
+    """The ctrl is the action's alone, the same every physics step of a policy step."""
 
     def __init__(self, env: DBFCEnv) -> None:
         self.env = env
@@ -79,6 +80,23 @@ class ActionMode:
         """Actuator torques [N·m] for physics step ``substep`` of the policy step from the action's
         physical field ``values``."""
         raise NotImplementedError
+
+    @property
+    def spans_physics(self) -> bool:
+        """:meth:`advance` may run several physics steps in one call: nothing Python computes
+        changes between them (the env then runs up to the next push event at once)."""
+        return self.holds_control
+
+    def advance(self, values: dict[str, np.ndarray], substep: int, n: int, applied: np.ndarray) -> None:
+        """Run physics steps ``substep`` ... ``substep + n - 1`` of the policy step under the action's
+        ``values``, each one's ctrl into ``applied[:n]``.
+
+        Raises:
+            SimulationDivergedError: MuJoCo flagged a divergence.
+        """
+        ctrl = self.control(values, substep)
+        applied[:n] = ctrl
+        self.env.plant.step(ctrl, n)
 
     def scripted_action(self) -> np.ndarray:
         """The task's scripted controller expressed as an action of this mode (unclipped)."""
@@ -103,7 +121,12 @@ class ActionMode:
 
 class DBFCMode(ActionMode):
     """The DBFC command, absolute (module docstring). :attr:`last_output` holds the last control
-    step's :class:`ControlOutput`, :attr:`last_values` the command fields it executed."""
+    step's :class:`ControlOutput`, :attr:`last_values` the command fields it executed.
+
+    On the native backend the physics steps of a policy step whose command reads no state run in
+    :attr:`closed_loop` (:class:`~dbfc_gym.dbfc.native_step.ClosedLoop`: controller and mj_step
+    in C++, the same trajectory as the Python loop); None where it is not available.
+    """
 
     name = "dbfc"
     _description_suffix = ""
@@ -115,6 +138,13 @@ class DBFCMode(ActionMode):
         self.last_values: dict[str, np.ndarray] | None = None
         self._values_in: dict[str, np.ndarray] | None = None
         self._last_command: Command | None = None
+        self.closed_loop: ClosedLoop | None = None
+        address = mj_step_address()
+        if env.dbfc.backend == "native" and address is not None:
+            plant = env.plant
+            self.closed_loop = env.dbfc.closed_loop(
+                plant.model, plant.data, *env.robot_state(), address, DIVERGENCE_WARNINGS
+            )
 
     def _layout(self) -> dict[str, ActionField]:
         layout, start = {}, 0
@@ -141,6 +171,21 @@ class DBFCMode(ActionMode):
         env.dbfc.update(*env.robot_state())
         self.last_output = env.dbfc.solve(self._command(values))
         return self.last_output.ctrl
+
+    @property
+    def spans_physics(self) -> bool:
+        return self.closed_loop is not None and not (self._residual or self.env.command_reads_state)
+
+    def advance(self, values: dict[str, np.ndarray], substep: int, n: int, applied: np.ndarray) -> None:
+        if not self.spans_physics:
+            super().advance(values, substep, n, applied)
+            return
+        env = self.env
+        _, diverged, self.last_output = self.closed_loop.run(
+            self._command(values), n, env.dbfc_every, substep, self.last_output, applied
+        )
+        if diverged:
+            env.plant.check_divergence()
 
     def _command(self, values: dict[str, np.ndarray]) -> Command:
         """The Command of this control step. The action's ``values`` are one dict a policy step:

@@ -366,20 +366,19 @@ class DBFCEnv(gym.Env):
         applied[:] = 0.0
         # Only what must happen every physics step is in this loop (it dominates a torque step):
         # the fall is checked once the policy step is done, the effort summed over the record.
-        # Where nothing changes between physics steps (torque mode, no per-step task work), they
-        # run in one mj_step call up to the next push event.
-        substep, steady = 0, self.actions.holds_control and not self._task_steps
+        # Where nothing Python computes changes between physics steps (torque mode; dbfc mode in
+        # the compiled closed loop; no per-step task work), they run in one call up to the next
+        # push event.
+        substep, steady = 0, self.actions.spans_physics and not self._task_steps
         while substep < self.n_substeps:
-            ctrl = self.actions.control(values, substep)
             push_force = self.pushes.apply(self.data)
             n = self.pushes.steady_steps(self.data.time, self._timestep, self.n_substeps - substep) if steady else 1
             try:
-                self.plant.step(ctrl, n)
+                self.actions.advance(values, substep, n, applied[substep : substep + n])
             except SimulationDivergedError:
                 diverged = True
                 break
             self._after_physics_step()
-            applied[substep : substep + n] = ctrl
             substep += n
         fallen = not diverged and self.plant.has_fallen()
         self.robot.update_from_mujoco(*self.robot_state())

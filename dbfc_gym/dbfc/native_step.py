@@ -20,9 +20,11 @@ from dbfc_gym.dbfc.command import Command
 from dbfc_gym.dbfc.contact_qp import ContactPath, ContactSolution
 from dbfc_gym.dbfc.inverse_dynamics import InverseDynamicsSolution
 from dbfc_gym.dbfc.output import ControlOutput
-from dbfc_gym.errors import DBFCError
+from dbfc_gym.errors import DBFCError, InvalidCommandError
 
 if TYPE_CHECKING:
+    import mujoco
+
     from dbfc_gym.dbfc.controller import DBFCController
 
 
@@ -56,12 +58,15 @@ class NativeStep:
             [int(i) for i in robot.actuator_dofs],
             controller.default_posture,
         )
-        self._solve = self.engine.solve_full_qp if controller.method == "full_qp" else self.engine.solve
+        self.module = module
+        self.full_qp = controller.method == "full_qp"
+        self._solve = self.engine.solve_full_qp if self.full_qp else self.engine.solve
         self._paths = tuple(ContactPath(name) for name in module.CONTACT_PATHS)
         self._supports: dict[tuple[str, ...], list[int]] = {}
 
-    def solve(self, command: Command, names: Sequence[str]) -> ControlOutput:
-        """The step for a validated ``command`` whose supporting contacts are ``names``."""
+    def arguments(self, command: Command, names: Sequence[str]) -> tuple:
+        """The compiled step's command arguments for a validated ``command`` whose supporting
+        contacts are ``names``."""
         index = self._index
         tasks = command.tasks
         # Index arguments go as lists (nanobind converts them ~4x faster than numpy int arrays),
@@ -76,24 +81,101 @@ class NativeStep:
         supports = self._supports.get(names)
         if supports is None:
             supports = self._supports[names] = [index[n] for n in names]
+        return (
+            supports,
+            command.com_acceleration,
+            command.angular_momentum_rate,
+            frames,
+            points,
+            wrenches,
+            [index[n] for n in swing] if swing else [],
+            np.array(list(swing.values())) if swing else None,
+            [index[n] for n in limits] if limits else [],
+            np.array(list(limits.values()), dtype=float) if limits else None,
+            command.joint_targets,
+            command.joint_velocity_targets,
+        )
+
+    def solve(self, command: Command, names: Sequence[str]) -> ControlOutput:
+        """The step for a validated ``command`` whose supporting contacts are ``names``."""
         try:
-            out = self._solve(
-                supports,
-                command.com_acceleration,
-                command.angular_momentum_rate,
-                frames,
-                points,
-                wrenches,
-                [index[n] for n in swing] if swing else [],
-                np.array(list(swing.values())) if swing else None,
-                [index[n] for n in limits] if limits else [],
-                np.array(list(limits.values()), dtype=float) if limits else None,
-                command.joint_targets,
-                command.joint_velocity_targets,
-            )
+            out = self._solve(*self.arguments(command, names))
         except RuntimeError as error:  # the compiled step refuses to return a non-finite result
             raise DBFCError(f"{error}: please report this state") from error
         return NativeControlOutput(out, tuple(names), self._paths)
+
+
+class ClosedLoop:
+    """The DBFC step and MuJoCo's ``mj_step`` taking turns in C++ (``dbfc_native.Controller.run``):
+    per physics step the model update from MjData's state, the step of
+    :meth:`DBFCController.solve`, the ctrl write and ``mj_step``, with no Python in between, for a
+    command that stays the same over those physics steps. The same arithmetic in the same order as
+    :meth:`DBFCController.update`, :meth:`DBFCController.solve` and ``mujoco.mj_step`` called from
+    Python, so the same trajectory bit for bit, without the ~13 µs of Python calls a physics step.
+
+    Made by :meth:`DBFCController.closed_loop`.
+
+    Args:
+        controller: the controller; its robot's state follows the loop's updates.
+        step: its compiled step.
+        model, data: the simulation (``MjModel``, ``MjData``) of the controller's robot.
+        qpos, qvel: views of the robot's state in ``data`` (a scene may hold more than the robot).
+        mj_step_address: the address of MuJoCo's C function ``mj_step`` in the ``libmujoco`` the
+            ``mujoco`` package loaded (:func:`dbfc_gym.sim.plant.mj_step_address`).
+        divergence: the ``MjData.warning`` indices after which MuJoCo has reset the state itself.
+
+    Attributes:
+        link: the ``dbfc_native.MujocoLink`` (``link.timed = True`` adds the seconds inside mj_step
+            to ``link.physics_seconds``: benchmarks).
+    """
+
+    def __init__(
+        self,
+        controller: DBFCController,
+        step: NativeStep,
+        model: mujoco.MjModel,
+        data: mujoco.MjData,
+        qpos: np.ndarray,
+        qvel: np.ndarray,
+        mj_step_address: int,
+        divergence: Sequence[int],
+    ) -> None:
+        self.controller, self._step = controller, step
+        self.link = step.module.MujocoLink(mj_step_address, model, data, qpos, qvel, [int(w) for w in divergence])
+        self._held: tuple[Command, tuple[str, ...], object] | None = None
+
+    def run(
+        self, command: Command, n: int, every: int, phase: int, previous: ControlOutput | None, applied: np.ndarray
+    ) -> tuple[int, bool, ControlOutput]:
+        """``n`` physics steps under ``command``; a DBFC step at the loop's steps ``phase + i`` that
+        are multiples of ``every`` (and at the first without ``previous``), ``previous``'s ctrl
+        held in between, as :class:`~envs.actions.DBFCMode` does from Python.
+
+        Args:
+            applied: (>= n, nu), gets each physics step's ctrl.
+
+        Returns:
+            (physics steps taken, whether the last raised a divergence warning, the last step's
+            :class:`ControlOutput`).
+        """
+        held = self._held
+        if held is None or held[0] is not command:  # validated and converted once per Command
+            controller, step = self.controller, self._step
+            names = controller._supports(command)
+            controller._joint_targets(command)
+            held = self._held = (command, names, step.module.StepCommand(step.engine, *step.arguments(command, names)))
+        _, names, native_command = held
+        previous_out = previous._out if isinstance(previous, NativeControlOutput) else None
+        try:
+            steps, diverged, solves, out = self._step.engine.run(
+                native_command, self.link, n, every, phase, previous_out, self._step.full_qp, applied
+            )
+        except RuntimeError as error:
+            raise DBFCError(f"{error}: please report this state") from error
+        except ValueError as error:
+            raise InvalidCommandError(str(error)) from error
+        self.controller.robot.updates += solves
+        return steps, diverged, (previous if solves == 0 else NativeControlOutput(out, names, self._step._paths))
 
 
 class NativeControlOutput(ControlOutput):

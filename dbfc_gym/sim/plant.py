@@ -7,6 +7,10 @@ the centre-of-pressure computations (eq 9-10), measured or desired.
 
 from __future__ import annotations
 
+import ctypes
+import functools
+from pathlib import Path
+
 import mujoco
 import numpy as np
 
@@ -20,6 +24,19 @@ DIVERGENCE_WARNINGS = (
 )
 """MuJoCo warnings after which it has reset the state by itself: a divergence, never a success."""
 _IDENTITY = np.eye(3).ravel()
+
+
+@functools.cache
+def mj_step_address() -> int | None:
+    """The address of MuJoCo's C function ``mj_step`` in the ``libmujoco`` the ``mujoco`` package
+    loaded (compiled code can then step an ``MjData`` without a Python call), or None where that
+    library is not found next to the package."""
+    folder = Path(mujoco.__file__).parent
+    for pattern in ("libmujoco.so*", "libmujoco*.dylib", "mujoco.dll"):
+        for path in sorted(folder.glob(pattern)):
+            # The path the package's extensions loaded it from: dlopen returns that same copy.
+            return ctypes.cast(ctypes.CDLL(str(path)).mj_step, ctypes.c_void_p).value
+    return None
 
 
 class Plant:

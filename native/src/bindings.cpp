@@ -5,6 +5,7 @@
 // model's cached terms and a result's fields are read-only views into the C++ object (zero
 // copy), frame quantities are fresh copies. Sizes are checked here (ValueError); NaN/inf in a
 // command is the Python caller's to reject, but the state is checked for finiteness.
+#include "closed_loop.hpp"
 #include "controller.hpp"
 #include "robot_model.hpp"
 
@@ -14,6 +15,7 @@
 #include <nanobind/stl/pair.h>
 #include <nanobind/stl/shared_ptr.h>
 #include <nanobind/stl/string.h>
+#include <nanobind/stl/tuple.h>
 #include <nanobind/stl/unique_ptr.h>
 #include <nanobind/stl/vector.h>
 
@@ -103,10 +105,12 @@ const char* path_name(ContactPath path) {
   return "failed";
 }
 
-// Controller.solve / solve_full_qp arguments -> StepCommand (views into the numpy arrays).
+// Controller.solve / solve_full_qp / run arguments -> StepCommand (views into the numpy arrays,
+// which it holds: a StepCommand made once in Python can drive many physics steps).
 struct CommandArgs {
   StepCommand cmd;
   std::vector<int64_t> contacts, task_frames, swing_contacts, force_limit_contacts;
+  DArray arrays[8];
 
   CommandArgs(const Controller& ctl, std::vector<int64_t> contacts_, const DArray& com_acceleration,
               const DArray& angular_momentum_rate, std::vector<int64_t> task_frames_, const DArray& task_points,
@@ -116,7 +120,9 @@ struct CommandArgs {
       : contacts(std::move(contacts_)),
         task_frames(std::move(task_frames_)),
         swing_contacts(std::move(swing_contacts_)),
-        force_limit_contacts(std::move(force_limit_contacts_)) {
+        force_limit_contacts(std::move(force_limit_contacts_)),
+        arrays{com_acceleration, angular_momentum_rate, task_points,  task_wrenches,
+               swing_accelerations, force_limits, joint_targets, joint_velocity_targets} {
     const size_t na = static_cast<size_t>(ctl.robot()->na());
     cmd.contacts = contacts.data();
     cmd.n_contacts = static_cast<int>(contacts.size());
@@ -150,6 +156,39 @@ struct CommandArgs {
       if (!(std::isnan(p[0]) && std::isnan(p[1]) && std::isnan(p[2])))
         check_finite(p, 3, "task_points (a row is either finite or all NaN = the frame origin)");
     }
+  }
+  CommandArgs(const CommandArgs&) = delete;  // cmd points into this object
+  CommandArgs& operator=(const CommandArgs&) = delete;
+};
+
+// The MjModel, MjData and array views of one simulation for run_closed_loop, kept alive with it.
+struct PyMujocoLink {
+  using Doubles = nb::ndarray<double, nb::ndim<1>, nb::c_contig, nb::device::cpu>;
+  using Counts = nb::ndarray<const int32_t, nb::ndim<1>, nb::device::cpu>;
+  MujocoLink link;
+  nb::object model, data;
+  Doubles qpos, qvel, ctrl;
+  Counts warnings;
+
+  PyMujocoLink(uintptr_t step_address, nb::object model_, nb::object data_, Doubles qpos_, Doubles qvel_,
+               std::vector<int> divergence)
+      : model(std::move(model_)), data(std::move(data_)), qpos(std::move(qpos_)), qvel(std::move(qvel_)) {
+    if (step_address == 0) throw std::invalid_argument("mj_step's address must not be 0");
+    // No conversion: a copy of MjData's arrays would be written to and read from, silently.
+    ctrl = nb::cast<Doubles>(data.attr("ctrl"), false);
+    warnings = nb::cast<Counts>(data.attr("warning").attr("number"), false);
+    for (int w : divergence)
+      if (w < 0 || static_cast<size_t>(w) >= warnings.shape(0))
+        throw std::invalid_argument("divergence warning index " + std::to_string(w) + " is out of range");
+    link.step = reinterpret_cast<MujocoLink::StepFn>(step_address);
+    link.model = reinterpret_cast<const void*>(nb::cast<uintptr_t>(model.attr("_address")));
+    link.data = reinterpret_cast<void*>(nb::cast<uintptr_t>(data.attr("_address")));
+    link.qpos = qpos.data();
+    link.qvel = qvel.data();
+    link.ctrl = ctrl.data();
+    link.warning_count = warnings.data();
+    link.warning_stride = warnings.stride(0);
+    link.divergence = std::move(divergence);
   }
 };
 
@@ -370,4 +409,61 @@ NB_MODULE(_core, m) {
   def_solve<&Controller::solve_full_qp>(
       controller, "solve_full_qp",
       "The joint QP of eq (18): q̈, τ, F̂ together, torque limits as inequalities (pyramid friction).");
+
+  nb::class_<CommandArgs>(m, "StepCommand",
+                          "A command in the arguments of Controller.solve, checked and held for Controller.run.")
+      .def(nb::init<const Controller&, std::vector<int64_t>, const DArray&, const DArray&, std::vector<int64_t>,
+                    const DArray&, const DArray&, std::vector<int64_t>, const DArray&, std::vector<int64_t>,
+                    const DArray&, const DArray&, const DArray&>(),
+           "controller"_a, "contacts"_a, "com_acceleration"_a, "angular_momentum_rate"_a,
+           "task_frames"_a = std::vector<int64_t>(), "task_points"_a.none() = nb::none(),
+           "task_wrenches"_a.none() = nb::none(), "swing_contacts"_a = std::vector<int64_t>(),
+           "swing_accelerations"_a.none() = nb::none(), "force_limit_contacts"_a = std::vector<int64_t>(),
+           "force_limits"_a.none() = nb::none(), "joint_targets"_a.none() = nb::none(),
+           "joint_velocity_targets"_a.none() = nb::none());
+
+  nb::class_<PyMujocoLink>(m, "MujocoLink",
+                           "One MuJoCo simulation as Controller.run steps it: mj_step's address (from the mujoco\n"
+                           "package's libmujoco), the MjModel and MjData (through their _address), views of the\n"
+                           "robot's qpos and qvel in MjData (a scene may hold more), the MjData.warning indices that\n"
+                           "mean a divergence.")
+      .def(nb::init<uintptr_t, nb::object, nb::object, PyMujocoLink::Doubles, PyMujocoLink::Doubles,
+                    std::vector<int>>(),
+           "mj_step_address"_a, "model"_a, "data"_a, "qpos"_a.noconvert(), "qvel"_a.noconvert(), "divergence"_a)
+      .def_prop_rw(
+          "timed", [](const PyMujocoLink& l) { return l.link.timed; }, [](PyMujocoLink& l, bool on) { l.link.timed = on; },
+          "time every mj_step of Controller.run into physics_seconds")
+      .def_prop_rw(
+          "physics_seconds", [](const PyMujocoLink& l) { return l.link.physics_seconds; },
+          [](PyMujocoLink& l, double s) { l.link.physics_seconds = s; }, "wall-clock seconds inside mj_step (when timed)");
+
+  controller.def(
+      "run",
+      [](Controller& ctl, const CommandArgs& command, PyMujocoLink& sim, int n, int every, int phase,
+         const StepResult* previous, bool full_qp,
+         nb::ndarray<double, nb::ndim<2>, nb::c_contig, nb::device::cpu> applied) {
+        const RobotModel& robot = *ctl.robot();
+        const size_t nu = ctl.config().actuator_dofs.size();
+        if (sim.qpos.shape(0) != static_cast<size_t>(robot.nq()) || sim.qvel.shape(0) != static_cast<size_t>(robot.nv()) ||
+            sim.ctrl.shape(0) != nu)
+          throw std::invalid_argument("the link's qpos, qvel and MjData.ctrl do not match the controller's model");
+        double* rows = nullptr;
+        if (applied.is_valid()) {
+          if (applied.shape(0) < static_cast<size_t>(std::max(n, 0)) || applied.shape(1) != nu)
+            throw std::invalid_argument("applied must have shape (>= n, nu)");
+          rows = applied.data();
+        }
+        auto result = std::make_unique<StepResult>();
+        if (previous != nullptr) *result = *previous;  // its ctrl is held until the next solve
+        const LoopResult done =
+            run_closed_loop(ctl, command.cmd, sim.link, n, every, phase, previous != nullptr, full_qp, rows, *result);
+        return std::make_tuple(done.steps, done.diverged, done.solves, std::move(result));
+      },
+      "command"_a, "link"_a, "n"_a, "every"_a = 1, "phase"_a = 0, "previous"_a.none() = nb::none(),
+      "full_qp"_a = false, "applied"_a.noconvert().none() = nb::none(),
+      "n physics steps of (model update from MjData, solve, write MjData.ctrl, mj_step) in C++, with\n"
+      "one command; a solve at the steps s = phase, phase + 1, ... with s % every == 0 (and at the first\n"
+      "when previous is None), previous's ctrl held in between. Returns (steps, diverged, solves, the\n"
+      "last SolveResult); stops after a step that raised a divergence warning. applied: (>= n, nu)\n"
+      "gets each step's ctrl.");
 }

@@ -129,6 +129,7 @@ Controller::Controller(std::shared_ptr<RobotModel> robot, ControllerConfig confi
   J_task_ = Matrix6x::Zero(6, nv_);
   F_ = VectorXd::Zero(n_max);
   KtQ_ = Eigen::Matrix<double, Eigen::Dynamic, 6>::Zero(n_max, 6);
+  KWinv_ = Eigen::Matrix<double, 6, Eigen::Dynamic>::Zero(6, n_max);
   X_ = MatrixXd::Zero(nv_ + k_max, nv_);
   y_ = VectorXd::Zero(nv_ + k_max);
   r_ = VectorXd::Zero(nv_ + k_max);
@@ -296,6 +297,21 @@ void Controller::solve_contact_qp() {
       return;
     }
   } else {
+    // The minimum of eq (6) under K F = u alone, F = W⁻¹Kᵀ(KW⁻¹Kᵀ)⁻¹u, is the QP's optimum whenever
+    // it meets B F <= c (a strictly convex problem: the one minimum over a larger set, inside the
+    // smaller). It is the point eiquadprog starts its active-set search from; standing, the
+    // search usually has nothing to add, and this skips it for a 6 x 6 Cholesky factorisation.
+    auto KWinv = KWinv_.leftCols(n);
+    for (int i = 0; i < nc_; ++i)
+      KWinv.middleCols<6>(6 * i).noalias() = K.middleCols<6>(6 * i) * config_.contact_weights.cwiseInverse().asDiagonal();
+    llt_K_.compute(KWinv * K.transpose());
+    if (llt_K_.info() == Eigen::Success) {
+      F_.head(n).noalias() = KWinv.transpose() * llt_K_.solve(u_);
+      if ((B * F_.head(n) - c).maxCoeff() <= 0.0) {
+        contact_solution(F_, ContactPath::qp, status_name(eiquadprog::solvers::EIQUADPROG_FAST_OPTIMAL));
+        if (residual_ <= tol * std::max(1.0, u_.norm())) return;
+      }
+    }
     QPWorkspace& ws = workspace(QPWorkspace::kContactQP, n, 6, n_rows_);
     if (!ws.initialised) {  // H = 2W of eq (6) is constant per shape
       for (int i = 0; i < nc_; ++i) ws.H.diagonal().segment<6>(6 * i) = 2.0 * config_.contact_weights;

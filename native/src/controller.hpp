@@ -133,6 +133,8 @@ class Controller {
   // Stage 2 (contact QP).
   VectorXd F_;
   Eigen::Matrix<double, Eigen::Dynamic, 6> KtQ_;  // Kᵀ Q of eq (14)
+  Eigen::Matrix<double, 6, Eigen::Dynamic> KWinv_;  // K W⁻¹ of the equality-constrained optimum
+  Eigen::LLT<Matrix6> llt_K_;                        // of K W⁻¹ Kᵀ
   ContactPath path_ = ContactPath::failed;
   const char* status_ = "";
   double residual_ = 0.0, violation_ = 0.0;

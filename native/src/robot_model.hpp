@@ -20,6 +20,7 @@ namespace dbfc {
 using Vector3 = Eigen::Vector3d;
 using Vector6 = Eigen::Matrix<double, 6, 1>;
 using Matrix3 = Eigen::Matrix3d;
+using Matrix6 = Eigen::Matrix<double, 6, 6>;
 using Matrix6x = Eigen::Matrix<double, 6, Eigen::Dynamic>;
 // A 6 x nv block of a taller column-major matrix (rows of a stacked Jacobian).
 using Matrix6xRef = Eigen::Ref<Matrix6x, 0, Eigen::OuterStride<>>;

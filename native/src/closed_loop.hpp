@@ -1,0 +1,44 @@
+// dbfc::run_closed_loop: the controller and MuJoCo stepping each other in C++, no Python between
+// physics steps. MuJoCo is reached through its C entry point mj_step (the address comes from the
+// mujoco package's own libmujoco, resolved by the Python side) and through views of one MjData's
+// arrays, so no MuJoCo header, library or struct layout is compiled into this module.
+#pragma once
+
+#include "controller.hpp"
+
+#include <cstdint>
+#include <vector>
+
+namespace dbfc {
+
+struct MujocoLink {
+  using StepFn = void (*)(const void* model, void* data);  // mj_step(const mjModel*, mjData*)
+  StepFn step = nullptr;
+  const void* model = nullptr;
+  void* data = nullptr;
+  const double* qpos = nullptr;  // nq, MuJoCo's convention (world-axes free-joint velocity)
+  const double* qvel = nullptr;  // nv
+  double* ctrl = nullptr;        // nu
+  const int32_t* warning_count = nullptr;  // MjData.warning[w].number at warning_count[w * stride]
+  int64_t warning_stride = 1;
+  std::vector<int> divergence;  // the warnings after which MuJoCo has reset the state itself
+  bool timed = false;            // add the wall-clock seconds inside mj_step to physics_seconds
+  double physics_seconds = 0.0;  // (benchmarks: an env step as a multiple of its own physics)
+};
+
+struct LoopResult {
+  int steps = 0;          // physics steps taken
+  bool diverged = false;  // stopped after a step that raised a divergence warning
+  int solves = 0;         // controller steps taken (model update + solve)
+};
+
+// n physics steps of (update from MuJoCo's state, solve, write ctrl, mj_step) with one command.
+// A controller step runs at the loop's substeps s = phase, phase + 1, ... where s % every == 0 or
+// no result is held yet (have_result false); in between its ctrl is held, as the env's Python loop
+// does at a DBFC rate below the physics rate. Each step's ctrl goes to row i of applied (n x nu,
+// row-major) when applied is not null. full_qp: the joint QP of eq (18) instead of the two-stage
+// step. Stops early after a divergence warning.
+LoopResult run_closed_loop(Controller& controller, const StepCommand& command, MujocoLink& link, int n, int every,
+                           int phase, bool have_result, bool full_qp, double* applied, StepResult& result);
+
+}  // namespace dbfc
