@@ -142,8 +142,8 @@ class DBFCMode(ActionMode):
         address = mj_step_address()
         if env.dbfc.backend == "native" and address is not None:
             plant = env.plant
-            self.closed_loop = env.dbfc.closed_loop(
-                plant.model, plant.data, *env.robot_state(), address, DIVERGENCE_WARNINGS
+            self.closed_loop = ClosedLoop(
+                env.dbfc, plant.model, plant.data, *env.robot_state(), address, DIVERGENCE_WARNINGS
             )
 
     def _layout(self) -> dict[str, ActionField]:
@@ -181,11 +181,21 @@ class DBFCMode(ActionMode):
             super().advance(values, substep, n, applied)
             return
         env = self.env
-        _, diverged, self.last_output = self.closed_loop.run(
-            self._command(values), n, env.dbfc_every, substep, self.last_output, applied
+        run = self.closed_loop.run(
+            self._command(values), n, env.dbfc_every, substep, self.last_output, applied, self._loop_nominal()
         )
-        if diverged:
+        self.last_output = run.output
+        if self._residual:
+            self.last_values = {
+                "com_acceleration": run.com_acceleration,
+                "angular_momentum_rate": run.angular_momentum_rate,
+            }
+        if run.diverged:
             env.plant.check_divergence()
+
+    def _loop_nominal(self) -> object | None:
+        """What the closed loop adds the command to (None: nothing, the command is absolute)."""
+        return None
 
     def _command(self, values: dict[str, np.ndarray]) -> Command:
         """The Command of this control step. The action's ``values`` are one dict a policy step:
@@ -214,6 +224,25 @@ class DBFCResidualMode(DBFCMode):
     def _command_values(self, values: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
         nominal = self.env.nominal_values()
         return {name: nominal[name] + values[name] for name in values}
+
+    @property
+    def spans_physics(self) -> bool:
+        # The closed loop evaluates the standing law in C++; any other nominal is evaluated in
+        # Python every physics step.
+        return self.closed_loop is not None and self.env.nominal_is_standing_law
+
+    def _command(self, values: dict[str, np.ndarray]) -> Command:
+        if not self.spans_physics:
+            return super()._command(values)
+        # The residual alone: the closed loop adds the nominal at every DBFC step.
+        if values is not self._values_in:
+            self._values_in = values
+            self._last_command = self.env.command_from_values(values)
+        return self._last_command
+
+    def _loop_nominal(self) -> object:
+        env = self.env
+        return self.closed_loop.balance_nominal(env.balance_gains, env.com_height, env.sole_frames)
 
     def scripted_action(self) -> np.ndarray:
         return np.zeros(self.size, dtype=np.float32)

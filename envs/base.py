@@ -316,6 +316,19 @@ class DBFCEnv(gym.Env):
         acc, rate = balance_command(self.robot, self.com_target(), self.balance_gains)
         return {"com_acceleration": acc, "angular_momentum_rate": rate, **self._nominal_task_values()}
 
+    @property
+    def nominal_is_standing_law(self) -> bool:
+        """The scripted nominal is :meth:`nominal_values`' standing law alone, with the default
+        C_des, reading nothing else of the state (Balance-v0): what the compiled closed loop of the
+        residual mode evaluates itself."""
+        cls = type(self)
+        return (
+            not self.task_fields
+            and not self.command_reads_state
+            and cls.nominal_values is DBFCEnv.nominal_values
+            and cls.com_target is DBFCEnv.com_target
+        )
+
     def command_from_values(self, values: dict[str, np.ndarray]) -> Command:
         """The DBFC :class:`Command` for physical command-field ``values``."""
         return Command(values["com_acceleration"], values["angular_momentum_rate"], tasks=self._task_wrenches(values))

@@ -166,6 +166,9 @@ def test_rgb_rendering_and_record_video(tmp_path) -> None:
 
 def test_dbfc_frequency_solves_every_k_physics_steps_and_holds_the_torques() -> None:
     env = gym.make("dbfc_gym/Balance-v0", action_mode="dbfc", dbfc_frequency=250.0, random_pushes=False).unwrapped
+    # The Python loop, whose calls are observable (the compiled one is the same, bit for bit:
+    # tests/test_closed_loop.py).
+    env.actions.closed_loop = None
     env.reset(seed=0)
     solves, applied = [], []
     solve, step = env.dbfc.solve, env.plant.step

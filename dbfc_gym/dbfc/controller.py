@@ -13,7 +13,6 @@ One control step (Fig. 1 of the paper):
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -22,16 +21,13 @@ from dbfc_gym.dbfc.command import Command
 from dbfc_gym.dbfc.contact import ContactSurface, foot_contacts, rotate_rows
 from dbfc_gym.dbfc.contact_qp import ContactSolution, ContactWrenchQP
 from dbfc_gym.dbfc.inverse_dynamics import DBFCInverseDynamics, InverseDynamicsSolution
-from dbfc_gym.dbfc.native_step import ClosedLoop, NativeStep
+from dbfc_gym.dbfc.native_step import NativeStep
 from dbfc_gym.dbfc.output import ControlOutput
 from dbfc_gym.dbfc.problem import DBFCProblem
 from dbfc_gym.dbfc.whole_body_qp import WholeBodyQP
 from dbfc_gym.errors import ConfigurationError, DBFCError, InvalidCommandError, UnknownFrameError
 from dbfc_gym.model.native import native_module, resolve_backend, robot_model
 from dbfc_gym.model.robot import RobotModel
-
-if TYPE_CHECKING:
-    import mujoco
 
 METHODS = ("two_stage", "full_qp")
 """``two_stage``: contact QP then eq (20) (the paper's DBFC); ``full_qp``: eq (18)."""
@@ -153,9 +149,7 @@ class DBFCController:
     def solve(self, command: Command) -> ControlOutput:
         """Joint torques for ``command`` at the state of the last :meth:`update`."""
         if self._native is not None:
-            names = self._supports(command)
-            self._joint_targets(command)
-            return self._native.solve(command, names)
+            return self._native.solve(command, self.checked_supports(command))
         problem = self.formulate(command)
         if self.method == "two_stage":
             contact = self.contact_qp.solve(problem.K, problem.u, problem.B, problem.c, problem.cones)
@@ -164,24 +158,11 @@ class DBFCController:
             contact, dynamics = self.whole_body_qp.solve(self.robot.M, self.robot.N, problem)
         return self.finish(command, problem, contact, dynamics)
 
-    def closed_loop(
-        self,
-        model: mujoco.MjModel,
-        data: mujoco.MjData,
-        qpos: np.ndarray,
-        qvel: np.ndarray,
-        mj_step_address: int,
-        divergence: Sequence[int],
-    ) -> ClosedLoop:
-        """This controller and the simulation (``model``, ``data``) stepping each other in C++
-        (:class:`~dbfc_gym.dbfc.native_step.ClosedLoop`, whose arguments these are).
-
-        Raises:
-            ConfigurationError: on the python backend.
-        """
-        if self._native is None:
-            raise ConfigurationError("the closed loop runs the compiled step: DBFCController(..., backend='native')")
-        return ClosedLoop(self, self._native, model, data, qpos, qvel, mj_step_address, divergence)
+    @property
+    def native_step(self) -> NativeStep | None:
+        """The compiled step (:class:`~dbfc_gym.dbfc.native_step.NativeStep`) on the native backend,
+        else None."""
+        return self._native
 
     def formulate(self, command: Command) -> DBFCProblem:
         """Stage 1: the centroidal model (1)-(5), (21), contact constraints (8)-(13), foot and task
@@ -314,6 +295,17 @@ class DBFCController:
                 raise InvalidCommandError(f"normal force limit of {name} ({f_max} N) is below its f_min")
         for task in command.tasks:
             self.task_frame(task.frame)
+        return names
+
+    def checked_supports(self, command: Command) -> tuple[str, ...]:
+        """The supporting contacts of ``command``, with everything the compiled step takes on
+        trust checked: contact, task and force-limit names, joint target shapes.
+
+        Raises:
+            InvalidCommandError, UnknownFrameError: as :meth:`solve`.
+        """
+        names = self._supports(command)
+        self._joint_targets(command)
         return names
 
     def _joint_targets(self, command: Command) -> tuple[np.ndarray, np.ndarray | None]:

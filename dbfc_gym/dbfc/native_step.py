@@ -12,7 +12,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from types import ModuleType
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 
@@ -20,12 +20,13 @@ from dbfc_gym.dbfc.command import Command
 from dbfc_gym.dbfc.contact_qp import ContactPath, ContactSolution
 from dbfc_gym.dbfc.inverse_dynamics import InverseDynamicsSolution
 from dbfc_gym.dbfc.output import ControlOutput
-from dbfc_gym.errors import DBFCError, InvalidCommandError
+from dbfc_gym.errors import ConfigurationError, DBFCError, InvalidCommandError
 
 if TYPE_CHECKING:
     import mujoco
 
     from dbfc_gym.dbfc.controller import DBFCController
+    from dbfc_gym.laws.balance import BalanceGains
 
 
 class NativeStep:
@@ -113,11 +114,8 @@ class ClosedLoop:
     :meth:`DBFCController.update`, :meth:`DBFCController.solve` and ``mujoco.mj_step`` called from
     Python, so the same trajectory bit for bit, without the ~13 µs of Python calls a physics step.
 
-    Made by :meth:`DBFCController.closed_loop`.
-
     Args:
-        controller: the controller; its robot's state follows the loop's updates.
-        step: its compiled step.
+        controller: a native-backend controller; its robot's state follows the loop's updates.
         model, data: the simulation (``MjModel``, ``MjData``) of the controller's robot.
         qpos, qvel: views of the robot's state in ``data`` (a scene may hold more than the robot).
         mj_step_address: the address of MuJoCo's C function ``mj_step`` in the ``libmujoco`` the
@@ -132,7 +130,6 @@ class ClosedLoop:
     def __init__(
         self,
         controller: DBFCController,
-        step: NativeStep,
         model: mujoco.MjModel,
         data: mujoco.MjData,
         qpos: np.ndarray,
@@ -140,42 +137,73 @@ class ClosedLoop:
         mj_step_address: int,
         divergence: Sequence[int],
     ) -> None:
+        step = controller.native_step
+        if step is None:
+            raise ConfigurationError("the closed loop runs the compiled step: DBFCController(..., backend='native')")
         self.controller, self._step = controller, step
         self.link = step.module.MujocoLink(mj_step_address, model, data, qpos, qvel, [int(w) for w in divergence])
         self._held: tuple[Command, tuple[str, ...], object] | None = None
 
+    def balance_nominal(self, gains: BalanceGains, com_height: float, frames: Sequence[int]) -> object:
+        """The standing law of :func:`~dbfc_gym.laws.balance.balance_command` (C_des above the
+        centre of the sole ``frames`` at ``com_height`` [m]) for :meth:`run` to add a residual
+        command to, in C++ (``dbfc_native.BalanceNominal``)."""
+        return self._step.module.BalanceNominal(
+            float(gains.com_kp), float(gains.com_kd), float(gains.angular_gain), float(com_height), list(frames)
+        )
+
     def run(
-        self, command: Command, n: int, every: int, phase: int, previous: ControlOutput | None, applied: np.ndarray
-    ) -> tuple[int, bool, ControlOutput]:
+        self,
+        command: Command,
+        n: int,
+        every: int,
+        phase: int,
+        previous: ControlOutput | None,
+        applied: np.ndarray,
+        nominal: object | None = None,
+    ) -> LoopRun:
         """``n`` physics steps under ``command``; a DBFC step at the loop's steps ``phase + i`` that
         are multiples of ``every`` (and at the first without ``previous``), ``previous``'s ctrl
         held in between, as :class:`~envs.actions.DBFCMode` does from Python.
 
         Args:
             applied: (>= n, nu), gets each physics step's ctrl.
-
-        Returns:
-            (physics steps taken, whether the last raised a divergence warning, the last step's
-            :class:`ControlOutput`).
+            nominal: a :meth:`balance_nominal` that ``command``'s C̈_des and L̇_des are residuals
+                on (re-evaluated at every DBFC step), or None (the command is absolute).
         """
         held = self._held
         if held is None or held[0] is not command:  # validated and converted once per Command
-            controller, step = self.controller, self._step
-            names = controller._supports(command)
-            controller._joint_targets(command)
+            step = self._step
+            names = self.controller.checked_supports(command)
             held = self._held = (command, names, step.module.StepCommand(step.engine, *step.arguments(command, names)))
         _, names, native_command = held
         previous_out = previous._out if isinstance(previous, NativeControlOutput) else None
         try:
             steps, diverged, solves, out = self._step.engine.run(
-                native_command, self.link, n, every, phase, previous_out, self._step.full_qp, applied
+                native_command, self.link, n, every, phase, previous_out, self._step.full_qp, nominal, applied
             )
         except RuntimeError as error:
             raise DBFCError(f"{error}: please report this state") from error
         except ValueError as error:
             raise InvalidCommandError(str(error)) from error
         self.controller.robot.updates += solves
-        return steps, diverged, (previous if solves == 0 else NativeControlOutput(out, names, self._step._paths))
+        output = previous if solves == 0 else NativeControlOutput(out, names, self._step._paths)
+        return LoopRun(steps, diverged, output, out.com_acceleration, out.angular_momentum_rate)
+
+
+class LoopRun(NamedTuple):
+    """What :meth:`ClosedLoop.run` did."""
+
+    steps: int
+    """Physics steps taken."""
+    diverged: bool
+    """The last one raised a divergence warning."""
+    output: ControlOutput
+    """The last DBFC step's output."""
+    com_acceleration: np.ndarray
+    """C̈_des [m/s²] the last DBFC step executed (residual and nominal)."""
+    angular_momentum_rate: np.ndarray
+    """L̇_des [N·m] the last DBFC step executed."""
 
 
 class NativeControlOutput(ControlOutput):

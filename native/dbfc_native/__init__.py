@@ -20,7 +20,7 @@ if _pinocchio.__version__ != BUILT_AGAINST_PINOCCHIO:
         f"{_pinocchio.__version__} is installed: pip install pin=={BUILT_AGAINST_PINOCCHIO}"
     )
 
-from dbfc_native._core import Controller, MujocoLink, RobotModel, SolveResult, StepCommand
+from dbfc_native._core import BalanceNominal, Controller, MujocoLink, RobotModel, SolveResult, StepCommand
 
 CONTACT_PATHS = ("single_support_direct", "qp", "least_squares", "failed")
 """SolveResult.path indexes this tuple: the values of dbfc_gym.contact_qp.ContactPath."""
@@ -28,6 +28,7 @@ CONTACT_PATHS = ("single_support_direct", "qp", "least_squares", "failed")
 __all__ = [
     "BUILT_AGAINST_PINOCCHIO",
     "CONTACT_PATHS",
+    "BalanceNominal",
     "Controller",
     "MujocoLink",
     "RobotModel",

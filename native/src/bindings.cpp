@@ -370,7 +370,11 @@ NB_MODULE(_core, m) {
       .def_ro("dynamics_residual", &StepResult::dynamics_residual, "||G z - f|| of eq (19)/(20)")
       .def_prop_ro("centroidal_target", [](nb::handle s) {
         return view(nb::cast<const StepResult&>(s).centroidal_target.data(), {6}, s);
-      }, "u of eq (5)/(21)");
+      }, "u of eq (5)/(21)")
+      .def_prop_ro("com_acceleration", [](const StepResult& r) { return Vector3(r.com_acceleration); },
+                   "the executed command's C̈_des [m/s²]")
+      .def_prop_ro("angular_momentum_rate", [](const StepResult& r) { return Vector3(r.angular_momentum_rate); },
+                   "the executed command's L̇_des [N·m]");
 
   auto controller = nb::class_<Controller>(m, "Controller",
                                            "DBFC with VMC tasks, compiled: the two-stage step (contact QP, eq 6-15, then eq 20)\n"
@@ -440,7 +444,7 @@ NB_MODULE(_core, m) {
   controller.def(
       "run",
       [](Controller& ctl, const CommandArgs& command, PyMujocoLink& sim, int n, int every, int phase,
-         const StepResult* previous, bool full_qp,
+         const StepResult* previous, bool full_qp, const BalanceNominal* nominal,
          nb::ndarray<double, nb::ndim<2>, nb::c_contig, nb::device::cpu> applied) {
         const RobotModel& robot = *ctl.robot();
         const size_t nu = ctl.config().actuator_dofs.size();
@@ -456,14 +460,25 @@ NB_MODULE(_core, m) {
         auto result = std::make_unique<StepResult>();
         if (previous != nullptr) *result = *previous;  // its ctrl is held until the next solve
         const LoopResult done =
-            run_closed_loop(ctl, command.cmd, sim.link, n, every, phase, previous != nullptr, full_qp, rows, *result);
+            run_closed_loop(ctl, command.cmd, sim.link, n, every, phase, previous != nullptr, full_qp, nominal, rows,
+                            *result);
         return std::make_tuple(done.steps, done.diverged, done.solves, std::move(result));
       },
       "command"_a, "link"_a, "n"_a, "every"_a = 1, "phase"_a = 0, "previous"_a.none() = nb::none(),
-      "full_qp"_a = false, "applied"_a.noconvert().none() = nb::none(),
+      "full_qp"_a = false, "nominal"_a.none() = nb::none(), "applied"_a.noconvert().none() = nb::none(),
       "n physics steps of (model update from MjData, solve, write MjData.ctrl, mj_step) in C++, with\n"
       "one command; a solve at the steps s = phase, phase + 1, ... with s % every == 0 (and at the first\n"
       "when previous is None), previous's ctrl held in between. Returns (steps, diverged, solves, the\n"
-      "last SolveResult); stops after a step that raised a divergence warning. applied: (>= n, nu)\n"
-      "gets each step's ctrl.");
+      "last SolveResult); stops after a step that raised a divergence warning. nominal: a\n"
+      "BalanceNominal the command's C̈_des and L̇_des are residuals on. applied: (>= n, nu) gets each\n"
+      "step's ctrl.");
+
+  nb::class_<BalanceNominal>(m, "BalanceNominal",
+                             "The standing law (dbfc_gym.laws.balance.balance_command, C_des above the centre of\n"
+                             "the sole frames at com_height) that Controller.run adds a residual command to.")
+      .def(
+          "__init__",
+          [](BalanceNominal* self, double com_kp, double com_kd, double angular_gain, double com_height,
+             std::vector<int> frames) { new (self) BalanceNominal{com_kp, com_kd, angular_gain, com_height, std::move(frames)}; },
+          "com_kp"_a, "com_kd"_a, "angular_gain"_a, "com_height"_a, "frames"_a);
 }

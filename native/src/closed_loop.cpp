@@ -25,22 +25,41 @@ bool diverged(const MujocoLink& link) {
 }  // namespace
 
 LoopResult run_closed_loop(Controller& controller, const StepCommand& command, MujocoLink& link, int n, int every,
-                           int phase, bool have_result, bool full_qp, double* applied, StepResult& result) {
+                           int phase, bool have_result, bool full_qp, const BalanceNominal* nominal, double* applied,
+                           StepResult& result) {
   if (n < 0 || every < 1 || phase < 0) throw std::invalid_argument("need n >= 0, every >= 1, phase >= 0");
   RobotModel& robot = *controller.robot();
   const int nq = robot.nq(), nv = robot.nv();
   const int nu = static_cast<int>(controller.config().actuator_dofs.size());
   LoopResult out;
+  StepCommand cmd = command;
+  Vector3 acceleration, rate;
+  if (nominal != nullptr) {
+    if (nominal->frames.empty()) throw std::invalid_argument("the balance nominal needs at least one sole frame");
+    for (int frame : nominal->frames)
+      if (frame < 0 || frame >= robot.nframes()) throw std::invalid_argument("sole frame out of range");
+    cmd.com_acceleration = acceleration.data();
+    cmd.angular_momentum_rate = rate.data();
+  }
   for (int i = 0; i < n; ++i) {
     if (!have_result || (phase + i) % every == 0) {
       // MuJoCo resets a diverging state itself, so a non-finite one means its arrays were edited.
       if (!all_finite(link.qpos, nq) || !all_finite(link.qvel, nv))
         throw std::invalid_argument("the MuJoCo state (qpos, qvel) must be finite");
       robot.update_from_mujoco(link.qpos, link.qvel);
+      if (nominal != nullptr) {
+        Vector3 target = robot.frame_position(nominal->frames[0]);
+        for (size_t k = 1; k < nominal->frames.size(); ++k) target += robot.frame_position(nominal->frames[k]);
+        target /= static_cast<double>(nominal->frames.size());
+        target.z() = nominal->com_height;
+        const Vector3 pd = nominal->com_kp * (target - robot.com()) - nominal->com_kd * robot.com_velocity();
+        acceleration = pd + Eigen::Map<const Vector3>(command.com_acceleration);
+        rate = -nominal->angular_gain * robot.angular_momentum() + Eigen::Map<const Vector3>(command.angular_momentum_rate);
+      }
       if (full_qp)
-        controller.solve_full_qp(command, result);
+        controller.solve_full_qp(cmd, result);
       else
-        controller.solve(command, result);
+        controller.solve(cmd, result);
       have_result = true;
       ++out.solves;
     }

@@ -26,6 +26,18 @@ struct MujocoLink {
   double physics_seconds = 0.0;  // (benchmarks: an env step as a multiple of its own physics)
 };
 
+// The standing law of dbfc_gym.laws.balance.balance_command as the nominal a residual command is
+// added to, evaluated at each solve's model update: C̈_des = residual + K_p (C_des - C) - K_d Ċ,
+// eq (24), and L̇_des = residual - K_L L, with C_des above the centre of the sole frames at
+// com_height (DBFCEnv.com_target). The same operations in the same order as the Python law.
+struct BalanceNominal {
+  double com_kp = 0.0;        // K_p [1/s²]
+  double com_kd = 0.0;        // K_d [1/s]
+  double angular_gain = 0.0;  // K_L [1/s]
+  double com_height = 0.0;    // C_des z [m]
+  std::vector<int> frames;    // sole frames (controller model)
+};
+
 struct LoopResult {
   int steps = 0;          // physics steps taken
   bool diverged = false;  // stopped after a step that raised a divergence warning
@@ -37,8 +49,10 @@ struct LoopResult {
 // no result is held yet (have_result false); in between its ctrl is held, as the env's Python loop
 // does at a DBFC rate below the physics rate. Each step's ctrl goes to row i of applied (n x nu,
 // row-major) when applied is not null. full_qp: the joint QP of eq (18) instead of the two-stage
-// step. Stops early after a divergence warning.
+// step. nominal: the command's C̈_des and L̇_des are residuals on it (null: absolute). Stops early
+// after a divergence warning.
 LoopResult run_closed_loop(Controller& controller, const StepCommand& command, MujocoLink& link, int n, int every,
-                           int phase, bool have_result, bool full_qp, double* applied, StepResult& result);
+                           int phase, bool have_result, bool full_qp, const BalanceNominal* nominal, double* applied,
+                           StepResult& result);
 
 }  // namespace dbfc

@@ -449,6 +449,8 @@ void Controller::finish(const StepCommand& cmd, StepResult& res) {
   res.qdd = qdd_;
   res.dynamics_residual = dynamics_residual_;
   res.centroidal_target = u_;
+  res.com_acceleration = Eigen::Map<const Vector3>(cmd.com_acceleration);
+  res.angular_momentum_rate = Eigen::Map<const Vector3>(cmd.angular_momentum_rate);
 }
 
 void Controller::solve(const StepCommand& command, StepResult& result) {

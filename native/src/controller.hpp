@@ -86,6 +86,8 @@ struct StepResult {
   VectorXd qdd;
   double dynamics_residual = 0.0;  // ||G z - f||
   Vector6 centroidal_target = Vector6::Zero();  // u
+  Vector3 com_acceleration = Vector3::Zero();       // the command's C̈_des [m/s²]
+  Vector3 angular_momentum_rate = Vector3::Zero();  // the command's L̇_des [N·m]
 };
 
 class Controller {

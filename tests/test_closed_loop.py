@@ -1,0 +1,131 @@
+"""The compiled closed loop (the DBFC step and mj_step taking turns in C++) against the Python loop
+it stands in for: the same trajectories bit for bit, the same errors, and where it is used."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import dbfc_gym  # noqa: F401
+from dbfc_gym.errors import InvalidCommandError
+from dbfc_gym.model.native import native_available, native_module
+from dbfc_gym.sim.plant import DIVERGENCE_WARNINGS, mj_step_address
+
+pytestmark = pytest.mark.skipif(not native_available(), reason="dbfc_native is not built")
+
+
+def _env(mode: str, robot: str = "humanoid", closed: bool = True, env_id: str = "dbfc_gym/Balance-v0", **kwargs):
+    env = gym.make(env_id, action_mode=mode, robot=robot, **kwargs).unwrapped
+    if not closed:
+        env.actions.closed_loop = None
+    return env
+
+
+def _rollout(mode: str, robot: str, closed: bool, steps: int = 40, **kwargs) -> list[tuple]:
+    """Scripted actions with noise, a push that ends inside a policy step, random pushes on."""
+    env = _env(mode, robot, closed, **kwargs)
+    assert env.actions.spans_physics == closed
+    env.reset(seed=3)
+    rng = np.random.default_rng(0)
+    record = []
+    for i in range(steps):
+        if i == 5:  # 0.056 s: ends after the 8th physics step of a policy step, splitting its span
+            env.push(np.array([3.0, 1.5, 0.0]) * env.robot.mass, 0.056)
+        action = env.actions.scripted_action() + 0.15 * rng.standard_normal(env.action_space.shape)
+        obs, reward, terminated, _, info = env.step(np.clip(action, -1, 1).astype(np.float32))
+        values = env.last_command_values or {}
+        record.append(
+            (obs, reward, env.data.qpos.copy(), env.data.ctrl.copy(), info["effort"], info["desired_wrenches"],
+             info["qp_residual"], env.robot.updates, *(np.array(v) for v in values.values()))
+        )  # fmt: skip
+        if terminated:
+            break
+    env.close()
+    return record
+
+
+@pytest.mark.parametrize(
+    ("mode", "robot", "kwargs"),
+    [
+        ("dbfc", "humanoid", {}),
+        ("dbfc_residual", "humanoid", {}),
+        ("dbfc_residual", "humanoid", {"dbfc_frequency": 250.0}),
+        ("dbfc", "g1", {}),
+        ("dbfc_residual", "g1", {}),
+    ],
+)
+def test_closed_loop_is_the_python_loop_bit_for_bit(mode: str, robot: str, kwargs: dict) -> None:
+    closed, python = _rollout(mode, robot, True, **kwargs), _rollout(mode, robot, False, **kwargs)
+    assert len(closed) == len(python) > 10
+    for a, b in zip(closed, python, strict=True):
+        assert len(a) == len(b)
+        for x, y in zip(a, b, strict=True):
+            np.testing.assert_array_equal(x, y)
+
+
+@pytest.mark.parametrize(
+    ("env_id", "mode", "spans"),
+    [
+        ("dbfc_gym/Balance-v0", "dbfc", True),
+        ("dbfc_gym/Balance-v0", "dbfc_residual", True),  # the standing law, evaluated in C++
+        ("dbfc_gym/Posture-v0", "dbfc", True),
+        ("dbfc_gym/Posture-v0", "dbfc_residual", False),  # its torso nominal reads the state
+        ("dbfc_gym/Lift-v0", "dbfc", False),  # the task advances every physics step
+        ("dbfc_gym/Walk-v0", "dbfc", False),  # the walker's command reads the state
+        ("dbfc_gym/Recover-v0", "dbfc", False),
+    ],
+)
+def test_where_the_closed_loop_runs(env_id: str, mode: str, spans: bool) -> None:
+    env = _env(mode, env_id=env_id)
+    assert env.actions.closed_loop is not None
+    assert (env.actions.spans_physics and not env._task_steps) == spans
+    env.reset(seed=0)
+    env.step(env.actions.scripted_action())  # either path runs
+    assert env.last_output is not None
+
+
+def test_python_backend_has_no_closed_loop() -> None:
+    env = _env("dbfc", backend="python")
+    assert env.actions.closed_loop is None and not env.actions.spans_physics
+
+
+@pytest.mark.parametrize("closed", [True, False])
+def test_divergence_and_bad_state_are_reported_alike(closed: bool) -> None:
+    env = _env("dbfc", closed=closed)
+    zero = np.zeros(env.action_space.shape, dtype=np.float32)
+    env.reset(seed=0)
+    env.data.qvel[:] = 1e12  # MuJoCo resets the state after the first physics step
+    _, _, terminated, _, info = env.step(zero)
+    assert terminated and info["diverged"] and env.data.time == pytest.approx(env.model.opt.timestep)
+    env.reset(seed=0)
+    env.data.qpos[3] = np.nan
+    with pytest.raises(InvalidCommandError, match="finite"):
+        env.step(zero)
+
+
+def test_link_refuses_copies_and_mismatched_arrays() -> None:
+    env = _env("dbfc")
+    module, address = native_module(), mj_step_address()
+    model, data = env.model, env.data
+    with pytest.raises(TypeError):  # a strided view: the loop would read a copy
+        module.MujocoLink(address, model, data, data.qpos[::2], data.qvel, list(DIVERGENCE_WARNINGS))
+    with pytest.raises(ValueError, match="out of range"):
+        module.MujocoLink(address, model, data, data.qpos, data.qvel, [99])
+    short = module.MujocoLink(address, model, data, data.qpos[:7], data.qvel, list(DIVERGENCE_WARNINGS))
+    loop = env.actions.closed_loop
+    loop.link = short
+    env.reset(seed=0)
+    with pytest.raises(InvalidCommandError, match="do not match"):
+        env.step(env.actions.scripted_action())
+
+
+def test_timed_link_counts_the_physics() -> None:
+    env = _env("dbfc", random_pushes=False)
+    link = env.actions.closed_loop.link
+    link.timed = True
+    env.reset(seed=0)
+    start = env.data.time
+    env.step(env.actions.scripted_action())
+    assert env.data.time == pytest.approx(start + env.dt)
+    assert 0.0 < link.physics_seconds < 1.0
