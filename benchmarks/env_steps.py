@@ -34,6 +34,7 @@ import numpy as np
 
 import dbfc_gym  # noqa: F401
 from agents.scripted import scripted_policy
+from dbfc_gym.dbfc.native_step import ClosedLoop
 from dbfc_gym.model.native import native_available
 from dbfc_gym.sim.plant import Plant
 from envs.actions import ACTION_MODES
@@ -43,6 +44,17 @@ PYTHON_LOOP = "dbfc, py loop"
 
 _physics = [0.0]
 """Seconds spent in mj_step since the last reset of the counter."""
+_in_loop = [0.0]
+"""Seconds spent in ClosedLoop.run since the last reset of the counter."""
+_loop_run = ClosedLoop.run
+
+
+def _timed_run(self: ClosedLoop, *args, **kwargs):
+    """ClosedLoop.run timed (the physics inside it is timed by its link)."""
+    start = time.perf_counter()
+    out = _loop_run(self, *args, **kwargs)
+    _in_loop[0] += time.perf_counter() - start
+    return out
 
 
 def _timed_step(self: Plant, ctrl: np.ndarray | None = None, n: int = 1) -> None:
@@ -68,8 +80,12 @@ def _recorded_actions(env: gym.Env, steps: int, seed: int) -> list[np.ndarray]:
     return actions
 
 
-def step_costs(env_id: str, robot: str, backend: str, steps: int, rounds: int) -> dict[str, tuple[float, float]]:
-    """Mode -> (median seconds per env step, median env step / its mj_steps)."""
+def step_costs(
+    env_id: str, robot: str, backend: str, steps: int, rounds: int
+) -> tuple[dict[str, tuple[float, float]], dict[str, tuple[float, float]]]:
+    """Mode -> (median seconds per env step, median env step / its mj_steps); and, for the modes
+    that ran the compiled closed loop, mode -> (median seconds of the DBFC layer a physics step
+    inside it, that over its mj_step)."""
     envs = {mode: gym.make(env_id, robot=robot, backend=backend, action_mode=mode) for mode in ACTION_MODES}
     if getattr(envs["dbfc"].unwrapped.actions, "closed_loop", None) is not None:
         # The same mode with its physics steps driven from Python: what the closed loop saves.
@@ -83,11 +99,12 @@ def step_costs(env_id: str, robot: str, backend: str, steps: int, rounds: int) -
         link.timed = True
     per_step: dict[str, list[float]] = {mode: [] for mode in envs}
     per_physics: dict[str, list[float]] = {mode: [] for mode in envs}
+    layer: dict[str, list[tuple[float, float]]] = {mode: [] for mode in links}
     for _ in range(rounds):
         for mode, env in envs.items():
             env.reset(seed=seeds[mode])
             elapsed = 0.0
-            _physics[0] = 0.0
+            _physics[0] = _in_loop[0] = 0.0
             if mode in links:
                 links[mode].physics_seconds = 0.0
             for action in actions[mode]:
@@ -96,12 +113,17 @@ def step_costs(env_id: str, robot: str, backend: str, steps: int, rounds: int) -
                 elapsed += time.perf_counter() - start
                 if terminated or truncated:
                     env.reset()
-            physics = _physics[0] + (links[mode].physics_seconds if mode in links else 0.0)
+            looped = links[mode].physics_seconds if mode in links else 0.0
+            physics = _physics[0] + looped
             per_step[mode].append(elapsed / steps)
             per_physics[mode].append(elapsed / physics)
+            if looped > 0.0:
+                physics_steps = steps * env.unwrapped.n_substeps
+                layer[mode].append(((_in_loop[0] - looped) / physics_steps, (_in_loop[0] - looped) / looped))
     for env in envs.values():
         env.close()
-    return {mode: (float(np.median(per_step[mode])), float(np.median(per_physics[mode]))) for mode in envs}
+    costs = {mode: (float(np.median(per_step[mode])), float(np.median(per_physics[mode]))) for mode in envs}
+    return costs, {mode: tuple(np.median(np.array(v), axis=0)) for mode, v in layer.items() if v}
 
 
 def vector_rate(env_id: str, robot: str, backend: str, mode: str, processes: int, steps: int) -> float:
@@ -155,13 +177,14 @@ def main() -> None:
     parser.add_argument("--memory", type=int, default=0, help="dbfc-mode steps for the RSS growth check")
     args = parser.parse_args()
     Plant.step = _timed_step
+    ClosedLoop.run = _timed_run
     print(f"dbfc-gym env steps, {platform.machine()}, {os.cpu_count()} cores, python {platform.python_version()}, "
           f"mujoco {mujoco.__version__}; policy 50 Hz, physics and DBFC 500 Hz; one process unless said")  # fmt: skip
     for name in args.envs:
         env_id = f"dbfc_gym/{name}"
         for robot in args.robots:
             for backend in args.backends:
-                costs = step_costs(env_id, robot, backend, args.steps, args.rounds)
+                costs, layer = step_costs(env_id, robot, backend, args.steps, args.rounds)
                 torque = costs["torque"][1]
                 print(f"\n{name}, {robot}, {backend} backend")
                 print(f"  {'mode':<15}{'µs/step':>9}{'steps/s':>9}{'x mj':>7}{'/ torque':>10}")
@@ -169,6 +192,9 @@ def main() -> None:
                     print(
                         f"  {mode:<15}{seconds * 1e6:>9.0f}{1 / seconds:>9.0f}{physics:>7.2f}{physics / torque:>10.2f}"
                     )
+                for mode, (seconds, ratio) in layer.items():
+                    print(f"  {mode} closed loop: the DBFC layer {seconds * 1e6:.1f} µs a physics step, x{ratio:.2f} "
+                          "its mj_step")  # fmt: skip
                 for processes in args.processes:
                     rates = {
                         m: vector_rate(env_id, robot, backend, m, processes, args.steps) for m in ("dbfc", "torque")

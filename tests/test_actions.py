@@ -8,6 +8,7 @@ import pytest
 
 import dbfc_gym  # noqa: F401  (registers the ids)
 from dbfc_gym.dbfc.command import Command
+from dbfc_gym.model.native import native_available
 from envs.actions import ACTION_MODES
 
 STANDING_IDS = ("dbfc_gym/Balance-v0", "dbfc_gym/Posture-v0", "dbfc_gym/Lift-v0")
@@ -143,9 +144,25 @@ def test_an_env_whose_command_reads_no_state_gives_the_same_command_in_another_s
 def test_the_absolute_mode_solves_one_command_a_policy_step_and_the_residual_mode_one_a_physics_step() -> None:
     for mode, distinct in (("dbfc", 1), ("dbfc_residual", 10)):
         env = _env("dbfc_gym/Balance-v0", mode)
+        env.actions.closed_loop = None  # the Python loop, whose calls are observable
         commands = []
         solve = env.dbfc.solve
         env.dbfc.solve = lambda command, seen=commands, solve=solve: seen.append(command) or solve(command)
         env.step(np.zeros(env.action_space.shape))
         assert len(commands) == env.n_substeps == 10
         assert len({id(c) for c in commands}) == distinct
+
+
+@pytest.mark.skipif(not native_available(), reason="dbfc_native is not built")
+@pytest.mark.parametrize("mode", ["dbfc", "dbfc_residual"])
+def test_the_closed_loop_gets_one_command_a_policy_step_and_solves_every_physics_step(mode: str) -> None:
+    env = _env("dbfc_gym/Balance-v0", mode)
+    loop = env.actions.closed_loop
+    commands = []
+    run = loop.run
+    loop.run = lambda command, *args, seen=commands, run=run: seen.append(command) or run(command, *args)
+    env.reset(seed=0)
+    updates = env.robot.updates
+    env.step(np.zeros(env.action_space.shape))
+    assert len({id(c) for c in commands}) == 1  # a residual alone: its nominal is evaluated in C++
+    assert env.robot.updates - updates == env.n_substeps + 1  # a solve each physics step, the env's own
