@@ -242,7 +242,10 @@ class DBFCResidualMode(DBFCMode):
 
     def _loop_nominal(self) -> object:
         env = self.env
-        return self.closed_loop.balance_nominal(env.balance_gains, env.com_height, env.sole_frames)
+        gains = env.balance_gains
+        return self.closed_loop.balance_nominal(
+            gains.com_kp, gains.com_kd, gains.angular_gain, env.com_height, env.sole_frames
+        )
 
     def scripted_action(self) -> np.ndarray:
         return np.zeros(self.size, dtype=np.float32)

@@ -318,16 +318,10 @@ class DBFCEnv(gym.Env):
 
     @property
     def nominal_is_standing_law(self) -> bool:
-        """The scripted nominal is :meth:`nominal_values`' standing law alone, with the default
-        C_des, reading nothing else of the state (Balance-v0): what the compiled closed loop of the
-        residual mode evaluates itself."""
-        cls = type(self)
-        return (
-            not self.task_fields
-            and not self.command_reads_state
-            and cls.nominal_values is DBFCEnv.nominal_values
-            and cls.com_target is DBFCEnv.com_target
-        )
+        """The nominal is :meth:`nominal_values`' standing law alone (Balance-v0): what the compiled
+        closed loop of the residual mode evaluates itself."""
+        standing = (type(self).nominal_values, type(self).com_target) == (DBFCEnv.nominal_values, DBFCEnv.com_target)
+        return standing and not (self.task_fields or self.command_reads_state)
 
     def command_from_values(self, values: dict[str, np.ndarray]) -> Command:
         """The DBFC :class:`Command` for physical command-field ``values``."""
@@ -379,9 +373,8 @@ class DBFCEnv(gym.Env):
         applied[:] = 0.0
         # Only what must happen every physics step is in this loop (it dominates a torque step):
         # the fall is checked once the policy step is done, the effort summed over the record.
-        # Where nothing Python computes changes between physics steps (torque mode; dbfc mode in
-        # the compiled closed loop; no per-step task work), they run in one call up to the next
-        # push event.
+        # Where Python computes nothing between physics steps (torque mode, the dbfc modes' closed
+        # loop, no per-step task work), they run in one call up to the next push event.
         substep, steady = 0, self.actions.spans_physics and not self._task_steps
         while substep < self.n_substeps:
             push_force = self.pushes.apply(self.data)

@@ -24,9 +24,10 @@ def step_info(env: DBFCEnv, push_force: np.ndarray, diverged: bool, fallen: bool
     measured = env.measured_wrenches
     out = env.last_output
     desired = np.zeros_like(measured)
+    contact = out.contact if out is not None else None  # built on each access by the native output
     if out is not None:
         names = list(env.dbfc.contacts)
-        for name, wrench in zip(out.contact_names, out.contact.wrenches, strict=True):
+        for name, wrench in zip(out.contact_names, contact.wrenches, strict=True):
             desired[names.index(name)] = wrench
     return {
         "desired_wrenches": desired,
@@ -34,9 +35,9 @@ def step_info(env: DBFCEnv, push_force: np.ndarray, diverged: bool, fallen: bool
         "foot_contact": measured[:, 2] > 1.0,
         "desired_cops": env.plant.foot_cops(desired),
         "measured_cops": env.plant.foot_cops(measured),
-        "qp_path": out.contact.path.value if out is not None else "none",
-        "qp_status": out.contact.status if out is not None else "none",
-        "qp_residual": out.contact.residual if out is not None else 0.0,
+        "qp_path": contact.path.value if out is not None else "none",
+        "qp_status": contact.status if out is not None else "none",
+        "qp_residual": contact.residual if out is not None else 0.0,
         "n_clipped": out.n_clipped if out is not None else 0,
         "push_force": np.array(push_force),  # a copy: the push schedule's total is shared
         "com": env.robot.com.copy(),

@@ -26,7 +26,6 @@ if TYPE_CHECKING:
     import mujoco
 
     from dbfc_gym.dbfc.controller import DBFCController
-    from dbfc_gym.laws.balance import BalanceGains
 
 
 class NativeStep:
@@ -144,12 +143,15 @@ class ClosedLoop:
         self.link = step.module.MujocoLink(mj_step_address, model, data, qpos, qvel, [int(w) for w in divergence])
         self._held: tuple[Command, tuple[str, ...], object] | None = None
 
-    def balance_nominal(self, gains: BalanceGains, com_height: float, frames: Sequence[int]) -> object:
-        """The standing law of :func:`~dbfc_gym.laws.balance.balance_command` (C_des above the
-        centre of the sole ``frames`` at ``com_height`` [m]) for :meth:`run` to add a residual
-        command to, in C++ (``dbfc_native.BalanceNominal``)."""
+    def balance_nominal(
+        self, com_kp: float, com_kd: float, angular_gain: float, com_height: float, frames: Sequence[int]
+    ) -> object:
+        """The standing law of :func:`~dbfc_gym.laws.balance.balance_command` with the gains of
+        :class:`~dbfc_gym.laws.balance.BalanceGains` (K_p [1/s²], K_d [1/s], K_L [1/s]) and C_des
+        above the centre of the sole ``frames`` at ``com_height`` [m], for :meth:`run` to add a
+        residual command to, in C++ (``dbfc_native.BalanceNominal``)."""
         return self._step.module.BalanceNominal(
-            float(gains.com_kp), float(gains.com_kd), float(gains.angular_gain), float(com_height), list(frames)
+            float(com_kp), float(com_kd), float(angular_gain), float(com_height), list(frames)
         )
 
     def run(
