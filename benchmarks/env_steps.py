@@ -87,7 +87,7 @@ def step_costs(
     that ran the compiled closed loop, mode -> (median seconds of the DBFC layer a physics step
     inside it, that over its mj_step)."""
     envs = {mode: gym.make(env_id, robot=robot, backend=backend, action_mode=mode) for mode in ACTION_MODES}
-    if getattr(envs["dbfc"].unwrapped.actions, "closed_loop", None) is not None:
+    if envs["dbfc"].unwrapped.actions.spans_physics:
         # The same mode with its physics steps driven from Python: what the closed loop saves.
         envs[PYTHON_LOOP] = gym.make(env_id, robot=robot, backend=backend, action_mode="dbfc")
         envs[PYTHON_LOOP].unwrapped.actions.closed_loop = None
