@@ -202,6 +202,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--robot", default=None, help="humanoid or g1 (gym.make robot=)")
     parser.add_argument("--env", default=None)
     parser.add_argument("--action-mode", default=None)
+    parser.add_argument("--dbfc-frequency", type=float, default=None, help="DBFC solves a second (gym.make kwarg)")
     parser.add_argument("--directions", type=int, default=8)
     parser.add_argument("--duration", type=float, default=0.1, help="push duration [s]")
     parser.add_argument("--iterations", type=int, default=6, help="bisection steps per direction")
@@ -227,6 +228,8 @@ def main(argv: list[str] | None = None) -> int:
     env_kwargs["action_mode"] = args.action_mode or config.get("action_mode", "dbfc_residual")
     if args.robot is not None:
         env_kwargs["robot"] = args.robot
+    if args.dbfc_frequency is not None:
+        env_kwargs["dbfc_frequency"] = args.dbfc_frequency
     if args.policy == "scripted":
         make_policy = functools.partial(scripted_policy, controller=args.controller)
         # "paper" is each task's own scripted controller (on Recover-v0: the stepper).

@@ -2,7 +2,7 @@
 
     python benchmarks/env_steps.py [--envs Balance-v0 Walk-v0] [--robots humanoid g1]
                                    [--backends native python] [--steps 300] [--rounds 3]
-                                   [--processes 1 2] [--memory 100000]
+                                   [--processes 1 2] [--memory 100000] [--dbfc-frequency 250]
 
 For every env x robot x backend, each action mode gets its own env. The actions are the scripted
 policy's, recorded first (untimed) and then replayed in ``--rounds`` timed blocks of ``--steps``
@@ -81,15 +81,16 @@ def _recorded_actions(env: gym.Env, steps: int, seed: int) -> list[np.ndarray]:
 
 
 def step_costs(
-    env_id: str, robot: str, backend: str, steps: int, rounds: int
+    env_id: str, robot: str, backend: str, steps: int, rounds: int, **env_kwargs
 ) -> tuple[dict[str, tuple[float, float]], dict[str, tuple[float, float]]]:
     """Mode -> (median seconds per env step, median env step / its mj_steps); and, for the modes
     that ran the compiled closed loop, mode -> (median seconds of the DBFC layer a physics step
     inside it, that over its mj_step)."""
-    envs = {mode: gym.make(env_id, robot=robot, backend=backend, action_mode=mode) for mode in ACTION_MODES}
+    kwargs = {"robot": robot, "backend": backend, **env_kwargs}
+    envs = {mode: gym.make(env_id, action_mode=mode, **kwargs) for mode in ACTION_MODES}
     if envs["dbfc"].unwrapped.actions.spans_physics:
         # The same mode with its physics steps driven from Python: what the closed loop saves.
-        envs[PYTHON_LOOP] = gym.make(env_id, robot=robot, backend=backend, action_mode="dbfc")
+        envs[PYTHON_LOOP] = gym.make(env_id, action_mode="dbfc", **kwargs)
         envs[PYTHON_LOOP].unwrapped.actions.closed_loop = None
     seeds = {mode: ACTION_MODES.index(mode) if mode in ACTION_MODES else 0 for mode in envs}
     actions = {mode: _recorded_actions(env, steps, seed=seeds[mode]) for mode, env in envs.items()}
@@ -175,16 +176,21 @@ def main() -> None:
     parser.add_argument("--rounds", type=int, default=3)
     parser.add_argument("--processes", type=int, nargs="*", default=[1, 2])
     parser.add_argument("--memory", type=int, default=0, help="dbfc-mode steps for the RSS growth check")
+    parser.add_argument(
+        "--dbfc-frequency", type=float, default=None, help="DBFC solves a second (default: physics rate)"
+    )
     args = parser.parse_args()
     Plant.step = _timed_step
     ClosedLoop.run = _timed_run
     print(f"dbfc-gym env steps, {platform.machine()}, {os.cpu_count()} cores, python {platform.python_version()}, "
-          f"mujoco {mujoco.__version__}; policy 50 Hz, physics and DBFC 500 Hz; one process unless said")  # fmt: skip
+          f"mujoco {mujoco.__version__}; policy 50 Hz, physics 500 Hz, DBFC {args.dbfc_frequency or 500:g} Hz; "
+          "one process unless said")  # fmt: skip
     for name in args.envs:
         env_id = f"dbfc_gym/{name}"
         for robot in args.robots:
             for backend in args.backends:
-                costs, layer = step_costs(env_id, robot, backend, args.steps, args.rounds)
+                extra = {} if args.dbfc_frequency is None else {"dbfc_frequency": args.dbfc_frequency}
+                costs, layer = step_costs(env_id, robot, backend, args.steps, args.rounds, **extra)
                 torque = costs["torque"][1]
                 print(f"\n{name}, {robot}, {backend} backend")
                 print(f"  {'mode':<15}{'µs/step':>9}{'steps/s':>9}{'x mj':>7}{'/ torque':>10}")
