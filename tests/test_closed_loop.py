@@ -3,6 +3,8 @@ it stands in for: the same trajectories bit for bit, the same errors, and where 
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import gymnasium as gym
 import numpy as np
 import pytest
@@ -129,3 +131,12 @@ def test_timed_link_counts_the_physics() -> None:
     env.step(env.actions.scripted_action())
     assert env.data.time == pytest.approx(start + env.dt)
     assert 0.0 < link.physics_seconds < 1.0
+
+
+@pytest.mark.skipif(not Path("/proc/self/maps").exists(), reason="reads Linux's /proc/self/maps")
+def test_mj_step_address_is_in_the_libmujoco_the_package_loaded() -> None:
+    address = mj_step_address()
+    maps = [line.split() for line in Path("/proc/self/maps").read_text().splitlines() if "libmujoco" in line]
+    assert len({m[-1] for m in maps}) == 1  # no second copy of MuJoCo was loaded for the address
+    ranges = [tuple(int(x, 16) for x in m[0].split("-")) for m in maps]
+    assert any(low <= address < high for low, high in ranges)
