@@ -111,7 +111,8 @@ class ClosedLoop:
     :meth:`DBFCController.solve`, the ctrl write and ``mj_step``, with no Python in between, for a
     command that stays the same over those physics steps. The same arithmetic in the same order as
     :meth:`DBFCController.update`, :meth:`DBFCController.solve` and ``mujoco.mj_step`` called from
-    Python, so the same trajectory bit for bit, without the ~13 µs of Python calls a physics step.
+    Python, so the same trajectory bit for bit, without Python between physics steps (a Balance-v0
+    dbfc env step 1.4x faster: ``benchmarks/env_steps.py``, its ``dbfc, py loop`` row).
 
     Args:
         controller: a native-backend controller; its robot's state follows the loop's updates.
