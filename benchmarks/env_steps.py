@@ -2,12 +2,13 @@
 
     python benchmarks/env_steps.py [--envs Balance-v0 Walk-v0] [--robots humanoid g1]
                                    [--backends native python] [--steps 300] [--rounds 3]
-                                   [--processes 1 2] [--memory 100000]
+                                   [--processes 1 2] [--memory 100000] [--dbfc-frequency 250]
 
 For every env x robot x backend, each action mode gets its own env. The actions are the scripted
 policy's, recorded first (untimed) and then replayed in ``--rounds`` timed blocks of ``--steps``
 policy steps, round-robin over the modes so that machine noise hits them alike; episodes reset
-when they end. Every mj_step inside the env is timed too, so each mode's step is also reported as
+when they end. Every mj_step inside the env is timed too (in Python, and in the compiled closed loop
+of the dbfc mode by its own clock), so each mode's step is also reported as
 a multiple of its own physics (``x mj``: an env step over the mj_steps it ran). Printed: median µs
 per step, steps/s, ``x mj``, and each mode's ``x mj`` over the torque mode's: the cost of a step
 relative to a torque step at equal physics (the modes' trajectories differ: a falling robot has
@@ -33,12 +34,27 @@ import numpy as np
 
 import dbfc_gym  # noqa: F401
 from agents.scripted import scripted_policy
+from dbfc_gym.dbfc.native_step import ClosedLoop
 from dbfc_gym.model.native import native_available
 from dbfc_gym.sim.plant import Plant
 from envs.actions import ACTION_MODES
 
+PYTHON_LOOP = "dbfc, py loop"
+"""The dbfc mode on the native backend without its closed loop (controller and mj_step in C++)."""
+
 _physics = [0.0]
 """Seconds spent in mj_step since the last reset of the counter."""
+_in_loop = [0.0]
+"""Seconds spent in ClosedLoop.run since the last reset of the counter."""
+_loop_run = ClosedLoop.run
+
+
+def _timed_run(self: ClosedLoop, *args, **kwargs):
+    """ClosedLoop.run timed (the physics inside it is timed by its link)."""
+    start = time.perf_counter()
+    out = _loop_run(self, *args, **kwargs)
+    _in_loop[0] += time.perf_counter() - start
+    return out
 
 
 def _timed_step(self: Plant, ctrl: np.ndarray | None = None, n: int = 1) -> None:
@@ -64,28 +80,51 @@ def _recorded_actions(env: gym.Env, steps: int, seed: int) -> list[np.ndarray]:
     return actions
 
 
-def step_costs(env_id: str, robot: str, backend: str, steps: int, rounds: int) -> dict[str, tuple[float, float]]:
-    """Mode -> (median seconds per env step, median env step / its mj_steps)."""
-    envs = {mode: gym.make(env_id, robot=robot, backend=backend, action_mode=mode) for mode in ACTION_MODES}
-    actions = {mode: _recorded_actions(env, steps, seed=i) for i, (mode, env) in enumerate(envs.items())}
+def step_costs(
+    env_id: str, robot: str, backend: str, steps: int, rounds: int, **env_kwargs
+) -> tuple[dict[str, tuple[float, float]], dict[str, tuple[float, float]]]:
+    """Mode -> (median seconds per env step, median env step / its mj_steps); and, for the modes
+    that ran the compiled closed loop, mode -> (median seconds of the DBFC layer a physics step
+    inside it, that over its mj_step)."""
+    kwargs = {"robot": robot, "backend": backend, **env_kwargs}
+    envs = {mode: gym.make(env_id, action_mode=mode, **kwargs) for mode in ACTION_MODES}
+    if envs["dbfc"].unwrapped.actions.spans_physics:
+        # The same mode with its physics steps driven from Python: what the closed loop saves.
+        envs[PYTHON_LOOP] = gym.make(env_id, action_mode="dbfc", **kwargs)
+        envs[PYTHON_LOOP].unwrapped.actions.closed_loop = None
+    seeds = {mode: ACTION_MODES.index(mode) if mode in ACTION_MODES else 0 for mode in envs}
+    actions = {mode: _recorded_actions(env, steps, seed=seeds[mode]) for mode, env in envs.items()}
+    links = {mode: getattr(env.unwrapped.actions, "closed_loop", None) for mode, env in envs.items()}
+    links = {mode: loop.link for mode, loop in links.items() if loop is not None}
+    for link in links.values():
+        link.timed = True
     per_step: dict[str, list[float]] = {mode: [] for mode in envs}
     per_physics: dict[str, list[float]] = {mode: [] for mode in envs}
+    layer: dict[str, list[tuple[float, float]]] = {mode: [] for mode in links}
     for _ in range(rounds):
-        for i, (mode, env) in enumerate(envs.items()):
-            env.reset(seed=i)
+        for mode, env in envs.items():
+            env.reset(seed=seeds[mode])
             elapsed = 0.0
-            _physics[0] = 0.0
+            _physics[0] = _in_loop[0] = 0.0
+            if mode in links:
+                links[mode].physics_seconds = 0.0
             for action in actions[mode]:
                 start = time.perf_counter()
                 _, _, terminated, truncated, _ = env.step(action)
                 elapsed += time.perf_counter() - start
                 if terminated or truncated:
                     env.reset()
+            looped = links[mode].physics_seconds if mode in links else 0.0
+            physics = _physics[0] + looped
             per_step[mode].append(elapsed / steps)
-            per_physics[mode].append(elapsed / _physics[0])
+            per_physics[mode].append(elapsed / physics)
+            if looped > 0.0:
+                physics_steps = steps * env.unwrapped.n_substeps
+                layer[mode].append(((_in_loop[0] - looped) / physics_steps, (_in_loop[0] - looped) / looped))
     for env in envs.values():
         env.close()
-    return {mode: (float(np.median(per_step[mode])), float(np.median(per_physics[mode]))) for mode in envs}
+    costs = {mode: (float(np.median(per_step[mode])), float(np.median(per_physics[mode]))) for mode in envs}
+    return costs, {mode: tuple(np.median(np.array(v), axis=0)) for mode, v in layer.items() if v}
 
 
 def vector_rate(env_id: str, robot: str, backend: str, mode: str, processes: int, steps: int) -> float:
@@ -137,15 +176,21 @@ def main() -> None:
     parser.add_argument("--rounds", type=int, default=3)
     parser.add_argument("--processes", type=int, nargs="*", default=[1, 2])
     parser.add_argument("--memory", type=int, default=0, help="dbfc-mode steps for the RSS growth check")
+    parser.add_argument(
+        "--dbfc-frequency", type=float, default=None, help="DBFC solves a second (default: physics rate)"
+    )
     args = parser.parse_args()
     Plant.step = _timed_step
+    ClosedLoop.run = _timed_run
     print(f"dbfc-gym env steps, {platform.machine()}, {os.cpu_count()} cores, python {platform.python_version()}, "
-          f"mujoco {mujoco.__version__}; policy 50 Hz, physics and DBFC 500 Hz; one process unless said")  # fmt: skip
+          f"mujoco {mujoco.__version__}; policy 50 Hz, physics 500 Hz, DBFC {args.dbfc_frequency or 500:g} Hz; "
+          "one process unless said")  # fmt: skip
     for name in args.envs:
         env_id = f"dbfc_gym/{name}"
         for robot in args.robots:
             for backend in args.backends:
-                costs = step_costs(env_id, robot, backend, args.steps, args.rounds)
+                extra = {} if args.dbfc_frequency is None else {"dbfc_frequency": args.dbfc_frequency}
+                costs, layer = step_costs(env_id, robot, backend, args.steps, args.rounds, **extra)
                 torque = costs["torque"][1]
                 print(f"\n{name}, {robot}, {backend} backend")
                 print(f"  {'mode':<15}{'µs/step':>9}{'steps/s':>9}{'x mj':>7}{'/ torque':>10}")
@@ -153,6 +198,9 @@ def main() -> None:
                     print(
                         f"  {mode:<15}{seconds * 1e6:>9.0f}{1 / seconds:>9.0f}{physics:>7.2f}{physics / torque:>10.2f}"
                     )
+                for mode, (seconds, ratio) in layer.items():
+                    print(f"  {mode} closed loop: the DBFC layer {seconds * 1e6:.1f} µs a physics step, x{ratio:.2f} "
+                          "its mj_step")  # fmt: skip
                 for processes in args.processes:
                     rates = {
                         m: vector_rate(env_id, robot, backend, m, processes, args.steps) for m in ("dbfc", "torque")

@@ -316,6 +316,13 @@ class DBFCEnv(gym.Env):
         acc, rate = balance_command(self.robot, self.com_target(), self.balance_gains)
         return {"com_acceleration": acc, "angular_momentum_rate": rate, **self._nominal_task_values()}
 
+    @property
+    def nominal_is_standing_law(self) -> bool:
+        """The nominal is :meth:`nominal_values`' standing law alone (Balance-v0): what the compiled
+        closed loop of the residual mode evaluates itself."""
+        standing = (type(self).nominal_values, type(self).com_target) == (DBFCEnv.nominal_values, DBFCEnv.com_target)
+        return standing and not (self.task_fields or self.command_reads_state)
+
     def command_from_values(self, values: dict[str, np.ndarray]) -> Command:
         """The DBFC :class:`Command` for physical command-field ``values``."""
         return Command(values["com_acceleration"], values["angular_momentum_rate"], tasks=self._task_wrenches(values))
@@ -366,20 +373,18 @@ class DBFCEnv(gym.Env):
         applied[:] = 0.0
         # Only what must happen every physics step is in this loop (it dominates a torque step):
         # the fall is checked once the policy step is done, the effort summed over the record.
-        # Where nothing changes between physics steps (torque mode, no per-step task work), they
-        # run in one mj_step call up to the next push event.
-        substep, steady = 0, self.actions.holds_control and not self._task_steps
+        # Where Python computes nothing between physics steps (torque mode, the dbfc modes' closed
+        # loop, no per-step task work), they run in one call up to the next push event.
+        substep, steady = 0, self.actions.spans_physics and not self._task_steps
         while substep < self.n_substeps:
-            ctrl = self.actions.control(values, substep)
             push_force = self.pushes.apply(self.data)
             n = self.pushes.steady_steps(self.data.time, self._timestep, self.n_substeps - substep) if steady else 1
             try:
-                self.plant.step(ctrl, n)
+                self.actions.advance(values, substep, n, applied[substep : substep + n])
             except SimulationDivergedError:
                 diverged = True
                 break
             self._after_physics_step()
-            applied[substep : substep + n] = ctrl
             substep += n
         fallen = not diverged and self.plant.has_fallen()
         self.robot.update_from_mujoco(*self.robot_state())

@@ -149,9 +149,7 @@ class DBFCController:
     def solve(self, command: Command) -> ControlOutput:
         """Joint torques for ``command`` at the state of the last :meth:`update`."""
         if self._native is not None:
-            names = self._supports(command)
-            self._joint_targets(command)
-            return self._native.solve(command, names)
+            return self._native.solve(command, self.checked_supports(command))
         problem = self.formulate(command)
         if self.method == "two_stage":
             contact = self.contact_qp.solve(problem.K, problem.u, problem.B, problem.c, problem.cones)
@@ -159,6 +157,12 @@ class DBFCController:
         else:
             contact, dynamics = self.whole_body_qp.solve(self.robot.M, self.robot.N, problem)
         return self.finish(command, problem, contact, dynamics)
+
+    @property
+    def native_step(self) -> NativeStep | None:
+        """The compiled step (:class:`~dbfc_gym.dbfc.native_step.NativeStep`) on the native backend,
+        else None."""
+        return self._native
 
     def formulate(self, command: Command) -> DBFCProblem:
         """Stage 1: the centroidal model (1)-(5), (21), contact constraints (8)-(13), foot and task
@@ -291,6 +295,17 @@ class DBFCController:
                 raise InvalidCommandError(f"normal force limit of {name} ({f_max} N) is below its f_min")
         for task in command.tasks:
             self.task_frame(task.frame)
+        return names
+
+    def checked_supports(self, command: Command) -> tuple[str, ...]:
+        """The supporting contacts of ``command``, with everything the compiled step takes on
+        trust checked: contact, task and force-limit names, joint target shapes.
+
+        Raises:
+            InvalidCommandError, UnknownFrameError: as :meth:`solve`.
+        """
+        names = self._supports(command)
+        self._joint_targets(command)
         return names
 
     def _joint_targets(self, command: Command) -> tuple[np.ndarray, np.ndarray | None]:

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from types import ModuleType
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 
@@ -20,9 +20,11 @@ from dbfc_gym.dbfc.command import Command
 from dbfc_gym.dbfc.contact_qp import ContactPath, ContactSolution
 from dbfc_gym.dbfc.inverse_dynamics import InverseDynamicsSolution
 from dbfc_gym.dbfc.output import ControlOutput
-from dbfc_gym.errors import DBFCError
+from dbfc_gym.errors import ConfigurationError, DBFCError, InvalidCommandError
 
 if TYPE_CHECKING:
+    import mujoco
+
     from dbfc_gym.dbfc.controller import DBFCController
 
 
@@ -56,12 +58,15 @@ class NativeStep:
             [int(i) for i in robot.actuator_dofs],
             controller.default_posture,
         )
-        self._solve = self.engine.solve_full_qp if controller.method == "full_qp" else self.engine.solve
+        self.module = module
+        self.full_qp = controller.method == "full_qp"
+        self._solve = self.engine.solve_full_qp if self.full_qp else self.engine.solve
         self._paths = tuple(ContactPath(name) for name in module.CONTACT_PATHS)
         self._supports: dict[tuple[str, ...], list[int]] = {}
 
-    def solve(self, command: Command, names: Sequence[str]) -> ControlOutput:
-        """The step for a validated ``command`` whose supporting contacts are ``names``."""
+    def arguments(self, command: Command, names: Sequence[str]) -> tuple:
+        """The compiled step's command arguments for a validated ``command`` whose supporting
+        contacts are ``names``."""
         index = self._index
         tasks = command.tasks
         # Index arguments go as lists (nanobind converts them ~4x faster than numpy int arrays),
@@ -76,24 +81,132 @@ class NativeStep:
         supports = self._supports.get(names)
         if supports is None:
             supports = self._supports[names] = [index[n] for n in names]
+        return (
+            supports,
+            command.com_acceleration,
+            command.angular_momentum_rate,
+            frames,
+            points,
+            wrenches,
+            [index[n] for n in swing] if swing else [],
+            np.array(list(swing.values())) if swing else None,
+            [index[n] for n in limits] if limits else [],
+            np.array(list(limits.values()), dtype=float) if limits else None,
+            command.joint_targets,
+            command.joint_velocity_targets,
+        )
+
+    def solve(self, command: Command, names: Sequence[str]) -> ControlOutput:
+        """The step for a validated ``command`` whose supporting contacts are ``names``."""
         try:
-            out = self._solve(
-                supports,
-                command.com_acceleration,
-                command.angular_momentum_rate,
-                frames,
-                points,
-                wrenches,
-                [index[n] for n in swing] if swing else [],
-                np.array(list(swing.values())) if swing else None,
-                [index[n] for n in limits] if limits else [],
-                np.array(list(limits.values()), dtype=float) if limits else None,
-                command.joint_targets,
-                command.joint_velocity_targets,
-            )
+            out = self._solve(*self.arguments(command, names))
         except RuntimeError as error:  # the compiled step refuses to return a non-finite result
             raise DBFCError(f"{error}: please report this state") from error
         return NativeControlOutput(out, tuple(names), self._paths)
+
+
+class ClosedLoop:
+    """The DBFC step and MuJoCo's ``mj_step`` taking turns in C++ (``dbfc_native.Controller.run``):
+    per physics step the model update from MjData's state, the step of
+    :meth:`DBFCController.solve`, the ctrl write and ``mj_step``, with no Python in between, for a
+    command that stays the same over those physics steps. The same arithmetic in the same order as
+    :meth:`DBFCController.update`, :meth:`DBFCController.solve` and ``mujoco.mj_step`` called from
+    Python, so the same trajectory bit for bit, without Python between physics steps (a Balance-v0
+    dbfc env step 1.4x faster: ``benchmarks/env_steps.py``, its ``dbfc, py loop`` row).
+
+    Args:
+        controller: a native-backend controller; its robot's state follows the loop's updates.
+        model, data: the simulation (``MjModel``, ``MjData``) of the controller's robot.
+        qpos, qvel: views of the robot's state in ``data`` (a scene may hold more than the robot).
+        mj_step_address: the address of MuJoCo's C function ``mj_step`` in the ``libmujoco`` the
+            ``mujoco`` package loaded (:func:`dbfc_gym.sim.plant.mj_step_address`).
+        divergence: the ``MjData.warning`` indices after which MuJoCo has reset the state itself.
+
+    Attributes:
+        link: the ``dbfc_native.MujocoLink`` (``link.timed = True`` adds the seconds inside mj_step
+            to ``link.physics_seconds``: benchmarks).
+    """
+
+    def __init__(
+        self,
+        controller: DBFCController,
+        model: mujoco.MjModel,
+        data: mujoco.MjData,
+        qpos: np.ndarray,
+        qvel: np.ndarray,
+        mj_step_address: int,
+        divergence: Sequence[int],
+    ) -> None:
+        step = controller.native_step
+        if step is None:
+            raise ConfigurationError("the closed loop runs the compiled step: DBFCController(..., backend='native')")
+        self.controller, self._step = controller, step
+        self.link = step.module.MujocoLink(mj_step_address, model, data, qpos, qvel, [int(w) for w in divergence])
+        self._held: tuple[Command, tuple[str, ...], object] | None = None
+
+    def balance_nominal(
+        self, com_kp: float, com_kd: float, angular_gain: float, com_height: float, frames: Sequence[int]
+    ) -> object:
+        """The standing law of :func:`~dbfc_gym.laws.balance.balance_command` with the gains of
+        :class:`~dbfc_gym.laws.balance.BalanceGains` (K_p [1/s²], K_d [1/s], K_L [1/s]) and C_des
+        above the centre of the sole ``frames`` at ``com_height`` [m], for :meth:`run` to add a
+        residual command to, in C++ (``dbfc_native.BalanceNominal``)."""
+        return self._step.module.BalanceNominal(
+            float(com_kp), float(com_kd), float(angular_gain), float(com_height), list(frames)
+        )
+
+    def run(
+        self,
+        command: Command,
+        n: int,
+        every: int,
+        phase: int,
+        previous: ControlOutput | None,
+        applied: np.ndarray,
+        nominal: object | None = None,
+    ) -> LoopRun:
+        """``n`` physics steps under ``command``; a DBFC step at the loop's steps ``phase + i`` that
+        are multiples of ``every`` (and at the first without ``previous``), ``previous``'s ctrl
+        held in between, as :class:`~envs.actions.DBFCMode` does from Python.
+
+        Args:
+            applied: (>= n, nu), gets each physics step's ctrl.
+            nominal: a :meth:`balance_nominal` that ``command``'s C̈_des and L̇_des are residuals
+                on (re-evaluated at every DBFC step), or None (the command is absolute).
+        """
+        held = self._held
+        if held is None or held[0] is not command:  # validated and converted once per Command
+            step = self._step
+            names = self.controller.checked_supports(command)
+            held = self._held = (command, names, step.module.StepCommand(step.engine, *step.arguments(command, names)))
+        _, names, native_command = held
+        previous_out = previous._out if isinstance(previous, NativeControlOutput) else None
+        try:
+            steps, diverged, solves, out = self._step.engine.run(
+                native_command, self.link, n, every, phase, previous_out, self._step.full_qp, nominal, applied
+            )
+        except RuntimeError as error:
+            raise DBFCError(f"{error}: please report this state") from error
+        except ValueError as error:
+            raise InvalidCommandError(str(error)) from error
+        self.controller.robot.updates += solves
+        output = previous if solves == 0 else NativeControlOutput(out, names, self._step._paths)
+        return LoopRun(steps, diverged, output, out.com_acceleration, out.angular_momentum_rate)
+
+
+class LoopRun(NamedTuple):
+    """What :meth:`ClosedLoop.run` did."""
+
+    steps: int
+    """Physics steps taken."""
+    diverged: bool
+    """The last one raised a divergence warning."""
+    output: ControlOutput
+    """The last DBFC step's output."""
+    com_acceleration: np.ndarray
+    """C̈_des [m/s²] the last DBFC step executed (residual and nominal)."""
+    angular_momentum_rate: np.ndarray
+    """L̇_des [N·m] the last DBFC step executed."""
 
 
 class NativeControlOutput(ControlOutput):

@@ -86,6 +86,8 @@ struct StepResult {
   VectorXd qdd;
   double dynamics_residual = 0.0;  // ||G z - f||
   Vector6 centroidal_target = Vector6::Zero();  // u
+  Vector3 com_acceleration = Vector3::Zero();       // the command's C̈_des [m/s²]
+  Vector3 angular_momentum_rate = Vector3::Zero();  // the command's L̇_des [N·m]
 };
 
 class Controller {
@@ -133,6 +135,8 @@ class Controller {
   // Stage 2 (contact QP).
   VectorXd F_;
   Eigen::Matrix<double, Eigen::Dynamic, 6> KtQ_;  // Kᵀ Q of eq (14)
+  Eigen::Matrix<double, 6, Eigen::Dynamic> KWinv_;  // K W⁻¹ of the equality-constrained optimum
+  Eigen::LLT<Matrix6> llt_K_;                        // of K W⁻¹ Kᵀ
   ContactPath path_ = ContactPath::failed;
   const char* status_ = "";
   double residual_ = 0.0, violation_ = 0.0;
