@@ -307,10 +307,9 @@ void Controller::solve_contact_qp() {
     llt_K_.compute(KWinv * K.transpose());
     if (llt_K_.info() == Eigen::Success) {
       F_.head(n).noalias() = KWinv.transpose() * llt_K_.solve(u_);
-      if ((B * F_.head(n) - c).maxCoeff() <= 0.0) {
-        contact_solution(F_, ContactPath::qp, status_name(eiquadprog::solvers::EIQUADPROG_FAST_OPTIMAL));
-        if (residual_ <= tol * std::max(1.0, u_.norm())) return;
-      }
+      // contact_solution computes max(B F - c, 0) itself: the test needs no product of its own.
+      contact_solution(F_, ContactPath::qp, status_name(eiquadprog::solvers::EIQUADPROG_FAST_OPTIMAL));
+      if (violation_ <= 0.0 && residual_ <= tol * std::max(1.0, u_.norm())) return;
     }
     QPWorkspace& ws = workspace(QPWorkspace::kContactQP, n, 6, n_rows_);
     if (!ws.initialised) {  // H = 2W of eq (6) is constant per shape
