@@ -30,7 +30,25 @@ find_package(eiquadprog CONFIG REQUIRED)
 # NOMINSIZE: keep the build type's -O3 (nanobind would add -Os). No -march=native: it changes
 # Eigen's alignment in Pinocchio's Model/Data against the prebuilt libpinocchio (heap corruption).
 nanobind_add_module(_core NB_STATIC NOMINSIZE
-  src/bindings.cpp src/robot_model.cpp src/controller.cpp src/closed_loop.cpp)
+  src/bindings.cpp src/robot_model.cpp src/controller.cpp src/closed_loop.cpp src/dense.cpp)
+
+# The dense kernels of eq (20) (src/dense.hpp): one object per instruction set, the variant picked
+# at load time by the CPU. The file includes no header, so -mavx2 reaches nothing but its loops.
+function(dbfc_dense_kernels variant width)
+  add_library(dense_${variant} OBJECT src/dense_kernels.cpp)
+  set_target_properties(dense_${variant} PROPERTIES POSITION_INDEPENDENT_CODE ON)
+  target_compile_definitions(dense_${variant} PRIVATE DBFC_DENSE_NS=${variant} DBFC_DENSE_WIDTH=${width})
+  target_compile_options(dense_${variant} PRIVATE ${ARGN})
+  target_sources(_core PRIVATE $<TARGET_OBJECTS:dense_${variant}>)
+endfunction()
+dbfc_dense_kernels(generic 2)
+include(CheckCXXCompilerFlag)
+check_cxx_compiler_flag("-mavx2 -mfma" DBFC_COMPILER_HAS_AVX2)
+if(CMAKE_SYSTEM_PROCESSOR MATCHES "^(x86_64|AMD64|amd64)$" AND DBFC_COMPILER_HAS_AVX2)
+  # -ffp-contract=fast: ISO C++ mode would otherwise keep a*b + c as two roundings, no FMA.
+  dbfc_dense_kernels(avx2 4 -mavx2 -mfma -ffp-contract=fast)
+  target_compile_definitions(_core PRIVATE DBFC_HAVE_AVX2_KERNELS)
+endif()
 target_link_libraries(_core PRIVATE
   pinocchio::pinocchio_default pinocchio::pinocchio_parsers eiquadprog::eiquadprog)
 target_compile_definitions(_core PRIVATE DBFC_PINOCCHIO_VERSION="${pinocchio_VERSION}")

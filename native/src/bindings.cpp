@@ -7,6 +7,7 @@
 // command is the Python caller's to reject, but the state is checked for finiteness.
 #include "closed_loop.hpp"
 #include "controller.hpp"
+#include "dense.hpp"
 #include "robot_model.hpp"
 
 #include <nanobind/eigen/dense.h>
@@ -224,6 +225,30 @@ NB_MODULE(_core, m) {
   using namespace dbfc;
   m.doc() = "Compiled DBFC controller step (Stephens & Atkeson 2010) on Pinocchio and eiquadprog.";
   m.attr("PINOCCHIO_VERSION") = DBFC_PINOCCHIO_VERSION;
+  m.def(
+      "dense_kernels", [] { return std::string(dense::kernels().name); },
+      "The eq (20) kernels this process runs: 'avx2' (AVX2 + FMA) or 'generic' (DBFC_NATIVE_KERNELS=generic forces it).");
+  m.def(
+      "regularized_least_squares",
+      [](const Eigen::MatrixXd& X, const Eigen::VectorXd& y, double w, const std::string& kernels) {
+        if (y.size() != X.rows()) throw std::invalid_argument("y must have one entry per row of X");
+        const dense::Kernels& k = kernels.empty() ? dense::kernels() : dense::kernels(kernels.c_str());
+        const int n = static_cast<int>(X.cols());
+        const int rows = dense::padded_rows(static_cast<int>(X.rows()));
+        Eigen::MatrixXd Xp = Eigen::MatrixXd::Zero(rows, n);
+        Eigen::VectorXd yp = Eigen::VectorXd::Zero(rows);
+        Xp.topRows(X.rows()) = X;
+        yp.head(y.size()) = y;
+        Eigen::MatrixXd A(n, n);
+        Eigen::VectorXd q(n), r(rows), s(n);
+        if (!dense::regularized_least_squares(k, Xp.data(), rows, rows, n, yp.data(), w, q.data(), A.data(), r.data(),
+                                              s.data()))
+          throw std::invalid_argument("XᵀX + w I is not positive definite");
+        return q;
+      },
+      "X"_a, "y"_a, "w"_a, "kernels"_a = "",
+      "argmin ||X q - y||² + w ||q||², as eq (20) is solved (normal matrix, Cholesky, one refinement step);\n"
+      "kernels: '' (this process's), 'generic' or 'avx2'.");
 
   nb::class_<RobotModel>(m, "RobotModel",
                          "The humanoid's Pinocchio model built from its MJCF (free-flyer from <freejoint>),\n"

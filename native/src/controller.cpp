@@ -72,7 +72,7 @@ struct Controller::QPWorkspace {
 };
 
 Controller::Controller(std::shared_ptr<RobotModel> robot, ControllerConfig config)
-    : robot_(std::move(robot)), config_(std::move(config)) {
+    : robot_(std::move(robot)), config_(std::move(config)), dense_(dense::kernels()) {
   if (!robot_) throw std::invalid_argument("robot must not be None");
   nv_ = robot_->nv();
   na_ = robot_->na();
@@ -130,11 +130,10 @@ Controller::Controller(std::shared_ptr<RobotModel> robot, ControllerConfig confi
   F_ = VectorXd::Zero(n_max);
   KtQ_ = Eigen::Matrix<double, Eigen::Dynamic, 6>::Zero(n_max, 6);
   KWinv_ = Eigen::Matrix<double, 6, Eigen::Dynamic>::Zero(6, n_max);
-  X_ = MatrixXd::Zero(nv_ + k_max, nv_);
-  y_ = VectorXd::Zero(nv_ + k_max);
-  r_ = VectorXd::Zero(nv_ + k_max);
+  X_ = MatrixXd::Zero(dense::padded_rows(nv_ + k_max), nv_);
+  y_ = VectorXd::Zero(X_.rows());
+  r_ = VectorXd::Zero(X_.rows());
   A_ = MatrixXd::Zero(nv_, nv_);
-  rhs_ = VectorXd::Zero(nv_);
   qdd_ = VectorXd::Zero(nv_);
   delta_ = VectorXd::Zero(nv_);
   tau_ff_ = VectorXd::Zero(na_);
@@ -143,7 +142,6 @@ Controller::Controller(std::shared_ptr<RobotModel> robot, ControllerConfig confi
   tau_raw_ = VectorXd::Zero(na_);
   lever_ = Eigen::Matrix3Xd::Zero(3, nc_max_);
   external_ = VectorXd::Zero(nv_);
-  llt_ = Eigen::LLT<MatrixXd>(nv_);
 }
 
 Controller::~Controller() = default;
@@ -356,7 +354,7 @@ void Controller::solve_contact_qp() {
 //     τ = (M_j q̈ - f_j)/(1 + w_τ),
 // with f = [-N + J_cᵀF̂ - Σ J_taskᵀW_task; P̈_des - J̇q̇]; the residual is ||G z - f||. The reference
 // (DBFCInverseDynamics.solve) stops after the Cholesky solve; the refinement step below is the
-// one deliberate difference (see there).
+// one deliberate difference (see dense::regularized_least_squares).
 void Controller::solve_inverse_dynamics() {
   const RobotModel& robot = *robot_;
   const MatrixXd& M = robot.M();
@@ -381,35 +379,24 @@ void Controller::solve_inverse_dynamics() {
   y.segment(6, na_) = sqrt_gamma * f_joint_;
   y.tail(k) = foot_acc_.head(k) - drift_.head(k);
 
-  auto r = r_.head(m);
-  A_.setZero();
-  A_.selfadjointView<Eigen::Lower>().rankUpdate(X.transpose());
-  A_.diagonal().array() += config_.qdd_weight;
-  rhs_.noalias() = X.transpose() * y;
-  llt_.compute(A_);
-  if (llt_.info() != Eigen::Success)
+  // Rows m..rows-1 of X and y are zero: they add exact zeros to every product below.
+  const int rows = dense::padded_rows(m);
+  X_.middleRows(m, rows - m).setZero();
+  y_.segment(m, rows - m).setZero();
+  const int ldx = static_cast<int>(X_.rows());
+  if (!dense::regularized_least_squares(dense_, X_.data(), ldx, rows, nv_, y_.data(), config_.qdd_weight,
+                                        qdd_.data(), A_.data(), r_.data(), delta_.data()))
     throw std::runtime_error("eq (20) system is not positive definite: non-finite model terms?");
-  qdd_ = llt_.solve(rhs_);
-  // One step of iterative refinement on the unformed least-squares problem: A has cond ~1e10
-  // (w_q, γ are tiny), so forming XᵀX alone leaves errors ~1e-7 in q̈ and τ (and any two
-  // implementations differ by as much); s = Xᵀ(y - X q̈) - w_q q̈ brings q̈ to ~1e-12 of the exact
-  // solution of eq (20) for two mat-vecs and two triangular solves.
-  r.noalias() = -(X * qdd_);
-  r += y;
-  rhs_.noalias() = X.transpose() * r;
-  rhs_ -= config_.qdd_weight * qdd_;
-  delta_ = llt_.solve(rhs_);
-  qdd_ += delta_;
 
   // joint_rows = M_j q̈ - f_j; τ = joint_rows / (1 + w_τ).
   joint_rows_.noalias() = M.bottomRows(na_) * qdd_;
   joint_rows_ -= f_joint_;
   tau_ff_ = joint_rows_ / (1.0 + w_tau);
-  // G z - f: base and foot rows are rows of X q̈ - y; joint rows are γ (M_j q̈ - f_j).
-  r.noalias() = X * qdd_;
-  r -= y;
-  r.segment(6, na_) = gamma * joint_rows_;
-  dynamics_residual_ = r.norm();
+  // G z - f: base and foot rows are rows of X q̈ - y (the norm ignores the sign); joint rows are
+  // γ (M_j q̈ - f_j).
+  dense_.residual(X_.data(), ldx, rows, nv_, qdd_.data(), y_.data(), r_.data());
+  r_.segment(6, na_) = gamma * joint_rows_;
+  dynamics_residual_ = r_.head(m).norm();
 }
 
 // Stage 4 (DBFCController.finish): joint feedback of eq (25), clipping, packaging.

@@ -11,6 +11,7 @@
 // on the first call with a new problem shape, so a step allocates only its result.
 #pragma once
 
+#include "dense.hpp"
 #include "robot_model.hpp"
 
 #include <Eigen/Cholesky>
@@ -142,10 +143,11 @@ class Controller {
   double residual_ = 0.0, violation_ = 0.0;
   std::vector<std::unique_ptr<QPWorkspace>> workspaces_;
 
-  // Stage 3 (eq 20): X = [M_b; √γ M_j; J], y, A = XᵀX + w_q I.
+  // Stage 3 (eq 20): X = [M_b; √γ M_j; J], y, A = XᵀX + w_q I and its Cholesky factor (in place).
+  // X, y and r have dense::padded_rows rows, those past the step's own kept zero.
+  const dense::Kernels& dense_;
   MatrixXd X_, A_;
-  VectorXd y_, rhs_, qdd_, delta_, tau_ff_, joint_rows_, f_joint_, tau_raw_, r_, external_;
-  Eigen::LLT<MatrixXd> llt_;
+  VectorXd y_, qdd_, delta_, tau_ff_, joint_rows_, f_joint_, tau_raw_, r_, external_;
 
   // Eq (18): τ = P [q̈; F] + p0 (the joint rows of eq 16).
   MatrixXd P_;

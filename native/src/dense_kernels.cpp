@@ -1,0 +1,107 @@
+// The kernels of dense.hpp for one instruction set: compiled once per variant, DBFC_DENSE_NS
+// naming it and DBFC_DENSE_WIDTH the doubles per SIMD register. No #include on purpose (dense.hpp).
+#ifndef DBFC_DENSE_NS
+#error "DBFC_DENSE_NS names the instruction-set variant"
+#endif
+
+namespace dbfc {
+namespace dense {
+namespace DBFC_DENSE_NS {
+namespace {
+
+constexpr int W = DBFC_DENSE_WIDTH;
+typedef double vec __attribute__((vector_size(W * sizeof(double))));
+
+inline vec load(const double* p) {
+  vec v;
+  __builtin_memcpy(&v, p, sizeof v);
+  return v;
+}
+
+inline double sum(vec v) {
+  double s = 0.0;
+  for (int l = 0; l < W; ++l) s += v[l];
+  return s;
+}
+
+// y[0:len] += s x[0:len]; contiguous, so it vectorises without reassociating anything.
+inline void axpy(double* __restrict y, const double* __restrict x, double s, int len) {
+  for (int i = 0; i < len; ++i) y[i] += s * x[i];
+}
+
+// Dot products of column x with four columns (stride ldx), vectorised along the rows.
+inline void dot4(const double* x, const double* c, int ldx, int rows, double* out) {
+  vec a0 = {}, a1 = {}, a2 = {}, a3 = {};
+  for (int k = 0; k < rows; k += W) {
+    const vec b = load(x + k);
+    a0 += load(c + k) * b;
+    a1 += load(c + ldx + k) * b;
+    a2 += load(c + 2 * ldx + k) * b;
+    a3 += load(c + 3 * ldx + k) * b;
+  }
+  out[0] = sum(a0);
+  out[1] = sum(a1);
+  out[2] = sum(a2);
+  out[3] = sum(a3);
+}
+
+inline double dot(const double* x, const double* c, int rows) {
+  vec a = {};
+  for (int k = 0; k < rows; k += W) a += load(c + k) * load(x + k);
+  return sum(a);
+}
+
+}  // namespace
+
+void gram(const double* X, int ldx, int rows, int n, double w, double* A) {
+  for (int j = 0; j < n; ++j) {
+    const double* xj = X + j * ldx;
+    double* Aj = A + j * n;
+    int i = j;
+    for (; i + 4 <= n; i += 4) dot4(xj, X + i * ldx, ldx, rows, Aj + i);
+    for (; i < n; ++i) Aj[i] = dot(xj, X + i * ldx, rows);
+    Aj[j] += w;
+  }
+}
+
+// Left-looking (column) Cholesky: column j is updated by the finished columns as axpys.
+bool cholesky(double* A, int n) {
+  for (int j = 0; j < n; ++j) {
+    double* Aj = A + j * n;
+    for (int p = 0; p < j; ++p) axpy(Aj + j, A + p * n + j, -A[p * n + j], n - j);
+    const double d = Aj[j];
+    if (!(d > 0.0) || d == __builtin_inf()) return false;
+    const double s = 1.0 / __builtin_sqrt(d);
+    for (int i = j; i < n; ++i) Aj[i] *= s;
+  }
+  return true;
+}
+
+void cholesky_solve(const double* L, int n, double* b) {
+  for (int j = 0; j < n; ++j) {  // L z = b, column by column
+    const double* Lj = L + j * n;
+    b[j] /= Lj[j];
+    axpy(b + j + 1, Lj + j + 1, -b[j], n - j - 1);
+  }
+  for (int j = n - 1; j >= 0; --j) {  // Lᵀ x = z, row j of Lᵀ is column j of L
+    const double* Lj = L + j * n;
+    double s = b[j];
+    for (int i = j + 1; i < n; ++i) s -= Lj[i] * b[i];
+    b[j] = s / Lj[j];
+  }
+}
+
+void gemv_transposed(const double* X, int ldx, int rows, int n, const double* y, double* out) {
+  int j = 0;
+  for (; j + 4 <= n; j += 4) dot4(y, X + j * ldx, ldx, rows, out + j);
+  for (; j < n; ++j) out[j] = dot(y, X + j * ldx, rows);
+}
+
+void residual(const double* X, int ldx, int rows, int n, const double* q, const double* y, double* out) {
+  for (int k = 0; k < rows; ++k) out[k] = y[k];
+  for (int j = 0; j < n; ++j) axpy(out, X + j * ldx, -q[j], rows);
+}
+
+}  // namespace DBFC_DENSE_NS
+}  // namespace dense
+}  // namespace dbfc
