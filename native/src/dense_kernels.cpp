@@ -45,6 +45,7 @@ inline void dot4(const double* x, const double* c, int ldx, int rows, double* ou
   out[3] = sum(a3);
 }
 
+// rows: a multiple of W.
 inline double dot(const double* x, const double* c, int rows) {
   vec a = {};
   for (int k = 0; k < rows; k += W) a += load(c + k) * load(x + k);
@@ -64,15 +65,26 @@ void gram(const double* X, int ldx, int rows, int n, double w, double* A) {
   }
 }
 
-// Left-looking (column) Cholesky: column j is updated by the finished columns as axpys.
+// Left-looking (column) Cholesky: column j is updated by the finished columns, four at a time,
+// so it is loaded and stored once per four axpys.
 bool cholesky(double* A, int n) {
   for (int j = 0; j < n; ++j) {
-    double* Aj = A + j * n;
-    for (int p = 0; p < j; ++p) axpy(Aj + j, A + p * n + j, -A[p * n + j], n - j);
-    const double d = Aj[j];
+    double* __restrict a = A + j * n + j;
+    const int len = n - j;
+    int p = 0;
+    for (; p + 4 <= j; p += 4) {
+      const double* c0 = A + p * n + j;
+      const double* c1 = c0 + n;
+      const double* c2 = c1 + n;
+      const double* c3 = c2 + n;
+      const double s0 = c0[0], s1 = c1[0], s2 = c2[0], s3 = c3[0];  // L(j, p..p+3)
+      for (int i = 0; i < len; ++i) a[i] -= (s0 * c0[i] + s1 * c1[i]) + (s2 * c2[i] + s3 * c3[i]);
+    }
+    for (; p < j; ++p) axpy(a, A + p * n + j, -A[p * n + j], len);
+    const double d = a[0];
     if (!(d > 0.0) || d == __builtin_inf()) return false;
     const double s = 1.0 / __builtin_sqrt(d);
-    for (int i = j; i < n; ++i) Aj[i] *= s;
+    for (int i = 0; i < len; ++i) a[i] *= s;
   }
   return true;
 }
@@ -83,10 +95,11 @@ void cholesky_solve(const double* L, int n, double* b) {
     b[j] /= Lj[j];
     axpy(b + j + 1, Lj + j + 1, -b[j], n - j - 1);
   }
-  for (int j = n - 1; j >= 0; --j) {  // Lᵀ x = z, row j of Lᵀ is column j of L
+  for (int j = n - 1; j >= 0; --j) {  // Lᵀ x = z: row j of Lᵀ is column j of L, below the diagonal
     const double* Lj = L + j * n;
-    double s = b[j];
-    for (int i = j + 1; i < n; ++i) s -= Lj[i] * b[i];
+    const int len = n - j - 1, head = len / W * W;
+    double s = b[j] - dot(Lj + j + 1, b + j + 1, head);
+    for (int i = head; i < len; ++i) s -= Lj[j + 1 + i] * b[j + 1 + i];
     b[j] = s / Lj[j];
   }
 }
