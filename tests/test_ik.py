@@ -11,6 +11,7 @@ import pinocchio as pin
 import pytest
 
 from dbfc_gym.errors import ConfigurationError, InvalidCommandError
+from dbfc_gym.model.native import native_available
 from dbfc_gym.model.robot import RobotModel
 from dbfc_gym.spatial import yaw_rotation
 from dbfc_gym.walking.ik import IKTargets, IKWeights, WholeBodyIK
@@ -20,6 +21,7 @@ MM = 1e-3
 
 @pytest.fixture(scope="module")
 def ik(robot: RobotModel) -> WholeBodyIK:
+    """On the robot's backend (conftest runs both): the compiled IK must behave as the reference."""
     return WholeBodyIK(robot)
 
 
@@ -148,3 +150,33 @@ def test_rejects_bad_input(ik: WholeBodyIK, standing: IKTargets, robot: RobotMod
         IKWeights(posture=-1.0)
     with pytest.raises(ConfigurationError):
         WholeBodyIK(robot, max_iterations=0)
+
+
+@pytest.mark.skipif(not native_available(), reason="dbfc_native is not installed")
+def test_native_ik_equals_the_python_reference() -> None:
+    """The compiled IK against the reference on random walking-like targets (COM, swing foot,
+    headings, velocities), cold and warm started: same iterations, q_des and v_des to round-off.
+    The normal matrix has cond ~1e9 (λ² = 1e-8 on the base), so either implementation's v_des is
+    only defined to ~1e-7 of its size (LAPACK's LU and a Cholesky differ by ~3e-8 here)."""
+    robot = RobotModel("humanoid")
+    python, native = WholeBodyIK(robot, backend="python"), WholeBodyIK(robot, backend="native")
+    standing = python.targets_at(python.nominal)
+    rng = np.random.default_rng(7)
+    q_warm = None
+    for _ in range(40):
+        yaw = rng.uniform(-0.3, 0.3)
+        target = replace(
+            standing,
+            com=standing.com + rng.uniform([-0.05, -0.06, -0.06], [0.05, 0.06, 0.0]),
+            left_foot_position=standing.left_foot_position + rng.uniform([-0.1, -0.02, 0.0], [0.1, 0.05, 0.06]),
+            left_foot_rotation=yaw_rotation(yaw),
+            torso_rotation=yaw_rotation(0.5 * yaw),
+            com_velocity=rng.normal(scale=0.3, size=3),
+            left_foot_velocity=rng.normal(scale=0.5, size=6),
+        )
+        a, b = python.solve(target, q_warm), native.solve(target, q_warm)
+        assert a.iterations == b.iterations and a.converged == b.converged
+        np.testing.assert_allclose(b.q, a.q, atol=1e-8, rtol=0)
+        np.testing.assert_allclose(b.v, a.v, atol=1e-6 * max(1.0, np.abs(a.v).max()), rtol=0)
+        assert b.com_error == pytest.approx(a.com_error, abs=1e-9)
+        q_warm = a.q

@@ -31,6 +31,7 @@ import numpy as np
 import pinocchio as pin
 
 from dbfc_gym.errors import ConfigurationError, InvalidCommandError
+from dbfc_gym.model.native import native_module, resolve_backend
 from dbfc_gym.model.robot import RobotModel, mujoco_to_pinocchio
 from dbfc_gym.validation import finite_vector, positive
 
@@ -159,6 +160,8 @@ class WholeBodyIK:
         tolerance: task error below which the iteration stops [m, rad].
         max_iterations: Gauss-Newton iteration limit.
         max_step: largest ||Δq|| per iteration [rad, m]; keeps far targets from overshooting.
+        backend: ``"native"`` (``dbfc_native.WholeBodyIK``: the same iterations compiled, ~10x
+            faster), ``"python"`` (this class's reference loop), or None: the robot's backend.
     """
 
     def __init__(
@@ -172,6 +175,7 @@ class WholeBodyIK:
         tolerance: float = 1e-5,
         max_iterations: int = 50,
         max_step: float = 0.5,
+        backend: str | None = None,
     ) -> None:
         spec = robot.spec
         self.robot = robot
@@ -198,6 +202,13 @@ class WholeBodyIK:
         self._row_weights = np.concatenate([np.full(12, w.foot), np.full(3, w.com), np.full(3, w.torso)])
         self._regulariser = np.full(self.nv, w.damping)
         self._regulariser[6:] += w.posture
+        self.backend = resolve_backend(robot.backend if backend is None else backend)
+        self._engine = None
+        if self.backend == "native":
+            self._engine = native_module().WholeBodyIK(
+                str(robot.xml_path), self.frames["left"], self.frames["right"], self.torso_frame, self._row_weights,
+                self._regulariser, w.posture, self.nominal, self.tolerance, self.max_iterations, self.max_step,
+            )  # fmt: skip
 
     # ------------------------------------------------------------------------------- kinematics
     def _kinematics(self, q: np.ndarray) -> np.ndarray:
@@ -254,6 +265,32 @@ class WholeBodyIK:
         """q_des reaching ``targets`` from ``q_init`` (default the nominal pose; pass the previous
         q_des to warm-start), and v_des realising the target velocities at q_des."""
         q = self.nominal.copy() if q_init is None else self._configuration(q_init, "q_init")
+        if self._engine is not None:
+            velocity = np.concatenate(
+                [targets.left_foot_velocity, targets.right_foot_velocity, targets.com_velocity,
+                 targets.torso_angular_velocity]
+            )  # fmt: skip
+            q, v, e, iterations = self._engine.solve(
+                q, targets.com, targets.left_foot_position, targets.left_foot_rotation, targets.right_foot_position,
+                targets.right_foot_rotation, targets.torso_rotation, velocity,
+            )  # fmt: skip
+        else:
+            q, v, e, iterations = self._gauss_newton(q, targets)
+        return IKSolution(
+            q,
+            v,
+            q[7:].copy(),
+            v[6:].copy(),
+            self._task_error_max(e) < self.tolerance,
+            iterations,
+            max(float(np.linalg.norm(e[0:3])), float(np.linalg.norm(e[6:9]))),
+            max(float(np.linalg.norm(e[3:6])), float(np.linalg.norm(e[9:12]))),
+            float(np.linalg.norm(e[12:15])),
+            float(np.linalg.norm(e[15:18])),
+        )
+
+    def _gauss_newton(self, q: np.ndarray, targets: IKTargets) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
+        """The reference iteration (module docstring): (q_des, v_des, task errors e, iterations)."""
         w_rows = self._row_weights
         posture = self.weights.posture
         iterations = 0
@@ -273,19 +310,7 @@ class WholeBodyIK:
             q = pin.integrate(self.model, q, dq)
             q[7:] = np.clip(q[7:], self._lower, self._upper)
             iterations += 1
-        v = self._velocities(J, targets)
-        return IKSolution(
-            q,
-            v,
-            q[7:].copy(),
-            v[6:].copy(),
-            self._task_error_max(e) < self.tolerance,
-            iterations,
-            max(float(np.linalg.norm(e[0:3])), float(np.linalg.norm(e[6:9]))),
-            max(float(np.linalg.norm(e[3:6])), float(np.linalg.norm(e[9:12]))),
-            float(np.linalg.norm(e[12:15])),
-            float(np.linalg.norm(e[15:18])),
-        )
+        return q, self._velocities(J, targets), e, iterations
 
     def joint_velocities(self, q: np.ndarray, targets: IKTargets) -> np.ndarray:
         """v_des (nv,) realising the task velocities of ``targets`` at configuration q."""

@@ -3,7 +3,8 @@
 :class:`RobotModel` is the Pinocchio model and dynamic terms of eq (16)-(17); :class:`Controller`
 runs one two-stage DBFC step (contact QP eq 6-15, then eq 20, feedback eq 25) or the joint QP of
 eq (18) at the model's last update. Both mirror dbfc_gym's Python reference to round-off; the
-Python side validates commands (NaN, names) and builds the contact rows (eq 8-13).
+Python side validates commands (NaN, names) and builds the contact rows (eq 8-13). :class:`WholeBodyIK`
+is the walker's inverse kinematics (dbfc_gym.walking.ik).
 """
 
 from __future__ import annotations
@@ -20,7 +21,15 @@ if _pinocchio.__version__ != BUILT_AGAINST_PINOCCHIO:
         f"{_pinocchio.__version__} is installed: pip install pin=={BUILT_AGAINST_PINOCCHIO}"
     )
 
-from dbfc_native._core import BalanceNominal, Controller, MujocoLink, RobotModel, SolveResult, StepCommand
+from dbfc_native._core import (
+    BalanceNominal,
+    Controller,
+    MujocoLink,
+    RobotModel,
+    SolveResult,
+    StepCommand,
+    WholeBodyIK,
+)
 
 CONTACT_PATHS = ("single_support_direct", "qp", "least_squares", "failed")
 """SolveResult.path indexes this tuple: the values of dbfc_gym.contact_qp.ContactPath."""
@@ -34,4 +43,5 @@ __all__ = [
     "RobotModel",
     "SolveResult",
     "StepCommand",
+    "WholeBodyIK",
 ]

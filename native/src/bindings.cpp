@@ -8,6 +8,7 @@
 #include "closed_loop.hpp"
 #include "controller.hpp"
 #include "dense.hpp"
+#include "ik.hpp"
 #include "robot_model.hpp"
 
 #include <nanobind/eigen/dense.h>
@@ -249,6 +250,44 @@ NB_MODULE(_core, m) {
       "X"_a, "y"_a, "w"_a, "kernels"_a = "",
       "argmin ||X q - y||² + w ||q||², as eq (20) is solved (normal matrix, Cholesky, one refinement step);\n"
       "kernels: '' (this process's), 'generic' or 'avx2'.");
+
+  nb::class_<WholeBodyIK>(m, "WholeBodyIK",
+                          "The whole-body IK of dbfc_gym.walking.ik.WholeBodyIK on its own Pinocchio model and data,\n"
+                          "built from the same MJCF (the same frame ids).")
+      .def(
+          "__init__",
+          [](WholeBodyIK* self, const std::string& xml_path, int left_frame, int right_frame, int torso_frame,
+             const Vector18& row_weights, const Eigen::VectorXd& regulariser, double posture,
+             const Eigen::VectorXd& nominal, double tolerance, int max_iterations, double max_step) {
+            IKConfig config;
+            config.left_frame = left_frame;
+            config.right_frame = right_frame;
+            config.torso_frame = torso_frame;
+            config.row_weights = row_weights;
+            config.regulariser = regulariser;
+            config.posture = posture;
+            config.nominal = nominal;
+            config.tolerance = tolerance;
+            config.max_iterations = max_iterations;
+            config.max_step = max_step;
+            new (self) WholeBodyIK(xml_path, std::move(config));
+          },
+          "xml_path"_a, "left_frame"_a, "right_frame"_a, "torso_frame"_a, "row_weights"_a, "regulariser"_a,
+          "posture"_a, "nominal"_a, "tolerance"_a, "max_iterations"_a, "max_step"_a)
+      .def(
+          "solve",
+          [](WholeBodyIK& ik, const Eigen::VectorXd& q_init, const Vector3& com, const Vector3& left_position,
+             const Matrix3& left_rotation, const Vector3& right_position, const Matrix3& right_rotation,
+             const Matrix3& torso_rotation, const Vector18& velocity) {
+            IKTargetValues targets{com, left_position, right_position, left_rotation, right_rotation, torso_rotation,
+                                   velocity};
+            IKResult result;
+            ik.solve(targets, q_init, result);
+            return nb::make_tuple(result.q, result.v, Vector18(result.errors), result.iterations);
+          },
+          "q_init"_a, "com"_a, "left_position"_a, "left_rotation"_a, "right_position"_a, "right_rotation"_a,
+          "torso_rotation"_a, "velocity"_a,
+          "(q_des, v_des, task errors e (18), Gauss-Newton iterations) from q_init (a unit quaternion).");
 
   nb::class_<RobotModel>(m, "RobotModel",
                          "The humanoid's Pinocchio model built from its MJCF (free-flyer from <freejoint>),\n"

@@ -1,0 +1,116 @@
+// See ik.hpp. Every expression follows dbfc_gym.walking.ik.WholeBodyIK.solve in order.
+#include "ik.hpp"
+
+#include <Eigen/Cholesky>
+#include <pinocchio/algorithm/center-of-mass.hpp>
+#include <pinocchio/algorithm/frames.hpp>
+#include <pinocchio/algorithm/jacobian.hpp>
+#include <pinocchio/algorithm/joint-configuration.hpp>
+#include <pinocchio/multibody/data.hpp>
+#include <pinocchio/multibody/model.hpp>
+#include <pinocchio/parsers/mjcf.hpp>
+#include <pinocchio/spatial/explog.hpp>
+
+#include <stdexcept>
+
+namespace dbfc {
+
+namespace pin = pinocchio;
+
+struct WholeBodyIK::Impl {
+  pin::Model model;
+  pin::Data data;
+};
+
+WholeBodyIK::WholeBodyIK(const std::string& xml_path, IKConfig config) : impl_(new Impl), config_(std::move(config)) {
+  pin::mjcf::buildModel(xml_path, impl_->model);
+  const pin::Model& model = impl_->model;
+  impl_->data = pin::Data(model);
+  nq_ = model.nq;
+  nv_ = model.nv;
+  const int nframes = static_cast<int>(model.nframes);
+  for (int fid : {config_.left_frame, config_.right_frame, config_.torso_frame})
+    if (fid < 0 || fid >= nframes) throw std::invalid_argument("IK frame id out of range");
+  if (config_.regulariser.size() != nv_ || config_.nominal.size() != nq_)
+    throw std::invalid_argument("IK regulariser must have nv entries and nominal nq");
+  if (!(config_.tolerance > 0.0) || config_.max_iterations < 1 || !(config_.max_step > 0.0))
+    throw std::invalid_argument("IK tolerance and max_step must be > 0, max_iterations >= 1");
+  J_.setZero(18, nv_);
+  JW_.setZero(nv_, 18);
+  H_.setZero(nv_, nv_);
+  g_.setZero(nv_);
+  dq_.setZero(nv_);
+  lower_ = model.lowerPositionLimit.tail(nv_ - 6);
+  upper_ = model.upperPositionLimit.tail(nv_ - 6);
+}
+
+WholeBodyIK::~WholeBodyIK() = default;
+
+// WholeBodyIK._kinematics: frames at q and the stacked task Jacobian (world axes).
+void WholeBodyIK::kinematics(const Eigen::VectorXd& q) {
+  const pin::Model& model = impl_->model;
+  pin::Data& data = impl_->data;
+  pin::computeJointJacobians(model, data, q);
+  pin::updateFramePlacements(model, data);
+  Matrix6x J6 = Matrix6x::Zero(6, nv_);
+  pin::getFrameJacobian(model, data, config_.left_frame, pin::LOCAL_WORLD_ALIGNED, J6);
+  J_.topRows<6>() = J6;
+  J6.setZero();
+  pin::getFrameJacobian(model, data, config_.right_frame, pin::LOCAL_WORLD_ALIGNED, J6);
+  J_.middleRows<6>(6) = J6;
+  J_.middleRows<3>(12) = pin::jacobianCenterOfMass(model, data, q, false);
+  J6.setZero();
+  pin::getFrameJacobian(model, data, config_.torso_frame, pin::LOCAL_WORLD_ALIGNED, J6);
+  J_.bottomRows<3>() = J6.bottomRows<3>();
+}
+
+// WholeBodyIK._errors: [left pos, left rot, right pos, right rot, COM, torso rot].
+void WholeBodyIK::errors(const IKTargetValues& t, Vector18& e) const {
+  const pin::Data& data = impl_->data;
+  const pin::SE3& left = data.oMf[config_.left_frame];
+  const pin::SE3& right = data.oMf[config_.right_frame];
+  e.segment<3>(0) = t.left_position - left.translation();
+  e.segment<3>(3) = pin::log3(Matrix3(t.left_rotation * left.rotation().transpose()));
+  e.segment<3>(6) = t.right_position - right.translation();
+  e.segment<3>(9) = pin::log3(Matrix3(t.right_rotation * right.rotation().transpose()));
+  e.segment<3>(12) = t.com - data.com[0];
+  e.segment<3>(15) = pin::log3(Matrix3(t.torso_rotation * data.oMf[config_.torso_frame].rotation().transpose()));
+}
+
+void WholeBodyIK::solve(const IKTargetValues& targets, const Eigen::VectorXd& q_init, IKResult& out) {
+  if (q_init.size() != nq_) throw std::invalid_argument("q_init must have nq entries");
+  const pin::Model& model = impl_->model;
+  const int na = nv_ - 6;
+  Eigen::VectorXd q = q_init;
+  Vector18& e = out.errors;
+  int iterations = 0;
+  Eigen::LLT<Eigen::MatrixXd> llt(nv_);
+  while (true) {
+    kinematics(q);
+    errors(targets, e);
+    if (e.cwiseAbs().maxCoeff() < config_.tolerance || iterations >= config_.max_iterations) break;
+    JW_.noalias() = J_.transpose() * config_.row_weights.asDiagonal();
+    H_.noalias() = JW_ * J_;
+    H_.diagonal() += config_.regulariser;
+    g_.noalias() = JW_ * e;
+    g_.tail(na) += config_.posture * (config_.nominal.tail(na) - q.tail(na));
+    llt.compute(H_);
+    if (llt.info() != Eigen::Success) throw std::runtime_error("IK normal matrix is not positive definite");
+    dq_ = llt.solve(g_);
+    const double norm = dq_.norm();
+    if (norm > config_.max_step) dq_ *= config_.max_step / norm;
+    q = pin::integrate(model, q, dq_);
+    q.tail(na) = q.tail(na).cwiseMax(lower_).cwiseMin(upper_);
+    ++iterations;
+  }
+  // WholeBodyIK._velocities at q_des, with the Jacobian of the last evaluation.
+  JW_.noalias() = J_.transpose() * config_.row_weights.asDiagonal();
+  H_.noalias() = JW_ * J_;
+  H_.diagonal() += config_.regulariser;
+  llt.compute(H_);
+  out.v = llt.solve(JW_ * targets.velocity);
+  out.q = q;
+  out.iterations = iterations;
+}
+
+}  // namespace dbfc

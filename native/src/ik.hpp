@@ -1,0 +1,64 @@
+// Whole-body IK of a biped, compiled: a twin of dbfc_gym.walking.ik.WholeBodyIK (its docstring
+// has the method). Damped weighted least squares over [left foot 6; right foot 6; COM 3; torso
+// orientation 3], Gauss-Newton on Pinocchio's configuration space, q̇_des from the same weighted
+// problem on the task velocities. Pinocchio stays out of this header, as in robot_model.hpp.
+#pragma once
+
+#include "robot_model.hpp"
+
+#include <memory>
+#include <string>
+
+namespace dbfc {
+
+using Vector18 = Eigen::Matrix<double, 18, 1>;
+
+struct IKConfig {
+  int left_frame = 0, right_frame = 0, torso_frame = 0;  // sole sites and torso, Pinocchio frame ids
+  Vector18 row_weights = Vector18::Ones();                // w_i per task row
+  Eigen::VectorXd regulariser;                            // λ² (+ w_p on the joints), nv
+  double posture = 0.0;                                   // w_p
+  Eigen::VectorXd nominal;                                // q_nom, nq
+  double tolerance = 1e-5;                                // on max |e|
+  int max_iterations = 50;
+  double max_step = 0.5;                                  // on ||Δq||
+};
+
+struct IKTargetValues {
+  Vector3 com, left_position, right_position;
+  Matrix3 left_rotation, right_rotation, torso_rotation;
+  Vector18 velocity;  // ẋ: [left 6; right 6; COM 3; torso angular 3]
+};
+
+struct IKResult {
+  Eigen::VectorXd q, v;  // q_des (nq), v_des (nv)
+  Vector18 errors;       // e at q_des
+  int iterations = 0;
+};
+
+class WholeBodyIK {
+ public:
+  WholeBodyIK(const std::string& xml_path, IKConfig config);
+  ~WholeBodyIK();
+  WholeBodyIK(const WholeBodyIK&) = delete;
+  WholeBodyIK& operator=(const WholeBodyIK&) = delete;
+
+  int nq() const { return nq_; }
+  int nv() const { return nv_; }
+  // From q_init (nq, a unit quaternion: the caller normalises it).
+  void solve(const IKTargetValues& targets, const Eigen::VectorXd& q_init, IKResult& out);
+
+ private:
+  void kinematics(const Eigen::VectorXd& q);
+  void errors(const IKTargetValues& targets, Vector18& e) const;
+
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+  IKConfig config_;
+  int nq_ = 0, nv_ = 0;
+  Eigen::Matrix<double, 18, Eigen::Dynamic> J_;
+  Eigen::MatrixXd JW_, H_;
+  Eigen::VectorXd g_, dq_, lower_, upper_;
+};
+
+}  // namespace dbfc
