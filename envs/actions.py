@@ -174,18 +174,25 @@ class DBFCMode(ActionMode):
 
     @property
     def spans_physics(self) -> bool:
-        return self.closed_loop is not None and not (self._residual or self.env.command_reads_state)
+        env = self.env
+        return self.closed_loop is not None and (
+            env.tracks_in_closed_loop or not (self._residual or env.command_reads_state)
+        )
 
     def advance(self, values: dict[str, np.ndarray], substep: int, n: int, applied: np.ndarray) -> None:
         if not self.spans_physics:
             super().advance(values, substep, n, applied)
             return
-        env = self.env
-        run = self.closed_loop.run(
-            self._command(values), n, env.dbfc_every, substep, self.last_output, applied, self._loop_nominal()
-        )
+        env, loop = self.env, self.closed_loop
+        if env.tracks_in_closed_loop:
+            rows = loop.solve_steps(n, env.dbfc_every, substep, self.last_output)
+            command, tracking = env.tracking_command(values, rows, self._residual, loop)
+            nominal = None
+        else:
+            command, nominal, tracking = self._command(values), self._loop_nominal(), None
+        run = loop.run(command, n, env.dbfc_every, substep, self.last_output, applied, nominal, tracking)
         self.last_output = run.output
-        if self._residual:
+        if self._residual or tracking is not None:
             self.last_values = {
                 "com_acceleration": run.com_acceleration,
                 "angular_momentum_rate": run.angular_momentum_rate,
@@ -227,9 +234,10 @@ class DBFCResidualMode(DBFCMode):
 
     @property
     def spans_physics(self) -> bool:
-        # The closed loop evaluates the standing law in C++; any other nominal is evaluated in
-        # Python every physics step.
-        return self.closed_loop is not None and self.env.nominal_is_standing_law
+        # The closed loop evaluates the standing law or the task's tracking law in C++; any other
+        # nominal is evaluated in Python every physics step.
+        env = self.env
+        return self.closed_loop is not None and (env.nominal_is_standing_law or env.tracks_in_closed_loop)
 
     def _command(self, values: dict[str, np.ndarray]) -> Command:
         if not self.spans_physics:

@@ -16,17 +16,10 @@ Construction happens in one order: the plant (with the task's scene edits), the 
 and the DBFC layer, the task state (:meth:`DBFCEnv._bind_task`), then the action mode and the
 observation layout (whose task terms are declared, not probed).
 
-The task interface (override in a task file; every hook has a neutral default):
-
-- ``task_fields`` (class): the VMC command fields after C̈_des and L̇_des;
-- ``task_observation_sizes`` (class): name -> size of the task's observation terms;
-- :meth:`_edit_scene` (plant-only objects), :meth:`_bind_task` (their ids, task state),
-  :meth:`_reset_task`, :meth:`_after_physics_step`;
-- :meth:`com_target`, :meth:`_nominal_task_values` (the scripted VMC law), :meth:`_task_wrenches`
-  (command fields -> TaskWrenches); :meth:`nominal_values` / :meth:`command_from_values` when a task
-  replaces the standing balance law itself (walking);
-- :meth:`_task_observation`, :meth:`_motion_reward`, :meth:`_task_reward`, :meth:`_task_info`,
-  :meth:`_controller_options`.
+The task interface (override in a task file; every hook has a neutral default): the hooks of
+:class:`envs.task.TaskHooks`, and here :meth:`com_target`, :meth:`_steady_steps`,
+:meth:`_motion_reward`, :meth:`nominal_values` / :meth:`command_from_values` when a task replaces
+the standing balance law itself (walking).
 """
 
 from __future__ import annotations
@@ -39,7 +32,7 @@ import gymnasium as gym
 import mujoco
 import numpy as np
 
-from dbfc_gym.dbfc.command import Command, TaskWrench
+from dbfc_gym.dbfc.command import Command
 from dbfc_gym.dbfc.controller import ControlOutput, DBFCController
 from dbfc_gym.errors import ConfigurationError, InvalidCommandError, SimulationDivergedError
 from dbfc_gym.laws.balance import BalanceGains, balance_command, support_center
@@ -53,11 +46,12 @@ from envs.info import step_info
 from envs.observation import base_observation, observation_layout
 from envs.rendering import RENDER_MODES, PlantRenderer
 from envs.rewards import com_over_support
+from envs.task import TaskHooks
 
 __all__ = ["ACTION_MODES", "ActionField", "CommandField", "DBFCEnv"]
 
 
-class DBFCEnv(gym.Env):
+class DBFCEnv(TaskHooks, gym.Env):
     """Base environment; see the module docstring. Task subclasses implement the task interface.
 
     Args:
@@ -87,16 +81,6 @@ class DBFCEnv(gym.Env):
     """
 
     metadata: ClassVar[dict[str, Any]] = {"render_modes": list(RENDER_MODES), "render_fps": 50}
-    task_fields: ClassVar[tuple[CommandField, ...]] = ()
-    """The task's VMC command fields, after C̈_des and L̇_des (scales for the humanoid)."""
-    task_observation_sizes: ClassVar[dict[str, int]] = {}
-    """The task's observation terms (name -> size), after the shared ones."""
-    holds_object: ClassVar[bool] = False
-    """Start from the robot's lifting keyframe (both hands in front) instead of its standing one."""
-    command_reads_state: ClassVar[bool] = False
-    """Whether :meth:`command_from_values` reads the state or the time (a walker's contact phase,
-    swing feet, posture tasks) besides the values; where it does not, the absolute ``dbfc`` mode
-    builds the :class:`Command` once a policy step."""
 
     def __init__(
         self,
@@ -164,8 +148,6 @@ class DBFCEnv(gym.Env):
         self.robot = robot_model(spec, backend)
         data = self.plant.data
         self._timestep = float(model.opt.timestep)
-        self._task_steps = type(self)._after_physics_step is not DBFCEnv._after_physics_step
-        """The task advances its state every physics step (which then run one at a time)."""
         # Views into MjData's own buffers (they live as long as it does): robot_state() runs every
         # physics step.
         self._robot_state = (data.qpos[: self.robot.nq], data.qvel[: self.robot.nv])
@@ -255,43 +237,11 @@ class DBFCEnv(gym.Env):
         return self.actions.values_from_action(action)
 
     # -------------------------------------------------------------------------------- task hooks
-    def _edit_scene(self, scene: mujoco.MjSpec, robot: RobotSpec) -> None:
-        """Add task objects to the plant's MJCF of ``robot`` before compiling (the controller never
-        sees them)."""
-
-    def _bind_task(self) -> None:
-        """Task state and the task objects' ids in the compiled plant (plant, robot and DBFC layer
-        exist; the plant is at the keyframe)."""
-
-    def _after_physics_step(self) -> None:
-        """Advance task state (e.g. the COP integrator of eq 32) after every physics step."""
-
-    def _reset_task(self) -> None:
-        """Task state at reset (after the robot is placed)."""
-
-    def _task_wrenches(self, values: dict[str, np.ndarray]) -> tuple[TaskWrench, ...]:
-        """VMC TaskWrenches for the task fields' physical ``values``."""
-        return ()
-
-    def _nominal_task_values(self) -> dict[str, np.ndarray]:
-        """The scripted controller's task-field values at the current model state."""
-        return {}
-
-    def _task_observation(self) -> dict[str, np.ndarray]:
-        """Task observation terms by name (sizes as declared in ``task_observation_sizes``)."""
-        return {}
-
-    def _task_reward(self, info: dict[str, Any]) -> dict[str, float]:
-        """Task reward terms by name (summed into the reward)."""
-        return {}
-
-    def _task_info(self) -> dict[str, Any]:
-        """Task entries of ``info``."""
-        return {}
-
-    def _controller_options(self) -> dict[str, Any]:
-        """Extra keyword arguments of the task's :class:`DBFCController` (e.g. the gains of eq 25)."""
-        return {}
+    def _steady_steps(self, limit: int) -> int:
+        """Physics steps from now (<= ``limit``) with no push change and no task state to advance."""
+        if type(self)._after_physics_step is not TaskHooks._after_physics_step:
+            return 1  # the task advances its state every physics step
+        return self.pushes.steady_steps(self.data.time, self._timestep, limit)
 
     def com_target(self) -> np.ndarray:
         """C_des of the nominal COM PD (24) [m]: above the centre of the feet by default."""
@@ -371,14 +321,13 @@ class DBFCEnv(gym.Env):
         push_force = np.zeros(3)
         applied = self._applied_ctrl
         applied[:] = 0.0
-        # Only what must happen every physics step is in this loop (it dominates a torque step):
-        # the fall is checked once the policy step is done, the effort summed over the record.
+        # Only what must happen every physics step is in this loop (it dominates a torque step).
         # Where Python computes nothing between physics steps (torque mode, the dbfc modes' closed
-        # loop, no per-step task work), they run in one call up to the next push event.
-        substep, steady = 0, self.actions.spans_physics and not self._task_steps
+        # loop), they run in one call over _steady_steps; the fall is checked after the last.
+        substep, steady = 0, self.actions.spans_physics
         while substep < self.n_substeps:
             push_force = self.pushes.apply(self.data)
-            n = self.pushes.steady_steps(self.data.time, self._timestep, self.n_substeps - substep) if steady else 1
+            n = self._steady_steps(self.n_substeps - substep) if steady else 1
             try:
                 self.actions.advance(values, substep, n, applied[substep : substep + n])
             except SimulationDivergedError:

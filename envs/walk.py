@@ -51,6 +51,7 @@ from typing import Any, ClassVar
 import numpy as np
 
 from dbfc_gym.dbfc.command import Command
+from dbfc_gym.dbfc.native_step import ClosedLoop
 from dbfc_gym.model.robots import robot_spec
 from dbfc_gym.spatial import yaw_rotation
 from dbfc_gym.walking.walker import WalkingController, WalkingParameters
@@ -61,6 +62,7 @@ class WalkEnv(DBFCEnv):
     """Walk at a commanded velocity with the preview-control / DBFC-VMC walker of Section V-E."""
 
     command_reads_state = True  # the walker's contact phase, swing feet and IK targets
+    tracks_in_closed_loop = True
     task_observation_sizes: ClassVar[dict[str, int]] = {
         "commanded_velocity": 3,
         "velocity_error": 2,
@@ -114,6 +116,45 @@ class WalkEnv(DBFCEnv):
             self.robot.update_from_mujoco(*self.robot_state())
             contact = dict(zip(("left", "right"), self.plant.foot_wrenches()[:, 2] > 20.0, strict=True))
         self.walker.advance(t, self.robot, contact)
+
+    def _steady_steps(self, limit: int) -> int:
+        """Up to the next push change, lift-off, touchdown, foot adaptation or preview sample."""
+        t = float(self.data.time)
+        return self.walker.steady_steps(t, self._timestep, self.pushes.steady_steps(t, self._timestep, limit))
+
+    def tracking_command(
+        self, values: dict[str, np.ndarray], rows: list[int], residual: bool, loop: ClosedLoop
+    ) -> tuple[Command, object | None]:
+        """The walker's :meth:`command_from_values` for the closed loop: the Command of the action's
+        C̈_des, L̇_des and the phase's contacts, and ``loop``'s tracking nominal with the walker's
+        references at the DBFC steps ``rows`` physics steps from now (within one stretch of
+        :meth:`_steady_steps`)."""
+        walker, p = self.walker, self.walking_params
+        t, times, wanted = float(self.data.time), [], set(rows)
+        for i in range(max(rows, default=-1) + 1):  # the clock as MuJoCo advances it
+            if i in wanted:
+                times.append(t)
+            t += self._timestep
+        acc, rate = values["com_acceleration"], values["angular_momentum_rate"]
+        if not times:  # no DBFC step in this stretch: its torques are held, no command is read
+            return Command(acc, rate, contacts=walker.phase(float(self.data.time)).contacts), None
+        stretch = walker.stretch(np.array(times))
+        command = Command(acc, rate, contacts=stretch.contacts)
+        swing = None
+        if stretch.swing is not None:
+            trajectory = (stretch.swing_position, stretch.swing_velocity, stretch.swing_acceleration,
+                          stretch.swing_rotation, stretch.swing_yaw_rate, stretch.swing_yaw_acceleration)  # fmt: skip
+            gains = (p.swing_kp, p.swing_kd, p.swing_rot_kp, p.swing_rot_kd)
+            swing = (stretch.swing, walker.sole_frame(stretch.swing), trajectory, gains)
+        torso = (
+            (walker.torso_frame, stretch.torso_rotation, p.torso_kp, p.torso_kd) if p.torso_kp or p.torso_kd else None
+        )
+        tracking = loop.tracking_nominal(
+            residual, stretch.com, stretch.com_velocity, stretch.com_acceleration, walker.com_kp, walker.com_kd,
+            p.angular_gain, torso, swing, stretch.joint_targets, stretch.joint_velocity_targets,
+            stretch.normal_force_limits,
+        )  # fmt: skip
+        return command, tracking
 
     def set_velocity(self, vx: float, vy: float = 0.0, wz: float = 0.0) -> None:
         """Change the commanded velocity (applies from the next touchdown)."""

@@ -74,15 +74,19 @@ def test_closed_loop_is_the_python_loop_bit_for_bit(mode: str, robot: str, kwarg
         ("dbfc_gym/Posture-v0", "dbfc", True),
         ("dbfc_gym/Posture-v0", "dbfc_residual", False),  # its torso nominal reads the state
         ("dbfc_gym/Lift-v0", "dbfc", False),  # the task advances every physics step
-        ("dbfc_gym/Walk-v0", "dbfc", False),  # the walker's command reads the state
-        ("dbfc_gym/Recover-v0", "dbfc", False),
+        ("dbfc_gym/Walk-v0", "dbfc", True),  # the walker's tracking laws, evaluated in C++
+        ("dbfc_gym/Walk-v0", "dbfc_residual", True),
+        ("dbfc_gym/Recover-v0", "dbfc", False),  # the stepper reads the state every physics step
     ],
 )
 def test_where_the_closed_loop_runs(env_id: str, mode: str, spans: bool) -> None:
+    """Where several physics steps run in one compiled call (at the reset state: a walker standing
+    before its first step)."""
     env = _env(mode, env_id=env_id)
     assert env.actions.closed_loop is not None
-    assert (env.actions.spans_physics and not env._task_steps) == spans
     env.reset(seed=0)
+    env.pushes.apply(env.data)  # as a step starts
+    assert (env.actions.spans_physics and env._steady_steps(env.n_substeps) > 1) == spans
     env.step(env.actions.scripted_action())  # either path runs
     assert env.last_output is not None
 
@@ -140,3 +144,37 @@ def test_mj_step_address_is_in_the_libmujoco_the_package_loaded() -> None:
     assert len({m[-1] for m in maps}) == 1  # no second copy of MuJoCo was loaded for the address
     ranges = [tuple(int(x, 16) for x in m[0].split("-")) for m in maps]
     assert any(low <= address < high for low, high in ranges)
+
+
+@pytest.mark.parametrize(
+    ("mode", "robot", "kwargs"),
+    [
+        ("dbfc", "humanoid", {}),
+        ("dbfc_residual", "humanoid", {}),
+        ("dbfc_residual", "humanoid", {"dbfc_frequency": 250.0}),
+        ("dbfc_residual", "g1", {}),
+    ],
+)
+def test_walking_closed_loop_tracks_the_python_loop(mode: str, robot: str, kwargs: dict) -> None:
+    """Walk-v0 through a lift-off, a swing and a touchdown: the closed loop (the walker's references
+    sampled per stretch, its feedback laws in C++) against the walker's command built in Python at
+    every physics step. Not bit for bit (numpy's 3 x 3 products and Eigen's round differently in
+    log(R_des Rᵀ)), so to round-off grown over 1.6 s of walking; the same DBFC steps and footsteps."""
+    runs = []
+    for closed in (True, False):
+        env = _env(mode, robot, closed, env_id="dbfc_gym/Walk-v0", **kwargs)
+        assert env.actions.spans_physics == closed
+        env.reset(seed=3)
+        rng = np.random.default_rng(0)
+        qpos = []
+        for _ in range(80):
+            action = env.actions.scripted_action() + 0.1 * rng.standard_normal(env.action_space.shape)
+            _, _, terminated, _, _ = env.step(np.clip(action, -1, 1).astype(np.float32))
+            assert not terminated
+            qpos.append(env.data.qpos.copy())
+        runs.append((np.array(qpos), env.robot.updates, dict(env.walker.n_steps_taken)))
+        env.close()
+    (closed_q, closed_updates, closed_steps), (python_q, python_updates, python_steps) = runs
+    assert closed_steps == python_steps and sum(closed_steps.values()) >= 1
+    assert closed_updates == python_updates
+    np.testing.assert_allclose(closed_q, python_q, atol=1e-7, rtol=0)

@@ -155,6 +155,51 @@ class ClosedLoop:
             float(com_kp), float(com_kd), float(angular_gain), float(com_height), list(frames)
         )
 
+    def tracking_nominal(
+        self,
+        residual: bool,
+        com: np.ndarray,
+        com_velocity: np.ndarray,
+        com_acceleration: np.ndarray,
+        com_kp: np.ndarray,
+        com_kd: np.ndarray,
+        angular_gain: float,
+        torso: tuple[int, np.ndarray, float, float] | None,
+        swing: tuple[str, int, tuple[np.ndarray, ...], tuple[float, float, float, float]] | None,
+        joint_targets: np.ndarray,
+        joint_velocity_targets: np.ndarray,
+        force_limits: np.ndarray,
+    ) -> object:
+        """A tracking command for :meth:`run` (``dbfc_native.TrackingNominal``), one row per DBFC
+        step: C̈_des = C̈(t) + K_p (C(t) - C) + K_d (Ċ(t) - Ċ) and L̇_des = -K_L L (eq 34) plus the
+        command's when ``residual`` (else the command's alone), the posture torque of eq (26) on
+        ``torso`` = (frame, R_des, K_p, K_d), the swing sole's P̈_des of eq (35) for ``swing`` =
+        (contact, sole frame, (P, Ṗ, P̈ (rows, 3), R_des (rows, 3, 3), yaw rate, yaw acceleration
+        (rows,)), (K_p, K_d, K_p rot, K_d rot)) with the task-space PD of
+        :func:`~dbfc_gym.walking.swing.swing_foot_acceleration`, q_des and q̇_des (rows, na) and the
+        F_z bounds (rows, supports; NaN = none), all in C++ at each DBFC step's state."""
+        if swing is None:
+            swing_contact, swing_frame, empty = -1, -1, np.zeros((0, 3))
+            trajectory, gains = (empty, empty, empty, np.zeros((0, 9)), np.zeros(0), np.zeros(0)), (0.0,) * 4
+        else:
+            name, swing_frame, trajectory, gains = swing
+            swing_contact = self._step._index[name]
+        torso_frame, torso_target, torso_kp, torso_kd = (-1, np.eye(3), 0.0, 0.0) if torso is None else torso
+        position, velocity, acceleration, rotation, yaw_rate, yaw_acceleration = trajectory
+        return self._step.module.TrackingNominal(
+            residual, com, com_velocity, com_acceleration, np.asarray(com_kp, dtype=float),
+            np.asarray(com_kd, dtype=float), float(angular_gain), int(torso_frame), torso_target, float(torso_kp),
+            float(torso_kd), int(swing_contact), int(swing_frame), position, velocity, acceleration,
+            np.ascontiguousarray(rotation).reshape(-1, 9), yaw_rate, yaw_acceleration, np.asarray(gains, dtype=float),
+            joint_targets, joint_velocity_targets, force_limits,
+        )  # fmt: skip
+
+    @staticmethod
+    def solve_steps(n: int, every: int, phase: int, previous: ControlOutput | None) -> list[int]:
+        """The steps i < n of a :meth:`run` that take a DBFC step (the rows of its tracking)."""
+        fresh = not isinstance(previous, NativeControlOutput)
+        return [i for i in range(n) if (fresh and i == 0) or (phase + i) % every == 0]
+
     def run(
         self,
         command: Command,
@@ -164,6 +209,7 @@ class ClosedLoop:
         previous: ControlOutput | None,
         applied: np.ndarray,
         nominal: object | None = None,
+        tracking: object | None = None,
     ) -> LoopRun:
         """``n`` physics steps under ``command``; a DBFC step at the loop's steps ``phase + i`` that
         are multiples of ``every`` (and at the first without ``previous``), ``previous``'s ctrl
@@ -173,6 +219,8 @@ class ClosedLoop:
             applied: (>= n, nu), gets each physics step's ctrl.
             nominal: a :meth:`balance_nominal` that ``command``'s C̈_des and L̇_des are residuals
                 on (re-evaluated at every DBFC step), or None (the command is absolute).
+            tracking: a :meth:`tracking_nominal` with a row per step of :meth:`solve_steps`: the
+                rest of the command (only ``command``'s contacts and C̈_des, L̇_des are read).
         """
         held = self._held
         if held is None or held[0] is not command:  # validated and converted once per Command
@@ -183,7 +231,7 @@ class ClosedLoop:
         previous_out = previous._out if isinstance(previous, NativeControlOutput) else None
         try:
             steps, diverged, solves, out = self._step.engine.run(
-                native_command, self.link, n, every, phase, previous_out, self._step.full_qp, nominal, applied
+                native_command, self.link, n, every, phase, previous_out, self._step.full_qp, nominal, tracking, applied
             )
         except RuntimeError as error:
             raise DBFCError(f"{error}: please report this state") from error

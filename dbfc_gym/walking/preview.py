@@ -298,8 +298,12 @@ class PreviewTrack:
 
     def advance(self, t: float, plan) -> None:
         """Step the preview controller through every sample that starts before ``t`` [s]."""
-        while t >= self._t + self.dt - CLOCK_SLACK:
+        while self.sample_due(t):
             self._start(self._t + self.dt, plan)
+
+    def sample_due(self, t: float) -> bool:
+        """Whether :meth:`advance` to ``t`` [s] starts a new sample."""
+        return t >= self._t + self.dt - CLOCK_SLACK
 
     def _start(self, t: float, plan) -> None:
         """Preview sample k at time t: the state X_k and its jerk u_k (the preview steps once)."""

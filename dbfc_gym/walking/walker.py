@@ -42,7 +42,7 @@ from dbfc_gym.walking.ik import IKTargets, WholeBodyIK
 from dbfc_gym.walking.preview import CLOCK_SLACK, PreviewController, PreviewTrack
 from dbfc_gym.walking.swing import swing_foot_acceleration
 
-__all__ = ["GaitPhase", "WalkingController", "WalkingParameters", "WalkingReference"]
+__all__ = ["GaitPhase", "WalkStretch", "WalkingController", "WalkingParameters", "WalkingReference"]
 
 
 class WalkingReference(NamedTuple):
@@ -63,6 +63,41 @@ class WalkingReference(NamedTuple):
     feet: dict[Side, np.ndarray]
     foot_velocities: dict[Side, np.ndarray]
     foot_yaws: dict[Side, float]
+
+
+class WalkStretch(NamedTuple):
+    """What :meth:`WalkingController.command` takes from the walker at K times of a stretch (see
+    :meth:`WalkingController.steady_steps`), where it depends on time only; the rest of the
+    command is state feedback on these references (eq 34, 26 and 35).
+
+    Attributes:
+        contacts: the supporting feet; swing: the swinging foot or None (the same throughout).
+        com, com_velocity, com_acceleration: C(t), Ċ(t), C̈(t) (K, 3) [m, m/s, m/s²].
+        torso_rotation: the torso's target orientation of eq (26) (3, 3).
+        swing_position, swing_velocity, swing_acceleration: the swing sole's trajectory (K, 3)
+            [m, m/s, m/s²] (zeros without a swing foot); swing_rotation (K, 3, 3): its flat
+            orientation at the trajectory's yaw; swing_yaw_rate, swing_yaw_acceleration (K,)
+            [rad/s, rad/s²].
+        joint_targets, joint_velocity_targets: q_des, q̇_des of eq (25) (K, na) [rad, rad/s].
+        normal_force_limits: the weight-transfer bound of each of ``contacts`` (K, len(contacts))
+            [N], NaN where there is none.
+    """
+
+    contacts: tuple[str, ...]
+    swing: Side | None
+    com: np.ndarray
+    com_velocity: np.ndarray
+    com_acceleration: np.ndarray
+    torso_rotation: np.ndarray
+    swing_position: np.ndarray
+    swing_velocity: np.ndarray
+    swing_acceleration: np.ndarray
+    swing_rotation: np.ndarray
+    swing_yaw_rate: np.ndarray
+    swing_yaw_acceleration: np.ndarray
+    joint_targets: np.ndarray
+    joint_velocity_targets: np.ndarray
+    normal_force_limits: np.ndarray
 
 
 class WalkingController:
@@ -110,6 +145,15 @@ class WalkingController:
         self._torso = robot.frame_id(self._torso_frame)
         self.com_kp = np.asarray(p.com_kp, dtype=float)
         self.com_kd = np.asarray(p.com_kd, dtype=float)
+
+    def sole_frame(self, side: Side) -> int:
+        """The controller model's frame id of a foot's sole site."""
+        return self._frames[side]
+
+    @property
+    def torso_frame(self) -> int:
+        """The controller model's frame id of the torso (eq 26's task frame)."""
+        return self._torso
 
     # ------------------------------------------------------------------------------ command input
     def set_velocity(self, vx: float, vy: float = 0.0, wz: float = 0.0) -> None:
@@ -208,6 +252,47 @@ class WalkingController:
             xi = robot.com[:2] + robot.com_velocity[:2] / self.omega
             gait.adapt(t, xi, xi_plan, self.omega)
         self.preview.advance(t, self.plan)
+
+    def steady_steps(self, t: float, timestep: float, limit: int) -> int:
+        """How many physics steps from ``t`` [s] on (the one at ``t`` included), at most ``limit``,
+        pass without :meth:`advance` doing anything after any but the last: no lift-off or
+        touchdown, capture-point adaptation or preview sample falls due (the clock advanced as
+        MuJoCo advances it). Over them the command depends on the state only through the feedback
+        laws (:meth:`stretch`)."""
+        gait, steps = self.gait, 1
+        while steps < limit:
+            t += timestep
+            if gait.event_due(t) or gait.adapt_due(t) or self.preview.sample_due(t):
+                break
+            steps += 1
+        return steps
+
+    def stretch(self, times: np.ndarray, robot: RobotModel | None = None) -> WalkStretch:
+        """The time-dependent part of :meth:`command` at ``times`` [s] (ascending, within one
+        :meth:`steady_steps` stretch; the IK runs where it falls due, as :meth:`command` runs it)."""
+        robot = self.robot if robot is None else robot
+        p, gait = self.params, self.gait
+        contacts = self.phase(float(times[0])).contacts
+        swing = gait.swing
+        k, zeros3 = len(times), np.zeros((len(times), 3))
+        com, vel, acc = zeros3.copy(), zeros3.copy(), zeros3.copy()
+        s_pos, s_vel, s_acc = zeros3.copy(), zeros3.copy(), zeros3.copy()
+        s_rot, s_rate, s_yaw_acc = np.tile(np.eye(3), (k, 1, 1)), np.zeros(k), np.zeros(k)
+        q_des, qd_des = np.empty((k, robot.na)), np.empty((k, robot.na))
+        limits = np.full((k, len(contacts)), np.nan)
+        for i, t in enumerate(times.tolist()):
+            com[i], vel[i], acc[i] = self.reference_com(t)
+            q_des[i], qd_des[i] = self.joint_targets(t)
+            if swing is not None:
+                state = swing.evaluate(t, p.touchdown_speed)
+                s_pos[i], s_vel[i], s_acc[i] = state.position, state.velocity, state.acceleration
+                s_rot[i], s_rate[i], s_yaw_acc[i] = yaw_rotation(state.yaw), state.yaw_rate, state.yaw_acceleration
+            for c, bound in self.normal_force_limits(t, robot).items():
+                limits[i, contacts.index(c)] = bound
+        return WalkStretch(
+            contacts, None if swing is None else swing.side, com, vel, acc, yaw_rotation(self.heading),
+            s_pos, s_vel, s_acc, s_rot, s_rate, s_yaw_acc, q_des, qd_des, limits,
+        )  # fmt: skip
 
     # ------------------------------------------------------------------------------ reference
     def reference_com(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

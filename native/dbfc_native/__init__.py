@@ -28,6 +28,7 @@ from dbfc_native._core import (
     RobotModel,
     SolveResult,
     StepCommand,
+    TrackingNominal,
     WholeBodyIK,
 )
 
@@ -43,5 +44,6 @@ __all__ = [
     "RobotModel",
     "SolveResult",
     "StepCommand",
+    "TrackingNominal",
     "WholeBodyIK",
 ]

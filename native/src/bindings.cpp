@@ -508,7 +508,7 @@ NB_MODULE(_core, m) {
   controller.def(
       "run",
       [](Controller& ctl, const CommandArgs& command, PyMujocoLink& sim, int n, int every, int phase,
-         const StepResult* previous, bool full_qp, const BalanceNominal* nominal,
+         const StepResult* previous, bool full_qp, const BalanceNominal* nominal, const TrackingNominal* tracking,
          nb::ndarray<double, nb::ndim<2>, nb::c_contig, nb::device::cpu> applied) {
         const RobotModel& robot = *ctl.robot();
         const size_t nu = ctl.config().actuator_dofs.size();
@@ -524,18 +524,70 @@ NB_MODULE(_core, m) {
         auto result = std::make_unique<StepResult>();
         if (previous != nullptr) *result = *previous;  // its ctrl is held until the next solve
         const LoopResult done =
-            run_closed_loop(ctl, command.cmd, sim.link, n, every, phase, previous != nullptr, full_qp, nominal, rows,
+            run_closed_loop(ctl, command.cmd, sim.link, n, every, phase, previous != nullptr, full_qp, nominal, tracking, rows,
                             *result);
         return std::make_tuple(done.steps, done.diverged, done.solves, std::move(result));
       },
       "command"_a, "link"_a, "n"_a, "every"_a = 1, "phase"_a = 0, "previous"_a.none() = nb::none(),
-      "full_qp"_a = false, "nominal"_a.none() = nb::none(), "applied"_a.noconvert().none() = nb::none(),
+      "full_qp"_a = false, "nominal"_a.none() = nb::none(), "tracking"_a.none() = nb::none(),
+      "applied"_a.noconvert().none() = nb::none(),
       "n physics steps of (model update from MjData, solve, write MjData.ctrl, mj_step) in C++, with\n"
       "one command; a solve at the steps s = phase, phase + 1, ... with s % every == 0 (and at the first\n"
       "when previous is None), previous's ctrl held in between. Returns (steps, diverged, solves, the\n"
       "last SolveResult); stops after a step that raised a divergence warning. nominal: a\n"
-      "BalanceNominal the command's C̈_des and L̇_des are residuals on. applied: (>= n, nu) gets each\n"
-      "step's ctrl.");
+      "BalanceNominal the command's C̈_des and L̇_des are residuals on. tracking: a TrackingNominal, the\n"
+      "walker's command (a row per DBFC step). applied: (>= n, nu) gets each step's ctrl.");
+
+  using Rows = nb::ndarray<const double, nb::c_contig, nb::device::cpu>;
+  const auto flat = [](const Rows& a) { return std::vector<double>(a.data(), a.data() + a.size()); };
+  nb::class_<TrackingNominal>(m, "TrackingNominal",
+                              "The walker's command over a stretch (dbfc_gym.walking.walker.WalkingController.stretch):\n"
+                              "references per DBFC step, the state feedback of eq (34), (26), (35) evaluated in C++.")
+      .def(
+          "__init__",
+          [flat](TrackingNominal* self, bool residual, const Rows& com, const Rows& com_velocity,
+                 const Rows& com_acceleration, const Vector3& com_kp, const Vector3& com_kd, double angular_gain,
+                 int64_t torso_frame, const Matrix3& torso_target, double torso_kp, double torso_kd,
+                 int64_t swing_contact, int swing_frame, const Rows& swing_position, const Rows& swing_velocity,
+                 const Rows& swing_acceleration, const Rows& swing_rotation, const Rows& swing_yaw_rate,
+                 const Rows& swing_yaw_acceleration, const Eigen::Vector4d& swing_gains, const Rows& joint_targets,
+                 const Rows& joint_velocity_targets, const Rows& force_limits) {
+            auto* t = new (self) TrackingNominal();
+            t->rows = com.ndim() > 0 ? static_cast<int>(com.shape(0)) : 0;
+            t->residual = residual;
+            t->com = flat(com);
+            t->com_velocity = flat(com_velocity);
+            t->com_acceleration = flat(com_acceleration);
+            t->com_kp = com_kp;
+            t->com_kd = com_kd;
+            t->angular_gain = angular_gain;
+            t->torso_frame = torso_frame;
+            t->torso_target = torso_target;
+            t->torso_kp = torso_kp;
+            t->torso_kd = torso_kd;
+            t->swing_contact = swing_contact;
+            t->swing_frame = swing_frame;
+            t->swing_position = flat(swing_position);
+            t->swing_velocity = flat(swing_velocity);
+            t->swing_acceleration = flat(swing_acceleration);
+            t->swing_rotation = flat(swing_rotation);
+            t->swing_yaw_rate = flat(swing_yaw_rate);
+            t->swing_yaw_acceleration = flat(swing_yaw_acceleration);
+            t->swing_kp = swing_gains[0];
+            t->swing_kd = swing_gains[1];
+            t->swing_rot_kp = swing_gains[2];
+            t->swing_rot_kd = swing_gains[3];
+            t->joint_targets = flat(joint_targets);
+            t->joint_velocity_targets = flat(joint_velocity_targets);
+            t->force_limits = flat(force_limits);
+          },
+          "residual"_a, "com"_a, "com_velocity"_a, "com_acceleration"_a, "com_kp"_a, "com_kd"_a, "angular_gain"_a,
+          "torso_frame"_a, "torso_target"_a, "torso_kp"_a, "torso_kd"_a, "swing_contact"_a, "swing_frame"_a,
+          "swing_position"_a, "swing_velocity"_a, "swing_acceleration"_a, "swing_rotation"_a, "swing_yaw_rate"_a,
+          "swing_yaw_acceleration"_a, "swing_gains"_a, "joint_targets"_a, "joint_velocity_targets"_a, "force_limits"_a,
+          "Rows of (rows, k) arrays, one per DBFC step; torso_frame / swing_contact -1: none; swing_gains:\n"
+          "(kp, kd, rot_kp, rot_kd); force_limits: (rows, supports), NaN = none.")
+      .def_ro("rows", &TrackingNominal::rows);
 
   nb::class_<BalanceNominal>(m, "BalanceNominal",
                              "The standing law (dbfc_gym.laws.balance.balance_command, C_des above the centre of\n"

@@ -25,8 +25,8 @@ bool diverged(const MujocoLink& link) {
 }  // namespace
 
 LoopResult run_closed_loop(Controller& controller, const StepCommand& command, MujocoLink& link, int n, int every,
-                           int phase, bool have_result, bool full_qp, const BalanceNominal* nominal, double* applied,
-                           StepResult& result) {
+                           int phase, bool have_result, bool full_qp, const BalanceNominal* nominal,
+                           const TrackingNominal* tracking, double* applied, StepResult& result) {
   if (n < 0 || every < 1 || phase < 0) throw std::invalid_argument("need n >= 0, every >= 1, phase >= 0");
   RobotModel& robot = *controller.robot();
   const int nq = robot.nq(), nv = robot.nv();
@@ -40,6 +40,11 @@ LoopResult run_closed_loop(Controller& controller, const StepCommand& command, M
       if (frame < 0 || frame >= robot.nframes()) throw std::invalid_argument("sole frame out of range");
     cmd.com_acceleration = acceleration.data();
     cmd.angular_momentum_rate = rate.data();
+  }
+  TrackingNominal::Buffers buffers;
+  if (tracking != nullptr) {
+    if (nominal != nullptr) throw std::invalid_argument("a loop takes a balance nominal or a tracking one, not both");
+    tracking->validate(controller, command.n_contacts);
   }
   for (int i = 0; i < n; ++i) {
     if (!have_result || (phase + i) % every == 0) {
@@ -55,6 +60,10 @@ LoopResult run_closed_loop(Controller& controller, const StepCommand& command, M
         const Vector3 pd = nominal->com_kp * (target - robot.com()) - nominal->com_kd * robot.com_velocity();
         acceleration = pd + Eigen::Map<const Vector3>(command.com_acceleration);
         rate = -nominal->angular_gain * robot.angular_momentum() + Eigen::Map<const Vector3>(command.angular_momentum_rate);
+      }
+      if (tracking != nullptr) {
+        if (out.solves >= tracking->rows) throw std::invalid_argument("the tracking nominal has a row per DBFC step: too few");
+        tracking->apply(out.solves, robot, command.com_acceleration, command.angular_momentum_rate, cmd, buffers);
       }
       if (full_qp)
         controller.solve_full_qp(cmd, result);

@@ -5,6 +5,7 @@
 #pragma once
 
 #include "controller.hpp"
+#include "tracking.hpp"
 
 #include <cstdint>
 #include <vector>
@@ -49,10 +50,11 @@ struct LoopResult {
 // no result is held yet (have_result false); in between its ctrl is held, as the env's Python loop
 // does at a DBFC rate below the physics rate. Each step's ctrl goes to row i of applied (n x nu,
 // row-major) when applied is not null. full_qp: the joint QP of eq (18) instead of the two-stage
-// step. nominal: the command's C̈_des and L̇_des are residuals on it (null: absolute). Stops early
-// after a divergence warning.
+// step. nominal: the command's C̈_des and L̇_des are residuals on it (null: absolute). tracking:
+// the walker's command, row k at the k-th DBFC step of the loop (it needs a row per DBFC step; null:
+// none; not with nominal). Stops early after a divergence warning.
 LoopResult run_closed_loop(Controller& controller, const StepCommand& command, MujocoLink& link, int n, int every,
-                           int phase, bool have_result, bool full_qp, const BalanceNominal* nominal, double* applied,
-                           StepResult& result);
+                           int phase, bool have_result, bool full_qp, const BalanceNominal* nominal,
+                           const TrackingNominal* tracking, double* applied, StepResult& result);
 
 }  // namespace dbfc
