@@ -316,7 +316,12 @@ class PreviewTrack:
     def evaluate(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """COM position, velocity, acceleration (x, y) [m, m/s, m/s²] at ``t`` inside the current
         sample (held at its end after it)."""
-        tau = min(max(t - self._t, 0.0), self.dt)
+        pos, vel, acc = self.sample(np.array([t]))
+        return pos[0], vel[0], acc[0]
+
+    def sample(self, times: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """:meth:`evaluate` at K times (within the current sample) at once, (K, 2) each."""
+        tau = np.clip(np.asarray(times, dtype=float) - self._t, 0.0, self.dt)[:, None]
         x, v, a = self._X
         u = self._u
         pos = x + v * tau + 0.5 * a * tau * tau + u * tau**3 / 6.0

@@ -281,17 +281,39 @@ class RetargetableSwing:
         s = self.trajectory.evaluate(t)
         pos, vel, acc = s.position, s.velocity, s.acceleration
         if len(self._starts):
-            # Every correction at once (a swing collects one per preview sample while it adapts).
-            T = self.touchdown_time - self._starts
-            tau = (t - self._starts) / T
-            h, dh, ddh = minimum_jerk(tau)
-            on = (tau > 0.0).astype(float)
-            inside = on * (tau < 1.0)
-            pos[:2] += (h * on) @ self._deltas
-            vel[:2] += (dh * inside / T) @ self._deltas
-            acc[:2] += (ddh * inside / (T * T)) @ self._deltas
+            shift = self._corrections(np.array([t]))
+            pos[:2] += shift[0][0]
+            vel[:2] += shift[1][0]
+            acc[:2] += shift[2][0]
         if t > self.touchdown_time:
             pos[2] -= touchdown_speed * (t - self.touchdown_time)
             vel = np.array([0.0, 0.0, -touchdown_speed])
             acc = np.zeros(3)
         return SwingState(pos, vel, acc, s.yaw, s.yaw_rate, s.yaw_acceleration)
+
+    def sample(self, times: np.ndarray, touchdown_speed: float) -> SwingSamples:
+        """:meth:`evaluate` at K times at once (arrays (K, 3) and (K,))."""
+        times = np.asarray(times, dtype=float).reshape(-1)
+        s = self.trajectory.sample(times)
+        pos, vel, acc = s.position, s.velocity, s.acceleration
+        if len(self._starts):
+            shift = self._corrections(times)
+            pos[:, :2] += shift[0]
+            vel[:, :2] += shift[1]
+            acc[:, :2] += shift[2]
+        late = times > self.touchdown_time
+        pos[late, 2] -= touchdown_speed * (times[late] - self.touchdown_time)
+        vel[late] = (0.0, 0.0, -touchdown_speed)
+        acc[late] = 0.0
+        return SwingSamples(times, pos, vel, acc, s.yaw, s.yaw_rate, s.yaw_acceleration)
+
+    def _corrections(self, times: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The retargeting corrections' horizontal position, velocity, acceleration at K times,
+        (K, 2) each: every correction at once (a swing collects one per preview sample while it
+        adapts), each blended in by the minimum-jerk profile over [t_i, touchdown]."""
+        T = self.touchdown_time - self._starts
+        tau = (times[:, None] - self._starts) / T
+        h, dh, ddh = minimum_jerk(tau)
+        on = (tau > 0.0).astype(float)
+        inside = on * (tau < 1.0)
+        return (h * on) @ self._deltas, (dh * inside / T) @ self._deltas, (ddh * inside / (T * T)) @ self._deltas

@@ -272,23 +272,27 @@ class WalkingController:
         :meth:`steady_steps` stretch; the IK runs where it falls due, as :meth:`command` runs it)."""
         robot = self.robot if robot is None else robot
         p, gait = self.params, self.gait
+        times = np.asarray(times, dtype=float)
+        k = len(times)
         contacts = self.phase(float(times[0])).contacts
+        com, vel, acc = np.zeros((k, 3)), np.zeros((k, 3)), np.zeros((k, 3))
+        com[:, :2], vel[:, :2], acc[:, :2] = self.preview.sample(times)
+        com[:, 2] = self._z
         swing = gait.swing
-        k, zeros3 = len(times), np.zeros((len(times), 3))
-        com, vel, acc = zeros3.copy(), zeros3.copy(), zeros3.copy()
-        s_pos, s_vel, s_acc = zeros3.copy(), zeros3.copy(), zeros3.copy()
-        s_rot, s_rate, s_yaw_acc = np.tile(np.eye(3), (k, 1, 1)), np.zeros(k), np.zeros(k)
+        if swing is None:
+            s_pos, s_vel, s_acc = np.zeros((k, 3)), np.zeros((k, 3)), np.zeros((k, 3))
+            yaw, s_rate, s_yaw_acc = np.zeros(k), np.zeros(k), np.zeros(k)
+        else:
+            _, s_pos, s_vel, s_acc, yaw, s_rate, s_yaw_acc = swing.sample(times, p.touchdown_speed)
+        c, s = np.cos(yaw), np.sin(yaw)  # yaw_rotation of each
+        s_rot = np.zeros((k, 3, 3))
+        s_rot[:, 0, 0], s_rot[:, 0, 1], s_rot[:, 1, 0], s_rot[:, 1, 1], s_rot[:, 2, 2] = c, -s, s, c, 1.0
         q_des, qd_des = np.empty((k, robot.na)), np.empty((k, robot.na))
         limits = np.full((k, len(contacts)), np.nan)
         for i, t in enumerate(times.tolist()):
-            com[i], vel[i], acc[i] = self.reference_com(t)
             q_des[i], qd_des[i] = self.joint_targets(t)
-            if swing is not None:
-                state = swing.evaluate(t, p.touchdown_speed)
-                s_pos[i], s_vel[i], s_acc[i] = state.position, state.velocity, state.acceleration
-                s_rot[i], s_rate[i], s_yaw_acc[i] = yaw_rotation(state.yaw), state.yaw_rate, state.yaw_acceleration
-            for c, bound in self.normal_force_limits(t, robot).items():
-                limits[i, contacts.index(c)] = bound
+            for name, bound in self.normal_force_limits(t, robot).items():
+                limits[i, contacts.index(name)] = bound
         return WalkStretch(
             contacts, None if swing is None else swing.side, com, vel, acc, yaw_rotation(self.heading),
             s_pos, s_vel, s_acc, s_rot, s_rate, s_yaw_acc, q_des, qd_des, limits,
@@ -299,7 +303,7 @@ class WalkingController:
         """C(t), Ċ(t), C̈(t) (3,) each: the preview's cart-table state inside the current sample
         (constant jerk), the height held at the initial COM height."""
         pos, vel, acc = self.preview.evaluate(t)
-        return np.array([*pos, self._z]), np.array([*vel, 0.0]), np.array([*acc, 0.0])
+        return np.append(pos, self._z), np.append(vel, 0.0), np.append(acc, 0.0)
 
     def reference(self, t: float) -> WalkingReference:
         """The desired COM and feet at time ``t`` (between two calls of :meth:`advance`)."""
@@ -375,18 +379,19 @@ class WalkingController:
     def joint_targets(self, t: float) -> tuple[np.ndarray, np.ndarray]:
         """q_des, q̇_des of eq (25) from the IK (every ``ik_period``, extrapolated in between)."""
         if t - self._ik_time >= self.params.ik_period - CLOCK_SLACK or self._ik_solution is None:
-            ref = self.reference(t)
-            yaw = mean_angle(ref.foot_yaws["left"], ref.foot_yaws["right"])
+            com, com_velocity, _ = self.reference_com(t)
+            feet, velocities, yaws = self.gait.desired_feet(t)
+            yaw = mean_angle(yaws["left"], yaws["right"])
             targets = IKTargets(
-                ref.com,
-                ref.feet["left"],
-                yaw_rotation(ref.foot_yaws["left"]),
-                ref.feet["right"],
-                yaw_rotation(ref.foot_yaws["right"]),
+                com,
+                feet["left"],
+                yaw_rotation(yaws["left"]),
+                feet["right"],
+                yaw_rotation(yaws["right"]),
                 torso_rotation=yaw_rotation(yaw),
-                com_velocity=ref.com_velocity,
-                left_foot_velocity=np.concatenate([ref.foot_velocities["left"], np.zeros(3)]),
-                right_foot_velocity=np.concatenate([ref.foot_velocities["right"], np.zeros(3)]),
+                com_velocity=com_velocity,
+                left_foot_velocity=np.concatenate([velocities["left"], np.zeros(3)]),
+                right_foot_velocity=np.concatenate([velocities["right"], np.zeros(3)]),
             )
             self._ik_solution = self.ik.solve(targets, self._ik_q)
             self._ik_q = self._ik_solution.q
