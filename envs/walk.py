@@ -90,6 +90,7 @@ class WalkEnv(DBFCEnv):
             walking = WalkingParameters(**{**defaults, **(walking or {})})
         self.walking_params = walking
         self._controller_kwargs = {"joint_kp": joint_kp, "joint_kd": joint_kd, "residual_weights": residual_weights}
+        self._held_command: tuple[dict, tuple[str, ...], Command] | None = None
         super().__init__(random_pushes=random_pushes, **kwargs)
 
     # ------------------------------------------------------------------------------ the walker
@@ -135,11 +136,10 @@ class WalkEnv(DBFCEnv):
             if i in wanted:
                 times.append(t)
             t += self._timestep
-        acc, rate = values["com_acceleration"], values["angular_momentum_rate"]
         if not times:  # no DBFC step in this stretch: its torques are held, no command is read
-            return Command(acc, rate, contacts=walker.phase(float(self.data.time)).contacts), None
+            return self._loop_command(values, walker.phase(float(self.data.time)).contacts), None
         stretch = walker.stretch(np.array(times))
-        command = Command(acc, rate, contacts=stretch.contacts)
+        command = self._loop_command(values, stretch.contacts)
         swing = None
         if stretch.swing is not None:
             trajectory = (stretch.swing_position, stretch.swing_velocity, stretch.swing_acceleration,
@@ -155,6 +155,15 @@ class WalkEnv(DBFCEnv):
             stretch.normal_force_limits,
         )  # fmt: skip
         return command, tracking
+
+    def _loop_command(self, values: dict[str, np.ndarray], contacts: tuple[str, ...]) -> Command:
+        """The action's C̈_des, L̇_des on ``contacts``: one Command while both stay (the closed loop
+        converts a Command once)."""
+        held = self._held_command
+        if held is None or held[0] is not values or held[1] != contacts:
+            command = Command(values["com_acceleration"], values["angular_momentum_rate"], contacts=contacts)
+            held = self._held_command = (values, contacts, command)
+        return held[2]
 
     def set_velocity(self, vx: float, vy: float = 0.0, wz: float = 0.0) -> None:
         """Change the commanded velocity (applies from the next touchdown)."""
