@@ -125,7 +125,9 @@ class DBFCMode(ActionMode):
 
     On the native backend the physics steps of a policy step whose command reads no state run in
     :attr:`closed_loop` (:class:`~dbfc_gym.dbfc.native_step.ClosedLoop`: controller and mj_step
-    in C++, the same trajectory as the Python loop); None where it is not available.
+    in C++, the same trajectory as the Python loop), and so do a tracking task's
+    (``tracks_in_closed_loop``: the walker's references sampled in Python per stretch, its
+    feedback laws in C++); None where it is not available.
     """
 
     name = "dbfc"

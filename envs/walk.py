@@ -8,6 +8,12 @@ IK joint targets in the joint PD (25). The walker's clock is the simulation time
 every physics step in every action mode (so the observation's gait phase is always meaningful).
 
 Action (``action_mode``, see :mod:`envs.base`): the Balance fields C̈_des [m/s²] and L̇_des [N·m].
+On the native backend the dbfc modes run in the compiled closed loop: between two walker events
+(lift-off, touchdown, foot adaptation, preview sample: ``WalkingController.steady_steps``) the
+walker's references depend on time only and are sampled in Python for the stretch
+(:meth:`WalkingController.stretch`), and eq (34), L̇_des = -K L, eq (26) and eq (35)'s PD run in
+C++ at every DBFC step (``dbfc_native.TrackingNominal``); ``tests/test_closed_loop.py`` checks it
+against the walker's command built in Python at every physics step.
 
 - ``dbfc_residual``: added to the walker's eq (34) and L̇_des = -K L; a zero action is the
   scripted walker, re-evaluated every physics step.

@@ -22,6 +22,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
+from functools import cached_property
 from typing import Literal, NamedTuple
 
 import numpy as np
@@ -218,6 +219,11 @@ class FootstepPlan:
         Single support: the ZMP at the stance foot; double support: linear transfer from the
         previous support to the new stance foot; held before t_0 and after :attr:`end_time`.
         """
+        return self._breakpoints
+
+    @cached_property
+    def _breakpoints(self) -> tuple[np.ndarray, np.ndarray]:
+        # Once a plan (it is immutable): the preview reads the reference every 10 ms.
         T, T_ds = self.step_duration, self.double_support_duration
         supports = self.supports()
         times = [self.start_time]
@@ -232,7 +238,9 @@ class FootstepPlan:
                 points.append(points[-1])
             times.append(t_start + T_ds)
             points.append(target)
-        return np.array(times), np.array(points)
+        times_array, points_array = np.array(times), np.array(points)
+        times_array.flags.writeable = points_array.flags.writeable = False
+        return times_array, points_array
 
     def zmp_at(self, t: float | np.ndarray) -> np.ndarray:
         """ZMP reference p_ref(t) [m]: (2,) for a scalar ``t`` [s], (K, 2) for K times."""
