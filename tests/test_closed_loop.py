@@ -156,7 +156,7 @@ def test_mj_step_address_is_in_the_libmujoco_the_package_loaded() -> None:
     ],
 )
 def test_walking_closed_loop_tracks_the_python_loop(mode: str, robot: str, kwargs: dict) -> None:
-    """Walk-v0 through a lift-off, a swing and a touchdown: the closed loop (the walker's references
+    """Walk-v0 through a lift-off, a swing, a push and a touchdown: the closed loop (the walker's references
     sampled per stretch, its feedback laws in C++) against the walker's command built in Python at
     every physics step. Not bit for bit (numpy's 3 x 3 products and Eigen's round differently in
     log(R_des Rᵀ)), so to round-off grown over 1.6 s of walking; the same DBFC steps and footsteps."""
@@ -167,7 +167,9 @@ def test_walking_closed_loop_tracks_the_python_loop(mode: str, robot: str, kwarg
         env.reset(seed=3)
         rng = np.random.default_rng(0)
         qpos = []
-        for _ in range(80):
+        for i in range(80):
+            if i == 30:  # 0.05 s: ends inside a policy step, so a stretch ends on it
+                env.push(np.array([0.0, 0.8, 0.0]) * env.robot.mass, 0.05)
             action = env.actions.scripted_action() + 0.1 * rng.standard_normal(env.action_space.shape)
             _, _, terminated, _, _ = env.step(np.clip(action, -1, 1).astype(np.float32))
             assert not terminated
