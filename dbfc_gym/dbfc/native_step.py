@@ -28,6 +28,11 @@ if TYPE_CHECKING:
     from dbfc_gym.dbfc.controller import DBFCController
 
 
+_ORIGIN = np.full(3, np.nan)
+"""A task point of NaN: the compiled step applies the wrench at the frame's origin."""
+_ORIGIN.flags.writeable = False
+
+
 class NativeStep:
     """The compiled twin of ``controller`` (two-stage or joint QP, pyramid friction).
 
@@ -73,8 +78,8 @@ class NativeStep:
         # empty ones as None.
         if tasks:
             frames = [self.controller.task_frame(t.frame) for t in tasks]
-            points = np.array([np.full(3, np.nan) if t.point is None else t.point for t in tasks])
-            wrenches = np.array([t.wrench for t in tasks])
+            points = np.array([_ORIGIN if t.point is None else t.point for t in tasks])
+            wrenches = np.array([(t.force, t.torque) for t in tasks]).reshape(len(tasks), 6)  # [F; M] rows
         else:
             frames, points, wrenches = [], None, None
         swing, limits = command.swing_accelerations, command.normal_force_limits
