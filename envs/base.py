@@ -43,7 +43,7 @@ from dbfc_gym.sim.pushes import PushSchedule, RandomPushes
 from envs import rewards
 from envs.actions import ACTION_MODES, ActionField, CommandField, DBFCMode, make_action_mode
 from envs.info import step_info
-from envs.observation import base_observation, observation_layout
+from envs.observation import Measurement, make_sensors, observation_layout
 from envs.rendering import RENDER_MODES, PlantRenderer
 from envs.rewards import com_over_support
 from envs.task import TaskHooks
@@ -186,8 +186,10 @@ class DBFCEnv(TaskHooks, gym.Env):
             self._renderer = PlantRenderer(
                 self.model, self.data, render_mode, root, width, height, spec.camera_distance
             )
-        self.measured_wrenches = np.zeros((len(self.sole_frames), 6))
-        """The plant's foot wrenches at the last observation (n_feet, 6) [N, N·m]."""
+        self._sensors = make_sensors(self)
+        self.measurement: Measurement = self._sensors(self)
+        """The plant's foot wrenches and COPs and the shared observation terms at the last
+        observation (:class:`~envs.observation.Measurement`)."""
         self._inverse_ctrl_limit = 1.0 / self.robot.torque_limit[self.robot.actuator_dofs]
         self._applied_ctrl = np.zeros((self.n_substeps, len(self._inverse_ctrl_limit)))
         """The torques of each physics step of the current policy step (the effort term)."""
@@ -222,6 +224,11 @@ class DBFCEnv(TaskHooks, gym.Env):
     def last_command_values(self) -> dict[str, np.ndarray] | None:
         """The physical command fields the DBFC layer executed last (None outside the dbfc modes)."""
         return self.actions.last_values if isinstance(self.actions, DBFCMode) else None
+
+    @property
+    def measured_wrenches(self) -> np.ndarray:
+        """The plant's foot wrenches at the last observation (n_feet, 6) [N, N·m]."""
+        return self.measurement.wrenches
 
     def robot_state(self) -> tuple[np.ndarray, np.ndarray]:
         """The humanoid's own (qpos, qvel): the first entries, before any task object's joints
@@ -303,8 +310,7 @@ class DBFCEnv(TaskHooks, gym.Env):
         self.pushes.reset(self.data.time, self.np_random)
         self._reset_task()
         mujoco.mj_forward(self.model, self.data)
-        self.robot.update_from_mujoco(*self.robot_state())
-        self.measured_wrenches = self.plant.foot_wrenches()
+        self._sense()
         self.actions.reset()
         info = step_info(self, np.zeros(3), diverged=False, fallen=False, tilt=self.torso_tilt())
         return self._observation(), info
@@ -336,8 +342,7 @@ class DBFCEnv(TaskHooks, gym.Env):
             self._after_physics_step()
             substep += n
         fallen = not diverged and self.plant.has_fallen()
-        self.robot.update_from_mujoco(*self.robot_state())
-        self.measured_wrenches = self.plant.foot_wrenches()
+        self._sense()
         tilt = self.torso_tilt()
         terminated = diverged or fallen or tilt > self.tilt_limit
         info = step_info(self, push_force, diverged=diverged, fallen=fallen or tilt > self.tilt_limit, tilt=tilt)
@@ -356,10 +361,17 @@ class DBFCEnv(TaskHooks, gym.Env):
         cos_tilt = float(self.data.xmat[self.torso_body, 8])  # R[2, 2]: z of the torso's z axis
         return math.acos(min(1.0, max(-1.0, cos_tilt)))
 
+    def _sense(self) -> None:
+        """Update the controller's model from the plant and take the plant's measurements (once an
+        env step: the observation, the info and the reward read them)."""
+        self.robot.update_from_mujoco(*self.robot_state())
+        self.measurement = self._sensors(self)
+
     def _observation(self) -> np.ndarray:
-        parts = {**base_observation(self), **self._task_observation()}
         obs = np.empty(self.observation_space.shape, dtype=np.float32)
-        for name, value in parts.items():
+        shared = self.measurement.observation  # the layout's first terms
+        obs[: shared.size] = shared
+        for name, value in self._task_observation().items():
             obs[self.observation_layout[name]] = value
         return obs
 

@@ -34,7 +34,7 @@ def step_info(env: DBFCEnv, push_force: np.ndarray, diverged: bool, fallen: bool
         "measured_wrenches": measured,
         "foot_contact": measured[:, 2] > 1.0,
         "desired_cops": env.plant.foot_cops(desired),
-        "measured_cops": env.plant.foot_cops(measured),
+        "measured_cops": env.measurement.cops,
         "qp_path": contact.path.value if out is not None else "none",
         "qp_status": contact.status if out is not None else "none",
         "qp_residual": contact.residual if out is not None else 0.0,

@@ -12,16 +12,21 @@ Terms, in order (``env.unwrapped.observation_layout`` names the slices):
 - ``foot_cops`` (2 per foot): the measured COP of each foot in its sole frame [m] (0 without load);
 
 then the task's terms (:attr:`DBFCEnv.task_observation_sizes`).
+
+The shared terms and the plant's foot measurements are taken once per env step by a sensor
+(:func:`make_sensors`): :func:`measure` in Python, the reference, or its compiled twin
+:class:`NativeSensors` on the native backend (the same :class:`Measurement` to round-off).
 """
 
 from __future__ import annotations
 
-from collections.abc import Mapping
-from typing import TYPE_CHECKING
+from collections.abc import Callable, Mapping
+from typing import TYPE_CHECKING, NamedTuple
 
 import mujoco
 import numpy as np
 
+from dbfc_gym.model.native import native_module
 from dbfc_gym.sim.plant import local_center_of_pressure
 
 if TYPE_CHECKING:
@@ -50,15 +55,26 @@ def observation_layout(na: int, n_feet: int, task_sizes: Mapping[str, int]) -> d
     return layout
 
 
-def base_observation(env: DBFCEnv) -> dict[str, np.ndarray]:
+class Measurement(NamedTuple):
+    """What the plant's sensors and the controller's model tell at one state."""
+
+    wrenches: np.ndarray
+    """The plant's foot wrenches (n_feet, 6): [F; M about the sole site], world axes [N, N·m]."""
+    cops: np.ndarray
+    """Their COPs (n_feet, 3), world [m]: the sole site for a foot without load."""
+    observation: np.ndarray
+    """The shared observation terms, concatenated in layout order (float64)."""
+
+
+def base_observation(env: DBFCEnv, wrenches: np.ndarray) -> dict[str, np.ndarray]:
     """The shared terms (module docstring) at the env's current state: the controller's model after
-    its last update, the plant's torso and the measured foot wrenches."""
+    its last update, the plant's torso and the measured foot ``wrenches``."""
     robot, data = env.robot, env.data
     torso = env.torso_body
     R_torso = data.xmat[torso].reshape(3, 3)
     torso_omega = np.zeros(6)
-    mujoco.mj_objectVelocity(env.model, data, mujoco.mjtObj.mjOBJ_BODY, torso, torso_omega, 1)
-    wrenches = env.measured_wrenches
+    # XBODY: the body frame's axes (those of R_torso); BODY would give its inertia's principal axes.
+    mujoco.mj_objectVelocity(env.model, data, mujoco.mjtObj.mjOBJ_XBODY, torso, torso_omega, 1)
     cops = [
         local_center_of_pressure(wrench, robot.frame_rotation(frame))
         for wrench, frame in zip(wrenches, env.sole_frames, strict=True)
@@ -74,3 +90,43 @@ def base_observation(env: DBFCEnv) -> dict[str, np.ndarray]:
         "foot_wrenches": wrenches.ravel() / robot.weight,
         "foot_cops": np.concatenate(cops),
     }
+
+
+def measure(env: DBFCEnv) -> Measurement:
+    """The :class:`Measurement` at the env's current state (the controller's model updated from
+    it): the Python reference."""
+    wrenches = env.plant.foot_wrenches()
+    terms = base_observation(env, wrenches)
+    return Measurement(wrenches, env.plant.foot_cops(wrenches), np.concatenate(list(terms.values())))
+
+
+class NativeSensors:
+    """:func:`measure` in one compiled call (``dbfc_native.Sensors``) on a native-backend env."""
+
+    def __init__(self, env: DBFCEnv) -> None:
+        plant = env.plant
+        self._model, self._data = plant.model, plant.data
+        self._n_feet = len(env.sole_frames)
+        self.engine = native_module().Sensors(
+            env.robot.engine,
+            plant.data,
+            plant.root_body,
+            env.torso_body,
+            plant.foot_bodies,
+            plant.site_ids,
+            env.sole_frames,
+            env.nominal_joint_positions,
+            env.robot.weight,
+        )
+        """The compiled sensors (views of the plant's MjData)."""
+
+    def __call__(self, env: DBFCEnv) -> Measurement:
+        mujoco.mj_rnePostConstraint(self._model, self._data)
+        out = Measurement(np.empty((self._n_feet, 6)), np.empty((self._n_feet, 3)), np.empty(self.engine.observation_size))
+        self.engine.measure(*out)
+        return out
+
+
+def make_sensors(env: DBFCEnv) -> Callable[[DBFCEnv], Measurement]:
+    """The env's sensor: :class:`NativeSensors` on the native backend, else :func:`measure`."""
+    return NativeSensors(env) if env.robot.backend == "native" else measure

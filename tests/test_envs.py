@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import gymnasium as gym
+import mujoco
 import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
@@ -181,3 +182,30 @@ def test_dbfc_frequency_solves_every_k_physics_steps_and_holds_the_torques() -> 
     assert not np.array_equal(applied[0], applied[2])
     with pytest.raises(ValueError, match="dbfc_frequency"):
         gym.make("dbfc_gym/Balance-v0", dbfc_frequency=300.0)
+
+
+@pytest.mark.parametrize("robot", ["humanoid", "g1"])
+def test_torso_observation_terms_match_the_torso_frame_motion(robot: str, backend: str) -> None:
+    """torso_gravity is -z_world in torso axes, and torso_angular_velocity the torso frame's ω in
+    its own axes: R(t + h) ≈ R(t) exp([ω h]×), by finite differences of MuJoCo's xmat."""
+    env = gym.make("dbfc_gym/Balance-v0", robot=robot, action_mode="torque", random_pushes=False, backend=backend)
+    env = env.unwrapped
+    env.reset(seed=0)
+    rng = np.random.default_rng(0)
+    for _ in range(3):
+        env.step(rng.uniform(-0.5, 0.5, env.action_space.shape))
+    model, data, torso = env.model, env.data, env.torso_body
+    mujoco.mj_forward(model, data)  # xmat and cvel of this qpos (mj_step leaves the previous one's)
+    env._sense()
+    obs, layout = env._observation(), env.observation_layout
+    R = data.xmat[torso].reshape(3, 3).copy()
+    np.testing.assert_allclose(obs[layout["torso_gravity"]], -R[2], atol=1e-6)
+    h = 1e-7
+    qpos = data.qpos.copy()
+    mujoco.mj_integratePos(model, qpos, data.qvel, h)
+    data.qpos[:] = qpos
+    mujoco.mj_kinematics(model, data)
+    R_next = data.xmat[torso].reshape(3, 3)
+    skew = (R.T @ R_next - R_next.T @ R) / (2.0 * h)
+    omega = np.array([skew[2, 1], skew[0, 2], skew[1, 0]])
+    np.testing.assert_allclose(obs[layout["torso_angular_velocity"]], omega, rtol=1e-4, atol=1e-5)

@@ -252,3 +252,31 @@ def test_native_model_has_mujocos_dimensions() -> None:
         model = mujoco.MjModel.from_xml_path(str(spec.xml_path))
         robot = robot_model(name)
         assert (robot.nq, robot.nv) == (model.nq, model.nv)
+
+
+@needs_native
+@pytest.mark.parametrize("robot", sorted(ROBOTS))
+def test_native_sensors_equal_the_python_measurement(robot: str) -> None:
+    """The compiled sensors give the reference's foot wrenches, COPs and observation terms on states
+    with one foot, two feet and none loaded, and with pushes on a foot (which cfrc_ext includes)."""
+    import gymnasium as gym
+
+    from envs.observation import NativeSensors, measure
+
+    env = gym.make("dbfc_gym/Balance-v0", robot=robot, action_mode="torque", random_pushes=False).unwrapped
+    assert isinstance(env._sensors, NativeSensors)
+    env.reset(seed=0)
+    rng = np.random.default_rng(1)
+    foot = env.plant.foot_bodies[0]
+    loads = set()
+    for i in range(150):
+        env.data.xfrc_applied[foot] = rng.normal(scale=30.0, size=6) if i % 3 == 0 else 0.0
+        _, _, terminated, _, _ = env.step(rng.uniform(-0.4, 0.4, env.action_space.shape))
+        reference, native_ = measure(env), env.measurement
+        np.testing.assert_allclose(native_.wrenches, reference.wrenches, rtol=0, atol=1e-9)
+        np.testing.assert_allclose(native_.cops, reference.cops, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(native_.observation, reference.observation, rtol=0, atol=1e-12)
+        loads.add(int(np.sum(reference.wrenches[:, 2] > 1.0)))
+        if terminated:
+            env.reset()
+    assert loads == {0, 1, 2}

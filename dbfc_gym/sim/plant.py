@@ -54,13 +54,16 @@ class Plant:
         self.model = model if model is not None else mujoco.MjModel.from_xml_path(str(self.spec.xml_path))
         self.data = mujoco.MjData(self.model)
         self.sole_sites = self.spec.sole_sites
-        self._site_ids = [self.model.site(s).id for s in self.sole_sites]
-        self._foot_bodies = [int(self.model.site_bodyid[i]) for i in self._site_ids]
-        self._root = int(self.model.body(self.spec.root_body).id)
+        self.site_ids: list[int] = [self.model.site(s).id for s in self.sole_sites]
+        """MuJoCo ids of the sole sites, per foot."""
+        self.foot_bodies: list[int] = [int(self.model.site_bodyid[i]) for i in self.site_ids]
+        """MuJoCo ids of the foot bodies (those the sole sites are on), per foot."""
+        self.root_body = int(self.model.body(self.spec.root_body).id)
+        """MuJoCo id of the robot's root body."""
         self.floor_geom = self.model.geom(self.spec.floor).id
         m = self.model
-        robot = m.body_rootid[m.geom_bodyid] == self._root
-        self._is_foot_geom = np.isin(m.geom_bodyid, self._foot_bodies)
+        robot = m.body_rootid[m.geom_bodyid] == self.root_body
+        self._is_foot_geom = np.isin(m.geom_bodyid, self.foot_bodies)
         # Per-substep checks run on tiny arrays, where plain Python beats numpy's call overhead.
         self._falls_on_touch: list[bool] = (robot & ~self._is_foot_geom).tolist()
         """Per geom: a robot geom other than a foot (its floor contact is a fall)."""
@@ -109,10 +112,10 @@ class Plant:
         """
         m, d = self.model, self.data
         mujoco.mj_rnePostConstraint(m, d)
-        com = d.subtree_com[self._root]
-        out = np.empty((len(self._foot_bodies), 6))
+        com = d.subtree_com[self.root_body]
+        out = np.empty((len(self.foot_bodies), 6))
         spatial = np.empty(6)
-        for k, (body, site) in enumerate(zip(self._foot_bodies, self._site_ids, strict=True)):
+        for k, (body, site) in enumerate(zip(self.foot_bodies, self.site_ids, strict=True)):
             ext = d.cfrc_ext[body]  # [moment about the tree's COM; force], world axes
             applied = d.xfrc_applied[body]
             if applied.any():  # [force; torque] at the body's COM, included in cfrc_ext
@@ -127,13 +130,13 @@ class Plant:
 
     def sole_positions(self) -> np.ndarray:
         """World positions of the sole sites (n_feet, 3) [m]."""
-        return self.data.site_xpos[self._site_ids].copy()
+        return self.data.site_xpos[self.site_ids].copy()
 
     def foot_cops(self, wrenches: np.ndarray, min_force: float = 1.0) -> np.ndarray:
         """COP per foot of foot ``wrenches`` (n_feet, 6) (measured, or desired in the same layout),
         world [m], eq (9)-(10) as in :func:`center_of_pressure`; a foot without load
         (F_z < ``min_force`` [N]) reports its sole centre, so the result is never NaN."""
-        cops = self.data.site_xpos[self._site_ids]  # a copy (fancy indexing)
+        cops = self.data.site_xpos[self.site_ids]  # a copy (fancy indexing)
         for cop, w in zip(cops, wrenches.tolist(), strict=True):
             fz = w[2]
             if fz >= min_force:

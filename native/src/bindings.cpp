@@ -10,6 +10,7 @@
 #include "dense.hpp"
 #include "ik.hpp"
 #include "robot_model.hpp"
+#include "sensors.hpp"
 
 #include <nanobind/eigen/dense.h>
 #include <nanobind/nanobind.h>
@@ -191,6 +192,54 @@ struct PyMujocoLink {
     link.warning_count = warnings.data();
     link.warning_stride = warnings.stride(0);
     link.divergence = std::move(divergence);
+  }
+};
+
+// One MjData's arrays as Sensors reads them, with the controller's model, kept alive with it.
+struct PySensors {
+  using Rows = nb::ndarray<const double, nb::ndim<2>, nb::c_contig, nb::device::cpu>;
+  using Out = nb::ndarray<double, nb::ndim<2>, nb::c_contig, nb::device::cpu>;
+  using OutVector = nb::ndarray<double, nb::ndim<1>, nb::c_contig, nb::device::cpu>;
+  std::shared_ptr<RobotModel> robot;
+  nb::object data;
+  Rows arrays[7];
+  SensorViews views;
+  SensorConfig config;
+
+  PySensors(std::shared_ptr<RobotModel> robot_, nb::object data_, SensorConfig config_)
+      : robot(std::move(robot_)), data(std::move(data_)), config(std::move(config_)) {
+    const char* names[7] = {"cfrc_ext", "xfrc_applied", "subtree_com", "xipos", "site_xpos", "xmat", "cvel"};
+    const size_t cols[7] = {6, 6, 3, 3, 3, 9, 6};
+    for (int i = 0; i < 7; ++i) {
+      // No conversion: a copy would be read once and never again.
+      arrays[i] = nb::cast<Rows>(data.attr(names[i]), false);
+      if (arrays[i].shape(1) != cols[i]) throw std::invalid_argument(std::string("MjData.") + names[i] + " has the wrong width");
+    }
+    const size_t nbody = arrays[0].shape(0), nsite = arrays[4].shape(0);
+    const size_t n_feet = config.foot_bodies.size();
+    if (n_feet == 0 || config.sole_sites.size() != n_feet || config.sole_frames.size() != n_feet)
+      throw std::invalid_argument("foot_bodies, sole_sites and sole_frames need one entry per foot");
+    if (config.nominal.size() != robot->na()) throw std::invalid_argument("nominal must have one angle per joint");
+    const auto check = [](int id, size_t n, const char* what) {
+      if (id < 0 || static_cast<size_t>(id) >= n) throw std::invalid_argument(std::string(what) + " id out of range");
+    };
+    check(config.root_body, nbody, "root body");
+    check(config.torso_body, nbody, "torso body");
+    for (size_t k = 0; k < n_feet; ++k) {
+      check(config.foot_bodies[k], nbody, "foot body");
+      check(config.sole_sites[k], nsite, "sole site");
+      check(config.sole_frames[k], static_cast<size_t>(robot->nframes()), "sole frame");
+    }
+    views = {arrays[0].data(), arrays[1].data(), arrays[2].data(), arrays[3].data(),
+             arrays[4].data(), arrays[5].data(), arrays[6].data()};
+  }
+
+  void measure(Out wrenches, Out cops, OutVector observation) const {
+    const size_t n_feet = config.foot_bodies.size();
+    if (wrenches.shape(0) != n_feet || wrenches.shape(1) != 6 || cops.shape(0) != n_feet || cops.shape(1) != 3 ||
+        observation.shape(0) != static_cast<size_t>(config.observation_size()))
+      throw std::invalid_argument("wrenches, cops and observation must be (n_feet, 6), (n_feet, 3) and (observation_size,)");
+    dbfc::measure(*robot, views, config, wrenches.data(), cops.data(), observation.data());
   }
 };
 
@@ -597,4 +646,23 @@ NB_MODULE(_core, m) {
           [](BalanceNominal* self, double com_kp, double com_kd, double angular_gain, double com_height,
              std::vector<int> frames) { new (self) BalanceNominal{com_kp, com_kd, angular_gain, com_height, std::move(frames)}; },
           "com_kp"_a, "com_kd"_a, "angular_gain"_a, "com_height"_a, "frames"_a);
+
+  nb::class_<PySensors>(m, "Sensors",
+                        "The plant's foot wrenches and COPs and the shared observation terms (envs.observation),\n"
+                        "read from one MjData's arrays and the controller's model in one call.")
+      .def(
+          "__init__",
+          [](PySensors* self, std::shared_ptr<RobotModel> robot, nb::object data, int root_body, int torso_body,
+             std::vector<int> foot_bodies, std::vector<int> sole_sites, std::vector<int> sole_frames,
+             const Eigen::VectorXd& nominal, double weight, double min_force) {
+            SensorConfig config{root_body, torso_body, std::move(foot_bodies), std::move(sole_sites),
+                                std::move(sole_frames), nominal, weight, min_force};
+            new (self) PySensors(std::move(robot), std::move(data), std::move(config));
+          },
+          "robot"_a, "data"_a, "root_body"_a, "torso_body"_a, "foot_bodies"_a, "sole_sites"_a, "sole_frames"_a,
+          "nominal"_a, "weight"_a, "min_force"_a = 1.0)
+      .def_prop_ro("observation_size", [](const PySensors& s) { return s.config.observation_size(); })
+      .def("measure", &PySensors::measure, "wrenches"_a.noconvert(), "cops"_a.noconvert(), "observation"_a.noconvert(),
+           "After mj_rnePostConstraint and the model's update from the same state: write the foot wrenches\n"
+           "(n_feet, 6) [N, N·m], their world COPs (n_feet, 3) [m] and the shared observation terms.");
 }
