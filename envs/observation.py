@@ -122,7 +122,8 @@ class NativeSensors:
 
     def __call__(self, env: DBFCEnv) -> Measurement:
         mujoco.mj_rnePostConstraint(self._model, self._data)
-        out = Measurement(np.empty((self._n_feet, 6)), np.empty((self._n_feet, 3)), np.empty(self.engine.observation_size))
+        n = self._n_feet
+        out = Measurement(np.empty((n, 6)), np.empty((n, 3)), np.empty(self.engine.observation_size))
         self.engine.measure(*out)
         return out
 
