@@ -338,12 +338,17 @@ class WholeBodyIK:
 
 
 def _rotation(value: object, name: str) -> np.ndarray:
-    R = np.asarray(value, dtype=float)
-    if R.shape != (3, 3) or not np.isfinite(R).all():
+    R = np.array(value, dtype=float)  # a copy
+    if R.shape != (3, 3) or not all(map(math.isfinite, flat := R.ravel().tolist())):
         raise InvalidCommandError(f"{name} must be a finite 3 x 3 rotation matrix, got shape {R.shape}")
-    # det R as the triple product of its rows (np.linalg.det costs ~10x more on a 3 x 3).
-    (a, b, c), (d, e, f), (g, h, i) = R.tolist()
+    # RᵀR = I and det R = +1 on the nine floats: numpy's calls cost ~10x more on a 3 x 3, and the
+    # IK validates three rotations per solve.
+    a, b, c, d, e, f, g, h, i = flat
+    gram = (
+        a * a + d * d + g * g - 1.0, b * b + e * e + h * h - 1.0, c * c + f * f + i * i - 1.0,
+        a * b + d * e + g * h, a * c + d * f + g * i, b * c + e * f + h * i,
+    )  # fmt: skip
     det = a * (e * i - f * h) - b * (d * i - f * g) + c * (d * h - e * g)
-    if np.abs(R.T @ R - np.eye(3)).max() > 1e-6 or det < 0.0:
+    if max(map(abs, gram)) > 1e-6 or det < 0.0:
         raise InvalidCommandError(f"{name} is not a rotation matrix (RᵀR = I, det R = +1)")
-    return R.copy()
+    return R

@@ -316,12 +316,14 @@ class PreviewTrack:
     def evaluate(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """COM position, velocity, acceleration (x, y) [m, m/s, m/s²] at ``t`` inside the current
         sample (held at its end after it)."""
-        pos, vel, acc = self.sample(np.array([t]))
-        return pos[0], vel[0], acc[0]
+        return self._at(min(max(t - self._t, 0.0), self.dt))
 
     def sample(self, times: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """:meth:`evaluate` at K times (within the current sample) at once, (K, 2) each."""
-        tau = np.clip(np.asarray(times, dtype=float) - self._t, 0.0, self.dt)[:, None]
+        return self._at(np.minimum(np.maximum(np.asarray(times, dtype=float) - self._t, 0.0), self.dt)[:, None])
+
+    def _at(self, tau: float | np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The constant-jerk sample at ``tau`` [s] after its start (a float, or a (K, 1) column)."""
         x, v, a = self._X
         u = self._u
         pos = x + v * tau + 0.5 * a * tau * tau + u * tau**3 / 6.0

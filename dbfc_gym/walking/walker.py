@@ -289,10 +289,15 @@ class WalkingController:
         s_rot[:, 0, 0], s_rot[:, 0, 1], s_rot[:, 1, 0], s_rot[:, 1, 1], s_rot[:, 2, 2] = c, -s, s, c, 1.0
         q_des, qd_des = np.empty((k, robot.na)), np.empty((k, robot.na))
         limits = np.full((k, len(contacts)), np.nan)
+        held = 0  # rows from here on extrapolate the last IK solution
         for i, t in enumerate(times.tolist()):
-            q_des[i], qd_des[i] = self.joint_targets(t)
+            if self._ik_due(t):
+                self._extrapolate(times[held:i], q_des[held:i], qd_des[held:i])
+                self._solve_ik(t)
+                held = i
             for name, bound in self.normal_force_limits(t, robot).items():
                 limits[i, contacts.index(name)] = bound
+        self._extrapolate(times[held:], q_des[held:], qd_des[held:])
         return WalkStretch(
             contacts, None if swing is None else swing.side, com, vel, acc, yaw_rotation(self.heading),
             s_pos, s_vel, s_acc, s_rot, s_rate, s_yaw_acc, q_des, qd_des, limits,
@@ -303,7 +308,8 @@ class WalkingController:
         """C(t), Ċ(t), C̈(t) (3,) each: the preview's cart-table state inside the current sample
         (constant jerk), the height held at the initial COM height."""
         pos, vel, acc = self.preview.evaluate(t)
-        return np.append(pos, self._z), np.append(vel, 0.0), np.append(acc, 0.0)
+        z = self._z
+        return np.array([pos[0], pos[1], z]), np.array([vel[0], vel[1], 0.0]), np.array([acc[0], acc[1], 0.0])
 
     def reference(self, t: float) -> WalkingReference:
         """The desired COM and feet at time ``t`` (between two calls of :meth:`advance`)."""
@@ -378,23 +384,37 @@ class WalkingController:
 
     def joint_targets(self, t: float) -> tuple[np.ndarray, np.ndarray]:
         """q_des, q̇_des of eq (25) from the IK (every ``ik_period``, extrapolated in between)."""
-        if t - self._ik_time >= self.params.ik_period - CLOCK_SLACK or self._ik_solution is None:
-            com, com_velocity, _ = self.reference_com(t)
-            feet, velocities, yaws = self.gait.desired_feet(t)
-            yaw = mean_angle(yaws["left"], yaws["right"])
-            targets = IKTargets(
-                com,
-                feet["left"],
-                yaw_rotation(yaws["left"]),
-                feet["right"],
-                yaw_rotation(yaws["right"]),
-                torso_rotation=yaw_rotation(yaw),
-                com_velocity=com_velocity,
-                left_foot_velocity=np.concatenate([velocities["left"], np.zeros(3)]),
-                right_foot_velocity=np.concatenate([velocities["right"], np.zeros(3)]),
-            )
-            self._ik_solution = self.ik.solve(targets, self._ik_q)
-            self._ik_q = self._ik_solution.q
-            self._ik_time = t
+        if self._ik_due(t):
+            self._solve_ik(t)
         sol = self._ik_solution
         return sol.joint_positions + sol.joint_velocities * (t - self._ik_time), sol.joint_velocities
+
+    def _ik_due(self, t: float) -> bool:
+        return self._ik_solution is None or t - self._ik_time >= self.params.ik_period - CLOCK_SLACK
+
+    def _solve_ik(self, t: float) -> None:
+        """The IK at the references of time ``t``, warm-started from the last solution."""
+        com, com_velocity, _ = self.reference_com(t)
+        feet, velocities, yaws = self.gait.desired_feet(t)
+        yaw = mean_angle(yaws["left"], yaws["right"])
+        targets = IKTargets(
+            com,
+            feet["left"],
+            yaw_rotation(yaws["left"]),
+            feet["right"],
+            yaw_rotation(yaws["right"]),
+            torso_rotation=yaw_rotation(yaw),
+            com_velocity=com_velocity,
+            left_foot_velocity=np.concatenate([velocities["left"], np.zeros(3)]),
+            right_foot_velocity=np.concatenate([velocities["right"], np.zeros(3)]),
+        )
+        self._ik_solution = self.ik.solve(targets, self._ik_q)
+        self._ik_q = self._ik_solution.q
+        self._ik_time = t
+
+    def _extrapolate(self, times: np.ndarray, q_des: np.ndarray, qd_des: np.ndarray) -> None:
+        """:meth:`joint_targets` at ``times`` (no IK due among them) into rows of q_des, qd_des."""
+        if len(times):
+            sol = self._ik_solution
+            q_des[:] = sol.joint_positions + sol.joint_velocities * (times - self._ik_time)[:, None]
+            qd_des[:] = sol.joint_velocities
