@@ -187,7 +187,7 @@ class DBFCEnv(TaskHooks, gym.Env):
                 self.model, self.data, render_mode, root, width, height, spec.camera_distance
             )
         self._sensors = make_sensors(self)
-        self.measurement: Measurement = self._sensors(self)
+        self.measurement: Measurement = self._sensors(self)  # at the keyframe; reset() measures again
         """The plant's foot wrenches and COPs and the shared observation terms at the last
         observation (:class:`~envs.observation.Measurement`)."""
         self._inverse_ctrl_limit = 1.0 / self.robot.torque_limit[self.robot.actuator_dofs]
@@ -366,6 +366,9 @@ class DBFCEnv(TaskHooks, gym.Env):
         env step: the observation, the info and the reward read them)."""
         self.robot.update_from_mujoco(*self.robot_state())
         self.measurement = self._sensors(self)
+        center = self.measurement.support_center
+        center.flags.writeable = False
+        self._support = (self.robot.updates, center)
 
     def _observation(self) -> np.ndarray:
         obs = np.empty(self.observation_space.shape, dtype=np.float32)

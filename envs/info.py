@@ -23,7 +23,7 @@ def step_info(env: DBFCEnv, push_force: np.ndarray, diverged: bool, fallen: bool
     """The info at the env's current state (module docstring); every array a fresh one."""
     measured = env.measured_wrenches
     out = env.last_output
-    desired = np.zeros_like(measured)
+    desired = np.zeros(measured.shape)
     contact = out.contact if out is not None else None  # built on each access by the native output
     if out is not None:
         names = list(env.dbfc.contacts)

@@ -26,6 +26,7 @@ from typing import TYPE_CHECKING, NamedTuple
 import mujoco
 import numpy as np
 
+from dbfc_gym.laws.balance import support_center
 from dbfc_gym.model.native import native_module
 from dbfc_gym.sim.plant import local_center_of_pressure
 
@@ -62,6 +63,8 @@ class Measurement(NamedTuple):
     """The plant's foot wrenches (n_feet, 6): [F; M about the sole site], world axes [N, N·m]."""
     cops: np.ndarray
     """Their COPs (n_feet, 3), world [m]: the sole site for a foot without load."""
+    support_center: np.ndarray
+    """The centre of the controller model's sole frames (3,) [m] (:meth:`DBFCEnv.support_center`)."""
     observation: np.ndarray
     """The shared observation terms, concatenated in layout order (float64)."""
 
@@ -97,7 +100,8 @@ def measure(env: DBFCEnv) -> Measurement:
     it): the Python reference."""
     wrenches = env.plant.foot_wrenches()
     terms = base_observation(env, wrenches)
-    return Measurement(wrenches, env.plant.foot_cops(wrenches), np.concatenate(list(terms.values())))
+    center = support_center(env.robot, env.sole_frames)
+    return Measurement(wrenches, env.plant.foot_cops(wrenches), center, np.concatenate(list(terms.values())))
 
 
 class NativeSensors:
@@ -123,7 +127,7 @@ class NativeSensors:
     def __call__(self, env: DBFCEnv) -> Measurement:
         mujoco.mj_rnePostConstraint(self._model, self._data)
         n = self._n_feet
-        out = Measurement(np.empty((n, 6)), np.empty((n, 3)), np.empty(self.engine.observation_size))
+        out = Measurement(np.empty((n, 6)), np.empty((n, 3)), np.empty(3), np.empty(self.engine.observation_size))
         self.engine.measure(*out)
         return out
 

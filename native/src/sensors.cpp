@@ -11,12 +11,13 @@ Eigen::Map<const Vector3> row3(const double* a, int i) { return Eigen::Map<const
 }  // namespace
 
 void measure(const RobotModel& robot, const SensorViews& views, const SensorConfig& config, double* wrenches,
-             double* cops, double* observation) {
+             double* cops, double* support_center, double* observation) {
   const int n_feet = static_cast<int>(config.foot_bodies.size());
   const Vector3 tree_com = row3(views.subtree_com, config.root_body);
   Vector3 support = Vector3::Zero();
   for (int k = 0; k < n_feet; ++k) support += robot.frame_position(config.sole_frames[k]);
   support /= n_feet;
+  for (int i = 0; i < 3; ++i) support_center[i] = support[i];
 
   const int na = static_cast<int>(config.nominal.size());
   double* obs = observation;
