@@ -319,7 +319,8 @@ class DBFCEnv(TaskHooks, gym.Env):
         action = np.asarray(action, dtype=float)
         if action.shape != self.action_space.shape:
             raise InvalidCommandError(f"action must have shape {self.action_space.shape}, got {action.shape}")
-        if not np.all(np.isfinite(action)):
+        # One dot product is NaN/inf iff an entry is (or it overflows: the exact check then).
+        if not math.isfinite(action @ action) and not np.isfinite(action).all():
             raise InvalidCommandError(f"action must be finite, got {action}")
         action = np.clip(action, -1.0, 1.0)
         values = self.values_from_action(action)

@@ -3,15 +3,17 @@ terms, and a penalty on a fall or a simulator divergence."""
 
 from __future__ import annotations
 
-from typing import Any
+import math
+from typing import TYPE_CHECKING, Any
 
-import numpy as np
+if TYPE_CHECKING:
+    import numpy as np
 
 
 def com_over_support(com: np.ndarray, support_center: np.ndarray) -> float:
     """Standing tasks' motion term: 0.5 exp(-(|C_xy - centre of the feet| / 5 cm)²)."""
-    error = float(np.linalg.norm(com[:2] - support_center[:2]))
-    return 0.5 * float(np.exp(-((error / 0.05) ** 2)))
+    error = math.hypot(com[0] - support_center[0], com[1] - support_center[1])
+    return 0.5 * math.exp(-((error / 0.05) ** 2))
 
 
 def reward_terms(info: dict[str, Any], motion: dict[str, float], task: dict[str, float]) -> dict[str, float]:
@@ -20,7 +22,7 @@ def reward_terms(info: dict[str, Any], motion: dict[str, float], task: dict[str,
     terms = {
         "alive": 1.0,
         **motion,
-        "upright": 0.5 * float(np.exp(-((info["torso_tilt"] / 0.2) ** 2))),
+        "upright": 0.5 * math.exp(-((info["torso_tilt"] / 0.2) ** 2)),
         "effort": -0.1 * info.get("effort", 0.0),
         **task,
     }
