@@ -9,8 +9,8 @@ every physics step in every action mode (so the observation's gait phase is alwa
 
 Action (``action_mode``, see :mod:`envs.base`): the Balance fields C̈_des [m/s²] and L̇_des [N·m].
 On the native backend the dbfc modes run in the compiled closed loop: between two walker events
-(lift-off, touchdown, foot adaptation, preview sample: ``WalkingController.steady_steps``) the
-walker's references depend on time only and are sampled in Python for the stretch
+(lift-off, touchdown, foot adaptation: ``WalkingController.steady_steps``) the walker's references
+depend on time only and are sampled in Python for the stretch, its preview samples started inside
 (:meth:`WalkingController.stretch`), and eq (34), L̇_des = -K L, eq (26) and eq (35)'s PD run in
 C++ at every DBFC step (``dbfc_native.TrackingNominal``); ``tests/test_closed_loop.py`` checks it
 against the walker's command built in Python at every physics step.
@@ -125,7 +125,7 @@ class WalkEnv(DBFCEnv):
         self.walker.advance(t, self.robot, contact)
 
     def _steady_steps(self, limit: int) -> int:
-        """Up to the next push change, lift-off, touchdown, foot adaptation or preview sample."""
+        """Up to the next push change, lift-off, touchdown or foot adaptation."""
         t = float(self.data.time)
         return self.walker.steady_steps(t, self._timestep, self.pushes.steady_steps(t, self._timestep, limit))
 

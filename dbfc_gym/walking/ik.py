@@ -276,6 +276,8 @@ class WholeBodyIK:
             )  # fmt: skip
         else:
             q, v, e, iterations = self._gauss_newton(q, targets)
+        # e's rows of 3: left foot position, orientation, right foot position, orientation, COM, torso.
+        left_p, left_r, right_p, right_r, com, torso = np.linalg.norm(e.reshape(6, 3), axis=1).tolist()
         return IKSolution(
             q,
             v,
@@ -283,10 +285,10 @@ class WholeBodyIK:
             v[6:].copy(),
             self._task_error_max(e) < self.tolerance,
             iterations,
-            max(float(np.linalg.norm(e[0:3])), float(np.linalg.norm(e[6:9]))),
-            max(float(np.linalg.norm(e[3:6])), float(np.linalg.norm(e[9:12]))),
-            float(np.linalg.norm(e[12:15])),
-            float(np.linalg.norm(e[15:18])),
+            max(left_p, right_p),
+            max(left_r, right_r),
+            com,
+            torso,
         )
 
     def _gauss_newton(self, q: np.ndarray, targets: IKTargets) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:

@@ -255,28 +255,29 @@ class WalkingController:
 
     def steady_steps(self, t: float, timestep: float, limit: int) -> int:
         """How many physics steps from ``t`` [s] on (the one at ``t`` included), at most ``limit``,
-        pass without :meth:`advance` doing anything after any but the last: no lift-off or
-        touchdown, capture-point adaptation or preview sample falls due (the clock advanced as
-        MuJoCo advances it). Over them the command depends on the state only through the feedback
-        laws (:meth:`stretch`)."""
+        pass without :meth:`advance` reading the state after any but the last: no lift-off or
+        touchdown or capture-point adaptation falls due (the clock advanced as MuJoCo advances
+        it). Over them the command depends on the state only through the feedback laws
+        (:meth:`stretch`). Preview samples may start inside: each is the preview's step on a plan
+        that stays put until the next adaptation or event, the same whenever it is taken."""
         gait, steps = self.gait, 1
         while steps < limit:
             t += timestep
-            if gait.event_due(t) or gait.adapt_due(t) or self.preview.sample_due(t):
+            if gait.event_due(t) or gait.adapt_due(t):
                 break
             steps += 1
         return steps
 
     def stretch(self, times: np.ndarray, robot: RobotModel | None = None) -> WalkStretch:
         """The time-dependent part of :meth:`command` at ``times`` [s] (ascending, within one
-        :meth:`steady_steps` stretch; the IK runs where it falls due, as :meth:`command` runs it)."""
+        :meth:`steady_steps` stretch; the preview's samples start and the IK runs where they fall
+        due, as :meth:`advance` and :meth:`command` run them)."""
         robot = self.robot if robot is None else robot
         p, gait = self.params, self.gait
         times = np.asarray(times, dtype=float)
         k = len(times)
         contacts = self.phase(float(times[0])).contacts
         com, vel, acc = np.zeros((k, 3)), np.zeros((k, 3)), np.zeros((k, 3))
-        com[:, :2], vel[:, :2], acc[:, :2] = self.preview.sample(times)
         com[:, 2] = self._z
         swing = gait.swing
         if swing is None:
@@ -289,14 +290,20 @@ class WalkingController:
         s_rot[:, 0, 0], s_rot[:, 0, 1], s_rot[:, 1, 0], s_rot[:, 1, 1], s_rot[:, 2, 2] = c, -s, s, c, 1.0
         q_des, qd_des = np.empty((k, robot.na)), np.empty((k, robot.na))
         limits = np.full((k, len(contacts)), np.nan)
-        held = 0  # rows from here on extrapolate the last IK solution
+        preview = self.preview
+        sampled = held = 0  # rows from here on: in the current preview sample / the last IK's
         for i, t in enumerate(times.tolist()):
-            if self._ik_due(t):
+            if preview.sample_due(t):
+                com[sampled:i, :2], vel[sampled:i, :2], acc[sampled:i, :2] = preview.sample(times[sampled:i])
+                preview.advance(t, self.plan)
+                sampled = i
+            if self._ik_due(t):  # after the preview: the IK's C(t) is the current sample's
                 self._extrapolate(times[held:i], q_des[held:i], qd_des[held:i])
                 self._solve_ik(t)
                 held = i
             for name, bound in self.normal_force_limits(t, robot).items():
                 limits[i, contacts.index(name)] = bound
+        com[sampled:, :2], vel[sampled:, :2], acc[sampled:, :2] = preview.sample(times[sampled:])
         self._extrapolate(times[held:], q_des[held:], qd_des[held:])
         return WalkStretch(
             contacts, None if swing is None else swing.side, com, vel, acc, yaw_rotation(self.heading),
