@@ -69,13 +69,21 @@ def capture_point(
 
 # ---------------------------------------------------------------------------- support polygon
 def convex_hull(points: np.ndarray) -> np.ndarray:
-    """Corners (k, 2) [m] of the convex hull of ``points`` (n, 2), counter-clockwise (monotone chain)."""
-    pts = sorted(map(tuple, np.asarray(points, dtype=float)[:, :2]))
+    """Corners (k, 2) [m] of the convex hull of ``points`` (n, 2), counter-clockwise (monotone chain),
+    starting at the lowest x (then y)."""
+    points = np.asarray(points, dtype=float)[:, :2]
+    if len(points) > 16:
+        points = points[~_inside_extremes(points)]
+    pts = sorted(map(tuple, points.tolist()))
 
     def half(seq):
         out: list[tuple[float, float]] = []
         for p in seq:
-            while len(out) >= 2 and _turn(out[-2], out[-1], p) <= 1e-12:
+            px, py = p
+            while len(out) >= 2:
+                (ox, oy), (ax, ay) = out[-2], out[-1]
+                if (ax - ox) * (py - oy) - (ay - oy) * (px - ox) > 1e-12:  # a left turn o -> a -> p
+                    break
                 out.pop()
             out.append(p)
         return out[:-1]
@@ -83,9 +91,23 @@ def convex_hull(points: np.ndarray) -> np.ndarray:
     return np.array(half(pts) + half(pts[::-1]))
 
 
-def _turn(o: Sequence[float], a: Sequence[float], b: Sequence[float]) -> float:
-    """z of (a - o) × (b - o): > 0 for a left (counter-clockwise) turn."""
-    return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
+_NEXT_OF_8 = np.array([1, 2, 3, 4, 5, 6, 7, 0])
+
+
+def _inside_extremes(points: np.ndarray) -> np.ndarray:
+    """Which ``points`` lie strictly inside the polygon of the extreme ones along x, y, x + y and
+    x - y (Akl-Toussaint): inside the hull, never its corners. The law's polygon is a Minkowski
+    sum of 128 points, of which this leaves the hull's few to the Python chain."""
+    x, y = points[:, 0], points[:, 1]
+    diff, total = x - y, x + y
+    ids = np.array([x.argmin(), diff.argmin(), y.argmax(), total.argmax(), x.argmax(), diff.argmax(), y.argmin(),
+                    total.argmin()])  # fmt: skip
+    ox, oy = x[ids], y[ids]
+    # Clockwise order around the extremes (x min, up-left, y max, ...): inside is right of every
+    # edge o -> a, where (a - o) × (p - o) = e_x y - e_y x - (e_x o_y - e_y o_x) < 0.
+    ex, ey = ox[_NEXT_OF_8] - ox, oy[_NEXT_OF_8] - oy
+    cross = y[:, None] * ex - x[:, None] * ey - (ex * oy - ey * ox)
+    return (cross < -1e-9).all(axis=1)
 
 
 def support_polygon(
@@ -130,9 +152,15 @@ def robot_support_polygon(
 
 def inside(polygon: np.ndarray, point: np.ndarray, tol: float = 1e-12) -> bool:
     """Whether ``point`` (x, y) lies in the counter-clockwise convex ``polygon`` (edges included)."""
-    nxt = np.roll(polygon, -1, axis=0)
-    edge, rel = nxt - polygon, np.asarray(point)[:2] - polygon
-    return bool(np.all(edge[:, 0] * rel[:, 1] - edge[:, 1] * rel[:, 0] >= -tol))
+    # On floats: the law asks this a few times every physics step, of polygons of 4-20 corners.
+    x, y = float(point[0]), float(point[1])
+    corners = polygon.tolist()
+    ox, oy = corners[-1]
+    for ax, ay in corners:  # the edge o -> a: the point must not be right of it
+        if (ax - ox) * (y - oy) - (ay - oy) * (x - ox) < -tol:
+            return False
+        ox, oy = ax, ay
+    return True
 
 
 def closest_point(polygon: np.ndarray, point: np.ndarray) -> np.ndarray:
@@ -252,7 +280,7 @@ def capture_point_law(
     cmp = xi + gains.xi_gain * (xi - target[:2])
     cop = closest_point(polygon, cmp)
     weight = mass * g_eff
-    hip = not np.allclose(cop, cmp, rtol=0.0, atol=1e-9)
+    hip = not (abs(cop[0] - cmp[0]) <= 1e-9 and abs(cop[1] - cmp[1]) <= 1e-9)
     if hip:
         # L̇ = m g ẑ × (r - p): the angular momentum rate that moves the CMP from p to r.
         rate = weight * _z_cross(cmp - cop)
