@@ -195,3 +195,18 @@ def test_push_sweep_grid_brackets_the_paper_controllers_forward_push() -> None:
     assert np.allclose(np.diff(impulses), 0.5 * result.bound) and impulses[0] == pytest.approx(0.5 * result.bound)
     assert result.grid[0][1] and not result.grid[-1][1]
     assert 0.5 * result.bound <= result.sure_impulse < impulses[[s for _, s in result.grid].index(False)]
+
+
+def test_convex_hull_keeps_every_corner_of_many_points() -> None:
+    """Above 16 points the hull filters the points inside the extremes' octagon first: the corners
+    must be Qhull's (general position) and of a Minkowski sum of soles (the law's polygon)."""
+    from scipy.spatial import ConvexHull
+
+    rng = np.random.default_rng(3)
+    clouds = [rng.uniform(-1.0, 1.0, (n, 2)) for n in (17, 40, 300)]
+    clouds += [(rng.uniform(-0.2, 0.2, (8, 1, 2)) + rng.uniform(-0.05, 0.05, (1, 16, 2))).reshape(-1, 2)]
+    for points in clouds:
+        hull = convex_hull(points)
+        expected = points[ConvexHull(points).vertices]
+        assert sorted(map(tuple, hull)) == sorted(map(tuple, expected))
+        assert all(inside(hull, p) for p in points)
