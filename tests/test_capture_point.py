@@ -13,6 +13,7 @@ import dbfc_gym  # noqa: F401
 from agents.push_sweep import DirectionResult, capture_point_bound, settle, survives, sweep
 from agents.scripted import scripted_policy
 from dbfc_gym.errors import ConfigurationError
+from dbfc_gym.laws import capture_point as cp
 from dbfc_gym.laws.capture_point import (
     CapturePointGains,
     capture_point,
@@ -210,3 +211,27 @@ def test_convex_hull_keeps_every_corner_of_many_points() -> None:
         expected = points[ConvexHull(points).vertices]
         assert sorted(map(tuple, hull)) == sorted(map(tuple, expected))
         assert all(inside(hull, p) for p in points)
+
+
+@pytest.mark.skipif(cp._compiled() is None, reason="dbfc_native is not installed")
+def test_compiled_geometry_is_the_python_reference_bit_for_bit() -> None:
+    """convex_hull, inside and closest_point run compiled where dbfc_native is installed: the
+    same corners, answers and points as the Python, on clouds with duplicates and collinear
+    points and on points inside, outside and on the edges and corners."""
+    rng = np.random.default_rng(7)
+    for i in range(400):
+        n = int(rng.integers(1, 120))
+        points = rng.uniform(-1.0, 1.0, (n, 2))
+        if i % 3 == 1:
+            points = np.round(points, 1)  # duplicates, collinear runs
+        elif i % 3 == 2:
+            points = (rng.uniform(-0.2, 0.2, (8, 1, 2)) + rng.uniform(-0.05, 0.05, (1, 16, 2))).reshape(-1, 2)
+        hull = convex_hull(points)
+        reference = cp._python_convex_hull(points)
+        assert hull.tobytes() == reference.tobytes() or hull.size == reference.size == 0
+        if len(hull) < 3:
+            continue
+        probes = [*rng.uniform(-1.3, 1.3, (6, 2)), hull[0], 0.5 * (hull[0] + hull[1]), hull.mean(axis=0)]
+        for p in probes:
+            assert inside(hull, p) == cp._python_inside(hull, p)
+            assert closest_point(hull, p).tobytes() == cp._python_closest_point(hull, p).tobytes()

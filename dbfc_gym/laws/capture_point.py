@@ -26,7 +26,11 @@ vertically C̈_z = K_p (z_des - z) - K_d ż, and ω² uses g + C̈_z so that the
 stays consistent with the vertical force. Yaw: L̇_z = -K_L L_z.
 
 This module is meant as the one home of the LIPM capture point ξ and ω (the push sweep's
-ankle-strategy bound m ω d uses them) and of the support-polygon geometry.
+ankle-strategy bound m ω d uses them) and of the support-polygon geometry. Where ``dbfc_native``
+is installed, :func:`convex_hull`, :func:`inside` and :func:`closest_point` run compiled (the law
+and the stepper ask for them several times every physics step), the same numbers bit for bit as
+the Python here (``_python_convex_hull``, ``_python_inside``, ``_python_closest_point``), which
+``tests/test_capture_point.py`` checks.
 
 Gains (:class:`CapturePointGains`, humanoid): k_ξ 0.5, height PD 40 /s² and 2√40 /s, K_L 5 /s,
 |L̇_hip| <= 60 N·m, faded out at |L| = 15 N·m·s, 5 % of the load on each foot (hip bounds x the
@@ -35,13 +39,16 @@ robot's ``wrench_scale``).
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from types import ModuleType
 
 import numpy as np
 
 from dbfc_gym.errors import ConfigurationError, InvalidCommandError
+from dbfc_gym.model.native import native_available, native_module
 from dbfc_gym.model.robot import RobotModel
 from dbfc_gym.model.robots import FootSpec, RobotSpec
 from dbfc_gym.spatial import GRAVITY
@@ -68,10 +75,22 @@ def capture_point(
 
 
 # ---------------------------------------------------------------------------- support polygon
+@functools.cache
+def _compiled() -> ModuleType | None:
+    """The compiled geometry (``dbfc_native``'s core), or None without it."""
+    return native_module()._core if native_available() else None
+
+
 def convex_hull(points: np.ndarray) -> np.ndarray:
     """Corners (k, 2) [m] of the convex hull of ``points`` (n, 2), counter-clockwise (monotone chain),
     starting at the lowest x (then y)."""
     points = np.asarray(points, dtype=float)[:, :2]
+    core = _compiled()
+    return _python_convex_hull(points) if core is None else core.convex_hull(np.ascontiguousarray(points))
+
+
+def _python_convex_hull(points: np.ndarray) -> np.ndarray:
+    """:func:`convex_hull` in Python, the reference."""
     if len(points) > 16:
         points = points[~_inside_extremes(points)]
     pts = sorted(map(tuple, points.tolist()))
@@ -152,6 +171,14 @@ def robot_support_polygon(
 
 def inside(polygon: np.ndarray, point: np.ndarray, tol: float = 1e-12) -> bool:
     """Whether ``point`` (x, y) lies in the counter-clockwise convex ``polygon`` (edges included)."""
+    core = _compiled()
+    if core is None:
+        return _python_inside(polygon, point, tol)
+    return core.polygon_contains(np.ascontiguousarray(polygon, dtype=float), float(point[0]), float(point[1]), tol)
+
+
+def _python_inside(polygon: np.ndarray, point: np.ndarray, tol: float = 1e-12) -> bool:
+    """:func:`inside` in Python, the reference."""
     # On floats: the law asks this a few times every physics step, of polygons of 4-20 corners.
     x, y = float(point[0]), float(point[1])
     corners = polygon.tolist()
@@ -166,8 +193,17 @@ def inside(polygon: np.ndarray, point: np.ndarray, tol: float = 1e-12) -> bool:
 def closest_point(polygon: np.ndarray, point: np.ndarray) -> np.ndarray:
     """The point of the convex ``polygon`` nearest to ``point`` [m]: itself when inside, else its
     projection onto the nearest edge (a corner included)."""
+    core = _compiled()
+    if core is None:
+        return _python_closest_point(polygon, point)
+    point = np.asarray(point, dtype=float)
+    return core.closest_point(np.ascontiguousarray(polygon, dtype=float), float(point[0]), float(point[1]))
+
+
+def _python_closest_point(polygon: np.ndarray, point: np.ndarray) -> np.ndarray:
+    """:func:`closest_point` in Python, the reference."""
     point = np.asarray(point, dtype=float)[:2]
-    if inside(polygon, point):
+    if _python_inside(polygon, point):
         return point.copy()
     a, b = polygon, np.roll(polygon, -1, axis=0)
     edge = b - a

@@ -8,6 +8,7 @@
 #include "closed_loop.hpp"
 #include "controller.hpp"
 #include "dense.hpp"
+#include "geometry.hpp"
 #include "ik.hpp"
 #include "robot_model.hpp"
 #include "sensors.hpp"
@@ -300,6 +301,38 @@ NB_MODULE(_core, m) {
       "X"_a, "y"_a, "w"_a, "kernels"_a = "",
       "argmin ||X q - y||² + w ||q||², as eq (20) is solved (normal matrix, Cholesky, one refinement step);\n"
       "kernels: '' (this process's), 'generic' or 'avx2'.");
+
+  using Polygon = nb::ndarray<const double, nb::ndim<2>, nb::c_contig, nb::device::cpu>;
+  const auto corners = [](const Polygon& a, const char* name) {
+    if (a.shape(1) != 2) throw std::invalid_argument(std::string(name) + " must have shape (n, 2)");
+    return static_cast<int>(a.shape(0));
+  };
+  m.def(
+      "convex_hull",
+      [corners](const Polygon& points) {
+        const auto hull = geometry::convex_hull(points.data(), corners(points, "points"));
+        auto* data = new double[2 * hull.size()];
+        for (size_t i = 0; i < hull.size(); ++i) {
+          data[2 * i] = hull[i][0];
+          data[2 * i + 1] = hull[i][1];
+        }
+        nb::capsule owner(data, [](void* p) noexcept { delete[] static_cast<double*>(p); });
+        return nb::ndarray<nb::numpy, double>(data, {hull.size(), 2}, owner);
+      },
+      "points"_a, "dbfc_gym.laws.capture_point.convex_hull of (n, 2) points: corners (k, 2), counter-clockwise.");
+  m.def(
+      "polygon_contains",
+      [corners](const Polygon& polygon, double x, double y, double tol) {
+        return geometry::inside(polygon.data(), corners(polygon, "polygon"), x, y, tol);
+      },
+      "polygon"_a, "x"_a, "y"_a, "tol"_a, "dbfc_gym.laws.capture_point.inside of the point (x, y).");
+  m.def(
+      "closest_point",
+      [corners](const Polygon& polygon, double x, double y) {
+        const auto p = geometry::closest_point(polygon.data(), corners(polygon, "polygon"), x, y);
+        return Eigen::Vector2d(p[0], p[1]);
+      },
+      "polygon"_a, "x"_a, "y"_a, "dbfc_gym.laws.capture_point.closest_point of the point (x, y): (2,).");
 
   nb::class_<WholeBodyIK>(m, "WholeBodyIK",
                           "The whole-body IK of dbfc_gym.walking.ik.WholeBodyIK on its own Pinocchio model and data,\n"
