@@ -180,3 +180,21 @@ def test_walking_closed_loop_tracks_the_python_loop(mode: str, robot: str, kwarg
     assert closed_steps == python_steps and sum(closed_steps.values()) >= 1
     assert closed_updates == python_updates
     np.testing.assert_allclose(closed_q, python_q, atol=1e-7, rtol=0)
+
+
+def test_walker_stretch_starts_the_preview_samples_inside_it() -> None:
+    """A stretch runs through preview samples (only lift-off, touchdown and adaptation end one):
+    its C(t) rows past a sample boundary are the new sample's, as the walker's advance makes it."""
+    env = gym.make("dbfc_gym/Walk-v0", action_mode="torque", random_pushes=False).unwrapped
+    env.reset(seed=0)
+    walker, dt = env.walker, env._timestep
+    t = float(env.data.time)
+    n = walker.steady_steps(t, dt, 10)
+    times = t + dt * np.arange(n)
+    assert n == 10 and any(walker.preview.sample_due(s) for s in times[1:])
+    twin = gym.make("dbfc_gym/Walk-v0", action_mode="torque", random_pushes=False).unwrapped
+    twin.reset(seed=0)
+    stretch = walker.stretch(times)
+    for k, s in enumerate(times):  # the walker advanced step by step, as the Python loop does
+        twin.walker.advance(float(s), twin.robot)
+        np.testing.assert_allclose(stretch.com[k], twin.walker.reference_com(float(s))[0], rtol=0, atol=1e-15)
