@@ -2,7 +2,9 @@
 
 The controller never reads anything here except qpos/qvel; this module is what a force/torque
 sensor under each foot and a fall detector would tell on the real robot. It is the one home of
-the centre-of-pressure computations (eq 9-10), measured or desired.
+the centre-of-pressure computations (eq 9-10), measured or desired; the envs' once-a-step
+measurement has a compiled twin of :meth:`Plant.foot_wrenches` and :meth:`Plant.foot_cops`
+(``dbfc_native.Sensors``, see :mod:`envs.observation`), tested against them.
 """
 
 from __future__ import annotations
