@@ -255,15 +255,16 @@ def test_native_model_has_mujocos_dimensions() -> None:
 
 
 @needs_native
-@pytest.mark.parametrize("robot", sorted(ROBOTS))
-def test_native_sensors_equal_the_python_measurement(robot: str) -> None:
+@pytest.mark.parametrize(("env_id", "robot"), [*(("Balance-v0", r) for r in sorted(ROBOTS)), ("Lift-v0", "humanoid")])
+def test_native_sensors_equal_the_python_measurement(env_id: str, robot: str) -> None:
     """The compiled sensors give the reference's foot wrenches, COPs and observation terms on states
-    with one foot, two feet and none loaded, and with pushes on a foot (which cfrc_ext includes)."""
+    with one foot, two feet and none loaded, with pushes on a foot (which cfrc_ext includes), and
+    with a task's objects in the scene (Lift-v0: their bodies and joints after the robot's)."""
     import gymnasium as gym
 
     from envs.observation import NativeSensors, measure
 
-    env = gym.make("dbfc_gym/Balance-v0", robot=robot, action_mode="torque", random_pushes=False).unwrapped
+    env = gym.make(f"dbfc_gym/{env_id}", robot=robot, action_mode="torque", random_pushes=False).unwrapped
     assert isinstance(env._sensors, NativeSensors)
     env.reset(seed=0)
     rng = np.random.default_rng(1)
