@@ -187,18 +187,16 @@ class SwingTrajectory:
         T = self.duration
         tau = (times - self.start_time) / T
         inside = (tau > 0.0) & (tau < 1.0)
-        s, ds, dds = minimum_jerk(tau)
+        # Vertical: up over [0, 1/2], down over [1/2, 1], each a minimum-jerk segment of T/2. One
+        # minimum_jerk for both profiles: row 0 the horizontal one at τ, row 1 the vertical one.
+        up = tau < 0.5
+        (s, h_s), (ds, h_ds), (dds, h_dds) = minimum_jerk(np.stack([tau, np.where(up, 2.0 * tau, 2.0 * tau - 1.0)]))
         ds, dds = ds * inside / T, dds * inside / (T * T)
 
         delta = self.end - self.start
-        pos = self.start + np.outer(s, delta)
-        vel = np.outer(ds, delta)
-        acc = np.outer(dds, delta)
-
-        # Vertical: up over [0, 1/2], down over [1/2, 1], each a minimum-jerk segment of T/2.
-        up = tau < 0.5
-        tau_half = np.where(up, 2.0 * tau, 2.0 * tau - 1.0)
-        h_s, h_ds, h_dds = minimum_jerk(tau_half)
+        pos = self.start + s[:, None] * delta
+        vel = ds[:, None] * delta
+        acc = dds[:, None] * delta
         z_from = np.where(up, self.start[2], self.apex)
         dz = np.where(up, self.apex - self.start[2], self.end[2] - self.apex)
         half = 0.5 * T
@@ -302,9 +300,10 @@ class RetargetableSwing:
             vel[:, :2] += shift[1]
             acc[:, :2] += shift[2]
         late = times > self.touchdown_time
-        pos[late, 2] -= touchdown_speed * (times[late] - self.touchdown_time)
-        vel[late] = (0.0, 0.0, -touchdown_speed)
-        acc[late] = 0.0
+        if late.any():  # the ground search after the planned touchdown
+            pos[late, 2] -= touchdown_speed * (times[late] - self.touchdown_time)
+            vel[late] = (0.0, 0.0, -touchdown_speed)
+            acc[late] = 0.0
         return SwingSamples(times, pos, vel, acc, s.yaw, s.yaw_rate, s.yaw_acceleration)
 
     def _corrections(self, times: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
