@@ -143,7 +143,7 @@ class RecoverEnv(BalanceEnv):
             # Lift-off and touchdown read the state: refresh the model (in torque/pd modes it is
             # otherwise only updated once per policy step).
             self.robot.update_from_mujoco(*self.robot_state())
-            contact = dict(zip(self.robot.spec.feet, self.plant.foot_wrenches()[:, 2] > CONTACT_FORCE, strict=True))
+            contact = dict(zip(self.robot.spec.feet, self.plant.foot_normal_forces() > CONTACT_FORCE, strict=True))
             self.stepper.advance(t, self.robot, contact)
 
     def _swing_side(self, target: np.ndarray, duration: float) -> str:
@@ -180,7 +180,7 @@ class RecoverEnv(BalanceEnv):
             if abs(lateral) > 0.03:
                 side = "left" if lateral > 0.0 else "right"
             else:
-                load = self.plant.foot_wrenches()[:, 2]
+                load = self.plant.foot_normal_forces()
                 side = "left" if load[self._side_of["left"]] < load[self._side_of["right"]] else "right"
             best = side if side in candidates else best
         return best
@@ -244,7 +244,7 @@ class RecoverEnv(BalanceEnv):
         """The loaded feet and those resting on the ground unloaded (sole within ``LIFTED`` of the
         lowest): a foot the capture-point law has unloaded can take the weight back, one the push
         lifted cannot."""
-        load = self.plant.foot_wrenches()[:, 2]
+        load = self.plant.foot_normal_forces()
         heights = {n: self.robot.frame_position(self._sole(n))[2] for n in self.robot.spec.feet}
         ground = min(heights.values())
         names = tuple(

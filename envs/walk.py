@@ -121,7 +121,7 @@ class WalkEnv(DBFCEnv):
             # Lift-off / touchdown read the state: refresh the model (in torque/pd modes it is
             # otherwise only updated once per policy step).
             self.robot.update_from_mujoco(*self.robot_state())
-            contact = dict(zip(("left", "right"), self.plant.foot_wrenches()[:, 2] > 20.0, strict=True))
+            contact = dict(zip(("left", "right"), self.plant.foot_normal_forces() > 20.0, strict=True))
         self.walker.advance(t, self.robot, contact)
 
     def _steady_steps(self, limit: int) -> int:

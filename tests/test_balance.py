@@ -86,3 +86,13 @@ def test_divergence_is_raised_not_silently_reset(plant: Plant) -> None:
     plant.data.qvel[:] = 1e12
     with pytest.raises(SimulationDivergedError, match="mjWARN_BAD"):
         plant.step(np.zeros(plant.model.nu))
+
+
+def test_foot_normal_forces_are_the_foot_wrenches_f_z(plant) -> None:
+    """The contact flags' F_z is foot_wrenches()' to the bit, pushes on a foot included."""
+    rng = np.random.default_rng(0)
+    foot = plant.foot_bodies[0]
+    for i in range(300):
+        plant.data.xfrc_applied[foot] = rng.normal(scale=40.0, size=6) if i % 2 else 0.0
+        plant.step(rng.uniform(-30.0, 30.0, plant.model.nu))
+        assert plant.foot_normal_forces().tobytes() == plant.foot_wrenches()[:, 2].tobytes()

@@ -69,7 +69,7 @@ def capture_point(
     omega = lipm_frequency(com_height, gravity)
     x = np.asarray(position, dtype=float)[:2]
     xd = np.asarray(velocity, dtype=float)[:2]
-    if x.shape != (2,) or xd.shape != (2,) or not (np.isfinite(x).all() and np.isfinite(xd).all()):
+    if x.shape != (2,) or xd.shape != (2,) or not all(map(math.isfinite, (*x.tolist(), *xd.tolist()))):
         raise InvalidCommandError("capture_point needs finite COM position and velocity (x, y)")
     return x + xd / omega
 

@@ -130,6 +130,15 @@ class Plant:
             out[k, 0:3], out[k, 3:6] = spatial[3:6], spatial[0:3]
         return out
 
+    def foot_normal_forces(self) -> np.ndarray:
+        """F_z of :meth:`foot_wrenches` (n_feet,) [N], without the moments: the same numbers (a
+        moment's transport leaves the force as it is) at a fraction of the cost, for the contact
+        flags read every physics step."""
+        d = self.data
+        mujoco.mj_rnePostConstraint(self.model, d)
+        bodies = self.foot_bodies
+        return d.cfrc_ext[bodies, 5] - d.xfrc_applied[bodies, 2]
+
     def sole_positions(self) -> np.ndarray:
         """World positions of the sole sites (n_feet, 3) [m]."""
         return self.data.site_xpos[self.site_ids].copy()
