@@ -33,7 +33,7 @@ def step_info(env: DBFCEnv, push_force: np.ndarray, diverged: bool, fallen: bool
         "desired_wrenches": desired,
         "measured_wrenches": measured,
         "foot_contact": measured[:, 2] > 1.0,
-        "desired_cops": env.plant.foot_cops(desired),
+        "desired_cops": env.plant.foot_cops(desired, sites=env.measurement.sites),
         "measured_cops": env.measurement.cops,
         "qp_path": contact.path.value if out is not None else "none",
         "qp_status": contact.status if out is not None else "none",

@@ -63,6 +63,8 @@ class Measurement(NamedTuple):
     """The plant's foot wrenches (n_feet, 6): [F; M about the sole site], world axes [N, N·m]."""
     cops: np.ndarray
     """Their COPs (n_feet, 3), world [m]: the sole site for a foot without load."""
+    sites: np.ndarray
+    """The plant's sole sites (n_feet, 3), world [m]: where the wrenches' moments are taken."""
     support_center: np.ndarray
     """The centre of the controller model's sole frames (3,) [m] (:meth:`DBFCEnv.support_center`)."""
     observation: np.ndarray
@@ -101,7 +103,9 @@ def measure(env: DBFCEnv) -> Measurement:
     wrenches = env.plant.foot_wrenches()
     terms = base_observation(env, wrenches)
     center = support_center(env.robot, env.sole_frames)
-    return Measurement(wrenches, env.plant.foot_cops(wrenches), center, np.concatenate(list(terms.values())))
+    plant = env.plant
+    observation = np.concatenate(list(terms.values()))
+    return Measurement(wrenches, plant.foot_cops(wrenches), plant.sole_positions(), center, observation)
 
 
 class NativeSensors:
@@ -127,7 +131,8 @@ class NativeSensors:
     def __call__(self, env: DBFCEnv) -> Measurement:
         mujoco.mj_rnePostConstraint(self._model, self._data)
         n = self._n_feet
-        out = Measurement(np.empty((n, 6)), np.empty((n, 3)), np.empty(3), np.empty(self.engine.observation_size))
+        size = self.engine.observation_size
+        out = Measurement(np.empty((n, 6)), np.empty((n, 3)), np.empty((n, 3)), np.empty(3), np.empty(size))
         self.engine.measure(*out)
         return out
 

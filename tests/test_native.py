@@ -276,6 +276,7 @@ def test_native_sensors_equal_the_python_measurement(env_id: str, robot: str) ->
         reference, native_ = measure(env), env.measurement
         np.testing.assert_allclose(native_.wrenches, reference.wrenches, rtol=0, atol=1e-9)
         np.testing.assert_allclose(native_.cops, reference.cops, rtol=0, atol=1e-12)
+        assert native_.sites.tobytes() == reference.sites.tobytes()
         np.testing.assert_allclose(native_.support_center, reference.support_center, rtol=0, atol=1e-12)
         np.testing.assert_allclose(native_.observation, reference.observation, rtol=0, atol=1e-12)
         loads.add(int(np.sum(reference.wrenches[:, 2] > 1.0)))

@@ -143,11 +143,12 @@ class Plant:
         """World positions of the sole sites (n_feet, 3) [m]."""
         return self.data.site_xpos[self.site_ids].copy()
 
-    def foot_cops(self, wrenches: np.ndarray, min_force: float = 1.0) -> np.ndarray:
+    def foot_cops(self, wrenches: np.ndarray, min_force: float = 1.0, sites: np.ndarray | None = None) -> np.ndarray:
         """COP per foot of foot ``wrenches`` (n_feet, 6) (measured, or desired in the same layout),
         world [m], eq (9)-(10) as in :func:`center_of_pressure`; a foot without load
-        (F_z < ``min_force`` [N]) reports its sole centre, so the result is never NaN."""
-        cops = self.data.site_xpos[self.site_ids]  # a copy (fancy indexing)
+        (F_z < ``min_force`` [N]) reports its sole centre, so the result is never NaN. ``sites``:
+        the sole sites' positions (n_feet, 3) where the caller has them (:meth:`sole_positions`)."""
+        cops = self.data.site_xpos[self.site_ids] if sites is None else sites.copy()  # copies
         for cop, w in zip(cops, wrenches.tolist(), strict=True):
             fz = w[2]
             if fz >= min_force:

@@ -235,13 +235,16 @@ struct PySensors {
              arrays[4].data(), arrays[5].data(), arrays[6].data()};
   }
 
-  void measure(Out wrenches, Out cops, OutVector support_center, OutVector observation) const {
+  void measure(Out wrenches, Out cops, Out sites, OutVector support_center, OutVector observation) const {
     const size_t n_feet = config.foot_bodies.size();
     if (wrenches.shape(0) != n_feet || wrenches.shape(1) != 6 || cops.shape(0) != n_feet || cops.shape(1) != 3 ||
-        support_center.shape(0) != 3 || observation.shape(0) != static_cast<size_t>(config.observation_size()))
+        sites.shape(0) != n_feet || sites.shape(1) != 3 || support_center.shape(0) != 3 ||
+        observation.shape(0) != static_cast<size_t>(config.observation_size()))
       throw std::invalid_argument(
-          "wrenches, cops, support_center and observation must be (n_feet, 6), (n_feet, 3), (3,) and (observation_size,)");
-    dbfc::measure(*robot, views, config, wrenches.data(), cops.data(), support_center.data(), observation.data());
+          "wrenches, cops, sites, support_center and observation must be (n_feet, 6), (n_feet, 3), (n_feet, 3), "
+          "(3,) and (observation_size,)");
+    dbfc::measure(*robot, views, config, wrenches.data(), cops.data(), sites.data(), support_center.data(),
+                  observation.data());
   }
 };
 
@@ -696,9 +699,9 @@ NB_MODULE(_core, m) {
           "robot"_a, "data"_a, "root_body"_a, "torso_body"_a, "foot_bodies"_a, "sole_sites"_a, "sole_frames"_a,
           "nominal"_a, "weight"_a, "min_force"_a = 1.0)
       .def_prop_ro("observation_size", [](const PySensors& s) { return s.config.observation_size(); })
-      .def("measure", &PySensors::measure, "wrenches"_a.noconvert(), "cops"_a.noconvert(),
+      .def("measure", &PySensors::measure, "wrenches"_a.noconvert(), "cops"_a.noconvert(), "sites"_a.noconvert(),
            "support_center"_a.noconvert(), "observation"_a.noconvert(),
            "After mj_rnePostConstraint and the model's update from the same state: write the foot wrenches\n"
-           "(n_feet, 6) [N, N·m], their world COPs (n_feet, 3) [m], the centre of the sole frames (3,) [m]\n"
-           "and the shared observation terms.");
+           "(n_feet, 6) [N, N·m], their world COPs (n_feet, 3) [m], the sole sites (n_feet, 3) [m], the\n"
+           "centre of the sole frames (3,) [m] and the shared observation terms.");
 }

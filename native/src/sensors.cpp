@@ -11,7 +11,7 @@ Eigen::Map<const Vector3> row3(const double* a, int i) { return Eigen::Map<const
 }  // namespace
 
 void measure(const RobotModel& robot, const SensorViews& views, const SensorConfig& config, double* wrenches,
-             double* cops, double* support_center, double* observation) {
+             double* cops, double* sites, double* support_center, double* observation) {
   const int n_feet = static_cast<int>(config.foot_bodies.size());
   const Vector3 tree_com = row3(views.subtree_com, config.root_body);
   Vector3 support = Vector3::Zero();
@@ -56,7 +56,7 @@ void measure(const RobotModel& robot, const SensorViews& views, const SensorConf
       w[3 + i] = moment[i];
     }
     double* cop = cops + 3 * k;
-    for (int i = 0; i < 3; ++i) cop[i] = site[i];
+    for (int i = 0; i < 3; ++i) cop[i] = sites[3 * k + i] = site[i];
     const double fz = force[2];
     if (fz >= config.min_force) {
       cop[0] -= moment[1] / fz;

@@ -36,9 +36,10 @@ struct SensorConfig {
 
 // After mj_rnePostConstraint and the model's update from the same state: foot wrenches
 // (n_feet x 6, [F; M about the sole site], world axes) [N, N·m], their world COPs (n_feet x 3,
-// the sole site where F_z < min_force) [m], the centre of the sole frames (3) [m] and the
-// observation terms of envs.observation.observation_layout in order (observation_size() entries).
+// the sole site where F_z < min_force) [m], the sole sites (n_feet x 3) [m], the centre of the
+// sole frames (3) [m] and the observation terms of envs.observation.observation_layout in order
+// (observation_size() entries).
 void measure(const RobotModel& robot, const SensorViews& views, const SensorConfig& config, double* wrenches,
-             double* cops, double* support_center, double* observation);
+             double* cops, double* sites, double* support_center, double* observation);
 
 }  // namespace dbfc
