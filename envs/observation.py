@@ -71,9 +71,10 @@ class Measurement(NamedTuple):
     """The shared observation terms, concatenated in layout order (float64)."""
 
 
-def base_observation(env: DBFCEnv, wrenches: np.ndarray) -> dict[str, np.ndarray]:
+def base_observation(env: DBFCEnv, wrenches: np.ndarray, center: np.ndarray) -> dict[str, np.ndarray]:
     """The shared terms (module docstring) at the env's current state: the controller's model after
-    its last update, the plant's torso and the measured foot ``wrenches``."""
+    its last update (``center``: its sole frames' centre), the plant's torso and the measured foot
+    ``wrenches``."""
     robot, data = env.robot, env.data
     torso = env.torso_body
     R_torso = data.xmat[torso].reshape(3, 3)
@@ -85,7 +86,7 @@ def base_observation(env: DBFCEnv, wrenches: np.ndarray) -> dict[str, np.ndarray
         for wrench, frame in zip(wrenches, env.sole_frames, strict=True)
     ]
     return {
-        "com_position": robot.com - env.support_center(),
+        "com_position": robot.com - center,
         "com_velocity": robot.com_velocity,
         "angular_momentum": robot.angular_momentum / robot.mass,
         "torso_gravity": R_torso.T @ np.array([0.0, 0.0, -1.0]),
@@ -100,12 +101,11 @@ def base_observation(env: DBFCEnv, wrenches: np.ndarray) -> dict[str, np.ndarray
 def measure(env: DBFCEnv) -> Measurement:
     """The :class:`Measurement` at the env's current state (the controller's model updated from
     it): the Python reference."""
-    wrenches = env.plant.foot_wrenches()
-    terms = base_observation(env, wrenches)
-    center = support_center(env.robot, env.sole_frames)
     plant = env.plant
-    observation = np.concatenate(list(terms.values()))
-    return Measurement(wrenches, plant.foot_cops(wrenches), plant.sole_positions(), center, observation)
+    wrenches, sites = plant.foot_wrenches(), plant.sole_positions()
+    center = support_center(env.robot, env.sole_frames)
+    observation = np.concatenate(list(base_observation(env, wrenches, center).values()))
+    return Measurement(wrenches, plant.foot_cops(wrenches, sites=sites), sites, center, observation)
 
 
 class NativeSensors:

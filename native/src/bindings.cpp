@@ -314,13 +314,9 @@ NB_MODULE(_core, m) {
       "convex_hull",
       [corners](const Polygon& points) {
         const auto hull = geometry::convex_hull(points.data(), corners(points, "points"));
-        auto* data = new double[2 * hull.size()];
-        for (size_t i = 0; i < hull.size(); ++i) {
-          data[2 * i] = hull[i][0];
-          data[2 * i + 1] = hull[i][1];
-        }
-        nb::capsule owner(data, [](void* p) noexcept { delete[] static_cast<double*>(p); });
-        return nb::ndarray<nb::numpy, double>(data, {hull.size(), 2}, owner);
+        Eigen::MatrixXd out(static_cast<Eigen::Index>(hull.size()), 2);
+        for (size_t i = 0; i < hull.size(); ++i) out.row(static_cast<Eigen::Index>(i)) << hull[i][0], hull[i][1];
+        return copy_rowmajor(out);
       },
       "points"_a, "dbfc_gym.laws.capture_point.convex_hull of (n, 2) points: corners (k, 2), counter-clockwise.");
   m.def(
