@@ -25,6 +25,7 @@ from dbfc_gym.laws.capture_point import (
     lipm_frequency,
     support_polygon,
 )
+from dbfc_gym.model.native import compiled_core
 from dbfc_gym.model.robots import FootSpec
 
 G = 9.81
@@ -213,7 +214,7 @@ def test_convex_hull_keeps_every_corner_of_many_points() -> None:
         assert all(inside(hull, p) for p in points)
 
 
-@pytest.mark.skipif(cp._compiled() is None, reason="dbfc_native is not installed")
+@pytest.mark.skipif(compiled_core() is None, reason="dbfc_native is not installed")
 def test_compiled_geometry_is_the_python_reference_bit_for_bit() -> None:
     """convex_hull, inside and closest_point run compiled where dbfc_native is installed: the
     same corners, answers and points as the Python, on clouds with duplicates and collinear

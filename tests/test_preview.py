@@ -7,8 +7,9 @@ import numpy as np
 import pytest
 
 from dbfc_gym.errors import ConfigurationError, InvalidCommandError
+from dbfc_gym.model.native import compiled_core
 from dbfc_gym.walking.footsteps import Footstep, FootstepPlanner
-from dbfc_gym.walking.preview import PreviewController
+from dbfc_gym.walking.preview import PreviewController, PreviewTrack
 
 Z_C = 0.92  # the bundled humanoid's standing COM height [m]
 VX = 0.3
@@ -201,3 +202,29 @@ def test_rejects_bad_configuration_and_input() -> None:
     with pytest.raises(InvalidCommandError):
         pc.reset([np.inf, 0.0])
     assert issubclass(ConfigurationError, ValueError) and issubclass(InvalidCommandError, ValueError)
+
+
+@pytest.mark.skipif(compiled_core() is None, reason="dbfc_native is not installed")
+def test_compiled_step_and_sample_are_the_python_reference(plan) -> None:
+    """The walker's compiled preview: ``step_along`` (the reference interpolated from the plan's
+    breakpoints in C++, as np.interp does) against :meth:`step` on ``zmp_reference``, sample by
+    sample through a whole walk, started before the plan and run past its end (the reference held
+    at both ends); PreviewTrack.sample against its numpy reference _at."""
+    compiled, python = PreviewController(Z_C), PreviewController(Z_C)
+    for pc in (compiled, python):
+        pc.reset([0.03, 0.01], [0.1, -0.05], [0.2, 0.0], [1.0, -2.0])
+    for k in range(1100):
+        t = -1.0 + 0.01 * k
+        u = compiled.step_along(plan, t)
+        expected = python.step(plan.zmp_reference(t, python.n_preview + 1, python.dt))
+        np.testing.assert_allclose(u, expected.jerk, rtol=0, atol=1e-9)  # [m/s³], sums of ~1e3 terms
+        np.testing.assert_allclose(compiled.state.position, expected.position, rtol=0, atol=1e-12)
+    track, rng = PreviewTrack(PreviewController(Z_C)), np.random.default_rng(3)
+    track.reset(0.9, plan, [0.03, 0.0], [0.0, 0.0])
+    for k in range(100):
+        t = 0.9 + 0.01 * k
+        track.advance(t, plan)
+        times = t + rng.uniform(-0.002, 0.012, 7)
+        tau = np.minimum(np.maximum(times - track._t, 0.0), track.dt)[:, None]
+        for got, want in zip(track.sample(times), track._at(tau), strict=True):
+            np.testing.assert_allclose(got, want, rtol=0, atol=1e-14)

@@ -10,7 +10,8 @@ import pytest
 
 from dbfc_gym.errors import ConfigurationError, InvalidCommandError
 from dbfc_gym.walking.footsteps import Footstep, FootstepPlanner
-from dbfc_gym.walking.swing import SwingTrajectory, minimum_jerk
+from dbfc_gym.model.native import compiled_core
+from dbfc_gym.walking.swing import RetargetableSwing, SwingTrajectory, minimum_jerk
 
 START = np.array([0.03, 0.09, 0.0])
 END = np.array([0.33, 0.12, 0.04])  # forward, a bit out, onto a 4 cm step
@@ -113,3 +114,44 @@ def test_rejects_bad_input() -> None:
         SwingTrajectory(START[:2], END, 0.5)
     with pytest.raises(InvalidCommandError):
         SwingTrajectory(START, END, 0.5).evaluate(float("nan"))
+
+
+def _retargeted_swing(rng: np.random.Generator) -> RetargetableSwing:
+    start = rng.uniform(-0.3, 0.3, 3) * (1.0, 1.0, 0.1)
+    end = start + rng.uniform(-0.4, 0.4, 3) * (1.0, 1.0, 0.1)
+    t0, duration = float(rng.uniform(0.0, 2.0)), float(rng.uniform(0.2, 0.8))
+    trajectory = SwingTrajectory(
+        start, end, duration, float(rng.uniform(0.0, 0.08)), *rng.uniform(-math.pi, math.pi, 2), start_time=t0
+    )
+    swing = RetargetableSwing("left", trajectory)
+    for t in np.sort(rng.uniform(t0, t0 + duration, int(rng.integers(0, 12)))):
+        swing.retarget(float(t), swing.target[:2] + rng.uniform(-0.05, 0.05, 2))
+    return swing
+
+
+@pytest.mark.skipif(compiled_core() is None, reason="dbfc_native is not installed")
+def test_compiled_sampling_is_the_python_reference() -> None:
+    """RetargetableSwing.sample runs compiled where dbfc_native is installed: the numbers of the
+    numpy reference (to round-off in the sums over the corrections) before take-off, through the
+    swing and its corrections, and in the ground search after the planned touchdown."""
+    rng = np.random.default_rng(11)
+    for _ in range(300):
+        swing = _retargeted_swing(rng)
+        t0, t1 = swing.trajectory.start_time, swing.touchdown_time
+        times = np.sort(rng.uniform(t0 - 0.05, t1 + 0.1, int(rng.integers(1, 12))))
+        times[0] = rng.choice([t0, 0.5 * (t0 + t1), t1, times[0]])  # the profile's joints too
+        compiled, reference = swing.sample(times, 0.2), swing._python_sample(times, 0.2)
+        for a, b in zip(compiled, reference, strict=True):
+            np.testing.assert_allclose(a, b, rtol=0, atol=1e-12)
+
+
+def test_sampling_is_evaluation_at_each_time() -> None:
+    rng = np.random.default_rng(12)
+    for _ in range(50):
+        swing = _retargeted_swing(rng)
+        times = np.linspace(swing.trajectory.start_time - 0.05, swing.touchdown_time + 0.1, 9)
+        samples = swing.sample(times, 0.3)
+        for k, t in enumerate(times):
+            state = swing.evaluate(float(t), 0.3)
+            for name in ("position", "velocity", "acceleration", "yaw", "yaw_rate", "yaw_acceleration"):
+                np.testing.assert_allclose(getattr(samples, name)[k], getattr(state, name), rtol=0, atol=1e-12)

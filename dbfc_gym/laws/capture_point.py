@@ -39,16 +39,14 @@ robot's ``wrench_scale``).
 
 from __future__ import annotations
 
-import functools
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from types import ModuleType
 
 import numpy as np
 
 from dbfc_gym.errors import ConfigurationError, InvalidCommandError
-from dbfc_gym.model.native import native_available, native_module
+from dbfc_gym.model.native import compiled_core
 from dbfc_gym.model.robot import RobotModel
 from dbfc_gym.model.robots import FootSpec, RobotSpec
 from dbfc_gym.spatial import GRAVITY
@@ -75,17 +73,11 @@ def capture_point(
 
 
 # ---------------------------------------------------------------------------- support polygon
-@functools.cache
-def _compiled() -> ModuleType | None:
-    """The compiled geometry (``dbfc_native``'s core), or None without it."""
-    return native_module()._core if native_available() else None
-
-
 def convex_hull(points: np.ndarray) -> np.ndarray:
     """Corners (k, 2) [m] of the convex hull of ``points`` (n, 2), counter-clockwise (monotone chain),
     starting at the lowest x (then y)."""
     points = np.asarray(points, dtype=float)[:, :2]
-    core = _compiled()
+    core = compiled_core()
     return _python_convex_hull(points) if core is None else core.convex_hull(np.ascontiguousarray(points))
 
 
@@ -171,7 +163,7 @@ def robot_support_polygon(
 
 def inside(polygon: np.ndarray, point: np.ndarray, tol: float = 1e-12) -> bool:
     """Whether ``point`` (x, y) lies in the counter-clockwise convex ``polygon`` (edges included)."""
-    core = _compiled()
+    core = compiled_core()
     if core is None:
         return _python_inside(polygon, point, tol)
     return core.polygon_contains(np.ascontiguousarray(polygon, dtype=float), float(point[0]), float(point[1]), tol)
@@ -193,7 +185,7 @@ def _python_inside(polygon: np.ndarray, point: np.ndarray, tol: float = 1e-12) -
 def closest_point(polygon: np.ndarray, point: np.ndarray) -> np.ndarray:
     """The point of the convex ``polygon`` nearest to ``point`` [m]: itself when inside, else its
     projection onto the nearest edge (a corner included)."""
-    core = _compiled()
+    core = compiled_core()
     if core is None:
         return _python_closest_point(polygon, point)
     point = np.asarray(point, dtype=float)

@@ -48,6 +48,13 @@ def native_module() -> ModuleType:
     return module
 
 
+def compiled_core() -> ModuleType | None:
+    """``dbfc_native``'s extension for the compiled helpers that have a Python reference beside
+    them (polygon geometry, swing sampling): used whenever it loads, whatever the backend."""
+    module = _load()[0]
+    return None if module is None else module._core
+
+
 _warned = False
 
 

@@ -43,6 +43,7 @@ import numpy as np
 import scipy.linalg
 
 from dbfc_gym.errors import ConfigurationError, InvalidCommandError
+from dbfc_gym.model.native import compiled_core
 from dbfc_gym.spatial import GRAVITY
 from dbfc_gym.validation import positive
 
@@ -158,9 +159,23 @@ class PreviewController:
         # gain_integral G_i [1/s³], gain_state G_x (3,) [1/s³, 1/s², 1/s], gain_preview G_p (N,)
         # [1/s³] (G_p[j-1] is G_p(j)), riccati P: the 4 x 4 DARE solution of the augmented system.
         self._A_inv = np.linalg.inv(self.A)
+        self._kernel = self._compiled_kernel()
         self._X = np.zeros((3, 2))
         self._X_prev = np.zeros((3, 2))
         self._jerk = np.zeros(2)
+
+    def _compiled_kernel(self):
+        core = compiled_core()
+        if core is None:
+            return None
+        return core.PreviewKernel(self.A, self.B, self.C, self.gain_integral, self.gain_state, self.gain_preview)
+
+    def __getstate__(self) -> dict:  # copy / pickle: the compiled kernel is rebuilt from the gains
+        return {**self.__dict__, "_kernel": None}
+
+    def __setstate__(self, state: dict) -> None:
+        self.__dict__.update(state)
+        self._kernel = self._compiled_kernel()
 
     # ----------------------------------------------------------------------------------- state
     @property
@@ -228,6 +243,19 @@ class PreviewController:
         self._X_prev, self._X, self._jerk = X, self.A @ X + np.outer(self.B, u), u
         X = self._X
         return PreviewStep(X[0].copy(), X[1].copy(), X[2].copy(), self.C @ X, u.copy())
+
+    def step_along(self, plan, t: float) -> np.ndarray:
+        """:meth:`step` on ``plan``'s reference from ``t`` [s], ``plan.zmp_reference(t, N + 1, Δt)``
+        (a :class:`~dbfc_gym.walking.footsteps.FootstepPlan`), returning only the jerk u_k
+        (x, y) [m/s³]. Compiled where ``dbfc_native`` loads (the walker steps every preview sample):
+        the reference interpolated from ``plan.zmp_breakpoints()`` as np.interp does, the same
+        numbers as :meth:`step` to round-off in the sum over the horizon."""
+        if self._kernel is None:
+            return self.step(plan.zmp_reference(t, self.n_preview + 1, self.dt)).jerk
+        times, points = plan.zmp_breakpoints()
+        X, u = self._kernel.step(points, times, t, self.dt, self._X, self._X_prev, self._jerk)
+        self._X_prev, self._X, self._jerk = self._X, X, u
+        return u.copy()
 
     def rollout(self, zmp_reference: np.ndarray, start_time: float = 0.0, advance: bool = False) -> PreviewTrajectory:
         """Roll the controller out over a whole ZMP reference: the COM trajectory C(t) of eq (33).
@@ -310,20 +338,27 @@ class PreviewTrack:
         st = self.controller.state
         self._t = t
         self._X = np.stack([st.position, st.velocity, st.acceleration])
-        ref = plan.zmp_reference(t, self.controller.n_preview + 1, self.dt)
-        self._u = self.controller.step(ref).jerk
+        self._u = self.controller.step_along(plan, t)
 
     def evaluate(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """COM position, velocity, acceleration (x, y) [m, m/s, m/s²] at ``t`` inside the current
         sample (held at its end after it)."""
-        return self._at(min(max(t - self._t, 0.0), self.dt))
+        pos, vel, acc = self.sample(np.array([t]))
+        return pos[0], vel[0], acc[0]
 
     def sample(self, times: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """:meth:`evaluate` at K times (within the current sample) at once, (K, 2) each."""
-        return self._at(np.minimum(np.maximum(np.asarray(times, dtype=float) - self._t, 0.0), self.dt)[:, None])
+        """:meth:`evaluate` at K times (within the current sample) at once, (K, 2) each; compiled
+        where ``dbfc_native`` loads (the walker reads C(t) at every DBFC step), else :meth:`_at`."""
+        tau = np.minimum(np.maximum(np.asarray(times, dtype=float) - self._t, 0.0), self.dt)
+        core = compiled_core()
+        if core is None:
+            return self._at(tau[:, None])
+        rows = core.constant_jerk(self._X, self._u, tau)
+        return rows[:, 0:2], rows[:, 2:4], rows[:, 4:6]
 
     def _at(self, tau: float | np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """The constant-jerk sample at ``tau`` [s] after its start (a float, or a (K, 1) column)."""
+        """The constant-jerk sample at ``tau`` [s] after its start (a float, or a (K, 1) column): the
+        reference of the compiled :meth:`sample`."""
         x, v, a = self._X
         u = self._u
         pos = x + v * tau + 0.5 * a * tau * tau + u * tau**3 / 6.0

@@ -26,6 +26,7 @@ import numpy as np
 import pinocchio as pin
 
 from dbfc_gym.errors import ConfigurationError, InvalidCommandError
+from dbfc_gym.model.native import compiled_core
 from dbfc_gym.model.robot import RobotModel
 from dbfc_gym.spatial import yaw_rotation
 from dbfc_gym.validation import positive
@@ -290,8 +291,22 @@ class RetargetableSwing:
         return SwingState(pos, vel, acc, s.yaw, s.yaw_rate, s.yaw_acceleration)
 
     def sample(self, times: np.ndarray, touchdown_speed: float) -> SwingSamples:
-        """:meth:`evaluate` at K times at once (arrays (K, 3) and (K,))."""
-        times = np.asarray(times, dtype=float).reshape(-1)
+        """:meth:`evaluate` at K times at once (arrays (K, 3) and (K,)); compiled when
+        ``dbfc_native`` loads (the walker samples a swing at every DBFC step of a stretch), the same
+        numbers as :meth:`_python_sample` to round-off in the sums over the corrections."""
+        times = np.ascontiguousarray(times, dtype=float).reshape(-1)
+        core = compiled_core()
+        if core is None:
+            return self._python_sample(times, touchdown_speed)
+        tr = self.trajectory
+        rows = core.swing_sample(
+            times, tr.start, tr.end, tr.duration, tr.apex, tr.start_time, tr.start_yaw, tr.yaw_change,
+            self._starts, self._deltas, self.touchdown_time, float(touchdown_speed),
+        )  # fmt: skip
+        return SwingSamples(times, rows[:, 0:3], rows[:, 3:6], rows[:, 6:9], rows[:, 9], rows[:, 10], rows[:, 11])
+
+    def _python_sample(self, times: np.ndarray, touchdown_speed: float) -> SwingSamples:
+        """:meth:`sample` in numpy, the reference."""
         s = self.trajectory.sample(times)
         pos, vel, acc = s.position, s.velocity, s.acceleration
         if len(self._starts):

@@ -10,8 +10,10 @@
 #include "dense.hpp"
 #include "geometry.hpp"
 #include "ik.hpp"
+#include "preview.hpp"
 #include "robot_model.hpp"
 #include "sensors.hpp"
+#include "swing.hpp"
 
 #include <nanobind/eigen/dense.h>
 #include <nanobind/nanobind.h>
@@ -23,6 +25,7 @@
 #include <nanobind/stl/unique_ptr.h>
 #include <nanobind/stl/vector.h>
 
+#include <algorithm>
 #include <cmath>
 #include <memory>
 #include <stdexcept>
@@ -332,6 +335,75 @@ NB_MODULE(_core, m) {
         return Eigen::Vector2d(p[0], p[1]);
       },
       "polygon"_a, "x"_a, "y"_a, "dbfc_gym.laws.capture_point.closest_point of the point (x, y): (2,).");
+
+  using Vector = nb::ndarray<const double, nb::ndim<1>, nb::c_contig, nb::device::cpu>;
+  m.def(
+      "swing_sample",
+      [corners](const Vector& times, const Eigen::Vector3d& start, const Eigen::Vector3d& end, double duration,
+                double apex, double start_time, double start_yaw, double yaw_change, const Vector& starts,
+                const Polygon& deltas, double touchdown_time, double touchdown_speed) {
+        const int n = corners(deltas, "deltas");
+        if (static_cast<int>(starts.shape(0)) != n)
+          throw std::invalid_argument("starts and deltas must have one row per correction");
+        swing::Trajectory trajectory{{start[0], start[1], start[2]}, {end[0], end[1], end[2]}, duration, apex,
+                                     start_time, start_yaw, yaw_change};
+        const size_t k = times.shape(0);
+        auto* data = new double[12 * std::max<size_t>(k, 1)];
+        nb::capsule owner(data, [](void* p) noexcept { delete[] static_cast<double*>(p); });
+        swing::sample(trajectory, starts.data(), deltas.data(), n, touchdown_time, touchdown_speed, times.data(),
+                      static_cast<int>(k), data);
+        return nb::ndarray<nb::numpy, double>(data, {k, 12}, owner);
+      },
+      "times"_a, "start"_a, "end"_a, "duration"_a, "apex"_a, "start_time"_a, "start_yaw"_a, "yaw_change"_a,
+      "starts"_a, "deltas"_a, "touchdown_time"_a, "touchdown_speed"_a,
+      "dbfc_gym.walking.swing.RetargetableSwing.sample at K times: (K, 12) rows [position, velocity,\n"
+      "acceleration (3 each), yaw, yaw rate, yaw acceleration].");
+
+  using Matrix32 = Eigen::Matrix<double, 3, 2, Eigen::RowMajor>;
+  nb::class_<preview::Gains>(m, "PreviewKernel",
+                             "The constants of dbfc_gym.walking.preview.PreviewController, for its compiled step.")
+      .def(
+          "__init__",
+          [](preview::Gains* self, const Eigen::Matrix3d& A, const Eigen::Vector3d& B, const Eigen::Vector3d& C,
+             double integral, const Eigen::Vector3d& state, const Eigen::VectorXd& gains) {
+            if (gains.size() < 1) throw std::invalid_argument("need at least one preview gain");
+            auto* g = new (self) preview::Gains();
+            for (int r = 0; r < 3; ++r) {
+              for (int c = 0; c < 3; ++c) g->A[3 * r + c] = A(r, c);
+              g->B[r] = B[r];
+              g->C[r] = C[r];
+              g->state[r] = state[r];
+            }
+            g->integral = integral;
+            g->preview.assign(gains.data(), gains.data() + gains.size());
+          },
+          "A"_a, "B"_a, "C"_a, "gain_integral"_a, "gain_state"_a, "gain_preview"_a)
+      .def(
+          "step",
+          [corners](const preview::Gains& self, const Polygon& points, const Vector& times, double t_start, double dt,
+                    const Matrix32& X, const Matrix32& X_prev, const Eigen::Vector2d& jerk) {
+            const int m = corners(points, "points");
+            if (m < 1 || static_cast<int>(times.shape(0)) != m)
+              throw std::invalid_argument("need one breakpoint time per point, at least one");
+            Matrix32 x = X, x_prev = X_prev;
+            Eigen::Vector2d u = jerk;
+            preview::step(self, times.data(), points.data(), m, t_start, dt, x.data(), x_prev.data(), u.data());
+            return std::make_tuple(x, u);
+          },
+          "points"_a, "times"_a, "t_start"_a, "dt"_a, "X"_a, "X_prev"_a, "jerk"_a,
+          "PreviewController.step on the reference p_ref(t_start + k dt), k = 0..N, interpolated between the\n"
+          "breakpoints (FootstepPlan.zmp_breakpoints): the next state X (3, 2) and its jerk u (2,).");
+  m.def(
+      "constant_jerk",
+      [](const Matrix32& X, const Eigen::Vector2d& u, const Vector& tau) {
+        const size_t k = tau.shape(0);
+        auto* data = new double[6 * std::max<size_t>(k, 1)];
+        nb::capsule owner(data, [](void* p) noexcept { delete[] static_cast<double*>(p); });
+        preview::constant_jerk(X.data(), u.data(), tau.data(), static_cast<int>(k), data);
+        return nb::ndarray<nb::numpy, double>(data, {k, 6}, owner);
+      },
+      "X"_a, "u"_a, "tau"_a,
+      "dbfc_gym.walking.preview.PreviewTrack._at at K offsets tau into the sample: (K, 6) rows [C, Ċ, C̈ (x, y each)].");
 
   nb::class_<WholeBodyIK>(m, "WholeBodyIK",
                           "The whole-body IK of dbfc_gym.walking.ik.WholeBodyIK on its own Pinocchio model and data,\n"
