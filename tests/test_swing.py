@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 from dbfc_gym.errors import ConfigurationError, InvalidCommandError
-from dbfc_gym.walking.footsteps import Footstep, FootstepPlanner
 from dbfc_gym.model.native import compiled_core
+from dbfc_gym.walking.footsteps import Footstep, FootstepPlanner
 from dbfc_gym.walking.swing import RetargetableSwing, SwingTrajectory, minimum_jerk
 
 START = np.array([0.03, 0.09, 0.0])
