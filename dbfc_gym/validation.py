@@ -35,6 +35,6 @@ def finite_scalar(value: object, name: str) -> float:
 def positive(value: float, name: str) -> float:
     """Return ``value`` as a float; raise ConfigurationError unless it is finite and > 0."""
     value = float(value)
-    if not np.isfinite(value) or value <= 0.0:
+    if not math.isfinite(value) or value <= 0.0:
         raise ConfigurationError(f"{name} must be a finite positive number, got {value}")
     return value

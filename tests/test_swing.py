@@ -143,15 +143,18 @@ def test_compiled_sampling_is_the_python_reference() -> None:
         compiled, reference = swing.sample(times, 0.2), swing._python_sample(times, 0.2)
         for a, b in zip(compiled, reference, strict=True):
             np.testing.assert_allclose(a, b, rtol=0, atol=1e-12)
+        for a, b in zip(swing.evaluate(times[0], 0.2), swing._python_evaluate(times[0], 0.2), strict=True):
+            np.testing.assert_allclose(a, b, rtol=0, atol=1e-12)
 
 
 def test_sampling_is_evaluation_at_each_time() -> None:
+    """The numpy references of sample and evaluate agree (the compiled ones are tested against them)."""
     rng = np.random.default_rng(12)
     for _ in range(50):
         swing = _retargeted_swing(rng)
         times = np.linspace(swing.trajectory.start_time - 0.05, swing.touchdown_time + 0.1, 9)
-        samples = swing.sample(times, 0.3)
+        samples = swing._python_sample(times, 0.3)
         for k, t in enumerate(times):
-            state = swing.evaluate(float(t), 0.3)
+            state = swing._python_evaluate(float(t), 0.3)
             for name in ("position", "velocity", "acceleration", "yaw", "yaw_rate", "yaw_acceleration"):
                 np.testing.assert_allclose(getattr(samples, name)[k], getattr(state, name), rtol=0, atol=1e-12)

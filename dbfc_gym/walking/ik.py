@@ -102,19 +102,32 @@ class IKTargets:
     torso_angular_velocity: np.ndarray = field(default_factory=_zeros3)
 
     def __post_init__(self) -> None:
-        sizes = {
-            "com": 3,
-            "left_foot_position": 3,
-            "right_foot_position": 3,
-            "com_velocity": 3,
-            "left_foot_velocity": 6,
-            "right_foot_velocity": 6,
-            "torso_angular_velocity": 3,
-        }
-        for name, size in sizes.items():
-            object.__setattr__(self, name, finite_vector(getattr(self, name), size, name).copy())
+        # The walker builds these twice per policy step: one finiteness check over all vectors
+        # (finite_vector per vector names the culprit only when that fails).
+        vectors = [np.array(getattr(self, name), dtype=float) for name in _TARGET_SIZES]
+        if tuple(v.shape for v in vectors) != _TARGET_SHAPES:
+            for name, size in _TARGET_SIZES.items():
+                finite_vector(getattr(self, name), size, name)
+        flat = np.concatenate(vectors)
+        if not math.isfinite(flat @ flat) and not np.isfinite(flat).all():
+            for name, size in _TARGET_SIZES.items():
+                finite_vector(getattr(self, name), size, name)
+        for name, value in zip(_TARGET_SIZES, vectors, strict=True):
+            object.__setattr__(self, name, value)
         for name in ("left_foot_rotation", "right_foot_rotation", "torso_rotation"):
             object.__setattr__(self, name, _rotation(getattr(self, name), name))
+
+
+_TARGET_SIZES = {
+    "com": 3,
+    "left_foot_position": 3,
+    "right_foot_position": 3,
+    "com_velocity": 3,
+    "left_foot_velocity": 6,
+    "right_foot_velocity": 6,
+    "torso_angular_velocity": 3,
+}
+_TARGET_SHAPES = tuple((size,) for size in _TARGET_SIZES.values())
 
 
 class IKSolution(NamedTuple):
@@ -277,13 +290,17 @@ class WholeBodyIK:
         else:
             q, v, e, iterations = self._gauss_newton(q, targets)
         # e's rows of 3: left foot position, orientation, right foot position, orientation, COM, torso.
-        left_p, left_r, right_p, right_r, com, torso = np.linalg.norm(e.reshape(6, 3), axis=1).tolist()
+        # In floats: numpy's norm and max cost more than the 18 numbers (twice per policy step).
+        x = e.tolist()
+        left_p, left_r, right_p, right_r, com, torso = (
+            math.sqrt(a * a + b * b + c * c) for a, b, c in zip(x[0::3], x[1::3], x[2::3], strict=True)
+        )
         return IKSolution(
             q,
             v,
             q[7:].copy(),
             v[6:].copy(),
-            self._task_error_max(e) < self.tolerance,
+            max(map(abs, x)) < self.tolerance,
             iterations,
             max(left_p, right_p),
             max(left_r, right_r),
@@ -332,7 +349,8 @@ class WholeBodyIK:
 
     def _configuration(self, q: object, name: str) -> np.ndarray:
         q = finite_vector(q, self.nq, name).copy()
-        norm = float(np.linalg.norm(q[3:7]))
+        quaternion = q[3:7]
+        norm = math.sqrt(quaternion @ quaternion)
         if not 0.5 < norm < 2.0:
             raise InvalidCommandError(f"{name}[3:7] must be a unit quaternion (x, y, z, w), norm {norm}")
         q[3:7] /= norm

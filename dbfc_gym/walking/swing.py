@@ -276,7 +276,19 @@ class RetargetableSwing:
 
     def evaluate(self, t: float, touchdown_speed: float) -> SwingState:
         """The desired sole motion at ``t`` [s]; past the planned touchdown, descending at
-        ``touchdown_speed`` [m/s] with zero acceleration (the search for the ground)."""
+        ``touchdown_speed`` [m/s] with zero acceleration (the search for the ground). Compiled as
+        :meth:`sample` is, else :meth:`_python_evaluate`."""
+        if compiled_core() is None:
+            return self._python_evaluate(t, touchdown_speed)
+        t = float(t)
+        if not math.isfinite(t):
+            raise InvalidCommandError(f"t must be finite, got {t}")
+        row = self._compiled_rows(np.array([t]), touchdown_speed)[0]
+        yaw, rate, acc = row[9:12].tolist()
+        return SwingState(row[0:3], row[3:6], row[6:9], yaw, rate, acc)
+
+    def _python_evaluate(self, t: float, touchdown_speed: float) -> SwingState:
+        """:meth:`evaluate` in Python, the reference."""
         s = self.trajectory.evaluate(t)
         pos, vel, acc = s.position, s.velocity, s.acceleration
         if len(self._starts):
@@ -295,15 +307,19 @@ class RetargetableSwing:
         ``dbfc_native`` loads (the walker samples a swing at every DBFC step of a stretch), the same
         numbers as :meth:`_python_sample` to round-off in the sums over the corrections."""
         times = np.ascontiguousarray(times, dtype=float).reshape(-1)
-        core = compiled_core()
-        if core is None:
+        if compiled_core() is None:
             return self._python_sample(times, touchdown_speed)
+        rows = self._compiled_rows(times, touchdown_speed)
+        return SwingSamples(times, rows[:, 0:3], rows[:, 3:6], rows[:, 6:9], rows[:, 9], rows[:, 10], rows[:, 11])
+
+    def _compiled_rows(self, times: np.ndarray, touchdown_speed: float) -> np.ndarray:
+        """dbfc_native's swing_sample: (K, 12) rows [position, velocity, acceleration, yaw, yaw
+        rate, yaw acceleration]."""
         tr = self.trajectory
-        rows = core.swing_sample(
+        return compiled_core().swing_sample(
             times, tr.start, tr.end, tr.duration, tr.apex, tr.start_time, tr.start_yaw, tr.yaw_change,
             self._starts, self._deltas, self.touchdown_time, float(touchdown_speed),
         )  # fmt: skip
-        return SwingSamples(times, rows[:, 0:3], rows[:, 3:6], rows[:, 6:9], rows[:, 9], rows[:, 10], rows[:, 11])
 
     def _python_sample(self, times: np.ndarray, touchdown_speed: float) -> SwingSamples:
         """:meth:`sample` in numpy, the reference."""

@@ -36,6 +36,8 @@ WholeBodyIK::WholeBodyIK(const std::string& xml_path, IKConfig config) : impl_(n
   if (!(config_.tolerance > 0.0) || config_.max_iterations < 1 || !(config_.max_step > 0.0))
     throw std::invalid_argument("IK tolerance and max_step must be > 0, max_iterations >= 1");
   J_.setZero(18, nv_);
+  J6_.setZero(6, nv_);
+  llt_ = Eigen::LLT<Eigen::MatrixXd>(nv_);
   JW_.setZero(nv_, 18);
   H_.setZero(nv_, nv_);
   g_.setZero(nv_);
@@ -46,22 +48,26 @@ WholeBodyIK::WholeBodyIK(const std::string& xml_path, IKConfig config) : impl_(n
 
 WholeBodyIK::~WholeBodyIK() = default;
 
-// WholeBodyIK._kinematics: frames at q and the stacked task Jacobian (world axes).
+// WholeBodyIK._kinematics: frames at q and the stacked task Jacobian (world axes). The Python
+// reference updates every frame and runs the COM Jacobian's own forward pass; only the three task
+// frames are read, and computeJointJacobians has placed the joints already (round-off equal).
 void WholeBodyIK::kinematics(const Eigen::VectorXd& q) {
   const pin::Model& model = impl_->model;
   pin::Data& data = impl_->data;
   pin::computeJointJacobians(model, data, q);
-  pin::updateFramePlacements(model, data);
-  Matrix6x J6 = Matrix6x::Zero(6, nv_);
-  pin::getFrameJacobian(model, data, config_.left_frame, pin::LOCAL_WORLD_ALIGNED, J6);
-  J_.topRows<6>() = J6;
-  J6.setZero();
-  pin::getFrameJacobian(model, data, config_.right_frame, pin::LOCAL_WORLD_ALIGNED, J6);
-  J_.middleRows<6>(6) = J6;
-  J_.middleRows<3>(12) = pin::jacobianCenterOfMass(model, data, q, false);
-  J6.setZero();
-  pin::getFrameJacobian(model, data, config_.torso_frame, pin::LOCAL_WORLD_ALIGNED, J6);
-  J_.bottomRows<3>() = J6.bottomRows<3>();
+  int row = 0;
+  for (const int fid : {config_.left_frame, config_.right_frame, config_.torso_frame}) {
+    pin::updateFramePlacement(model, data, static_cast<pin::FrameIndex>(fid));
+    J6_.setZero();
+    pin::getFrameJacobian(model, data, static_cast<pin::FrameIndex>(fid), pin::LOCAL_WORLD_ALIGNED, J6_);
+    if (row < 12) {
+      J_.middleRows<6>(row) = J6_;
+      row += 6;
+    } else {
+      J_.bottomRows<3>() = J6_.bottomRows<3>();
+    }
+  }
+  J_.middleRows<3>(12) = pin::jacobianCenterOfMass(model, data, false);
 }
 
 // WholeBodyIK._errors: [left pos, left rot, right pos, right rot, COM, torso rot].
@@ -84,7 +90,7 @@ void WholeBodyIK::solve(const IKTargetValues& targets, const Eigen::VectorXd& q_
   Eigen::VectorXd q = q_init;
   Vector18& e = out.errors;
   int iterations = 0;
-  Eigen::LLT<Eigen::MatrixXd> llt(nv_);
+  Eigen::LLT<Eigen::MatrixXd>& llt = llt_;
   while (true) {
     kinematics(q);
     errors(targets, e);

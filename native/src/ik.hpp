@@ -6,6 +6,8 @@
 
 #include "robot_model.hpp"
 
+#include <Eigen/Cholesky>
+
 #include <memory>
 #include <string>
 
@@ -57,7 +59,9 @@ class WholeBodyIK {
   IKConfig config_;
   int nq_ = 0, nv_ = 0;
   Eigen::Matrix<double, 18, Eigen::Dynamic> J_;
+  Matrix6x J6_;  // one frame's Jacobian
   Eigen::MatrixXd JW_, H_;
+  Eigen::LLT<Eigen::MatrixXd> llt_;
   Eigen::VectorXd g_, dq_, lower_, upper_;
 };
 
