@@ -164,7 +164,8 @@ class PreviewController:
         self._X_prev = np.zeros((3, 2))
         self._jerk = np.zeros(2)
 
-    def _compiled_kernel(self):
+    def _compiled_kernel(self) -> object | None:
+        """``dbfc_native``'s PreviewKernel holding these gains, or None without the module."""
         core = compiled_core()
         if core is None:
             return None

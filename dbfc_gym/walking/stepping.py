@@ -92,7 +92,7 @@ class StepParameters:
     max_reach: float = 0.55
     max_width: float = 0.45
     min_width: float = 0.12
-    crossover: float = 0.15
+    crossover: float = 0.2
     cross_offset: float = 0.22
     retarget_until: float = 0.8
     swing_kp: float = 200.0
