@@ -27,6 +27,15 @@ def yaw_rotation(yaw: float) -> np.ndarray:
     return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
 
+def yaw_rotations(yaws: np.ndarray) -> np.ndarray:
+    """:func:`yaw_rotation` of each of K yaws [rad] at once, (K, 3, 3)."""
+    yaws = np.asarray(yaws, dtype=float).reshape(-1)
+    c, s = np.cos(yaws), np.sin(yaws)
+    R = np.zeros((len(yaws), 3, 3))
+    R[:, 0, 0], R[:, 0, 1], R[:, 1, 0], R[:, 1, 1], R[:, 2, 2] = c, -s, s, c, 1.0
+    return R
+
+
 def yaw_of(rotation: np.ndarray) -> float:
     """Heading [rad] of a rotation matrix: the angle of its x axis projected on the horizontal."""
     return math.atan2(rotation[1, 0], rotation[0, 0])

@@ -11,7 +11,7 @@ import pytest
 
 from dbfc_gym.errors import ConfigurationError, InvalidCommandError
 from dbfc_gym.laws.capture_point import capture_point
-from dbfc_gym.spatial import yaw_rotation
+from dbfc_gym.spatial import yaw_rotation, yaw_rotations
 from dbfc_gym.walking.footsteps import Footstep, FootstepPlanner, StepLimits, other_side
 
 T, T_DS, WIDTH = 0.6, 0.1, 0.18
@@ -191,3 +191,10 @@ def test_rejects_bad_input(planner: FootstepPlanner) -> None:
         planner.adapt(plan, [0.1, 0.0], [0.0, 0.0], time_to_touchdown=0.2)  # needs omega
     with pytest.raises(InvalidCommandError):
         plan.zmp_reference(0.0, 0, 0.01)
+
+
+def test_yaw_rotations_are_yaw_rotation_of_each() -> None:
+    yaws = np.array([-3.0, -0.4, 0.0, 1.2, 3.1])
+    stacked = yaw_rotations(yaws)
+    for yaw, R in zip(yaws, stacked, strict=True):
+        np.testing.assert_allclose(R, yaw_rotation(float(yaw)), rtol=0, atol=1e-15)

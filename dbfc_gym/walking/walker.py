@@ -35,7 +35,7 @@ import numpy as np
 from dbfc_gym.dbfc.command import Command, TaskWrench
 from dbfc_gym.laws.feedback import angular_momentum_damping, com_pd, torso_posture_pd
 from dbfc_gym.model.robot import RobotModel
-from dbfc_gym.spatial import yaw_of, yaw_rotation
+from dbfc_gym.spatial import yaw_of, yaw_rotation, yaw_rotations
 from dbfc_gym.walking.footsteps import Footstep, FootstepPlan, Side
 from dbfc_gym.walking.gait import Gait, GaitPhase, WalkingParameters, mean_angle
 from dbfc_gym.walking.ik import IKTargets, WholeBodyIK
@@ -285,9 +285,7 @@ class WalkingController:
             yaw, s_rate, s_yaw_acc = np.zeros(k), np.zeros(k), np.zeros(k)
         else:
             _, s_pos, s_vel, s_acc, yaw, s_rate, s_yaw_acc = swing.sample(times, p.touchdown_speed)
-        c, s = np.cos(yaw), np.sin(yaw)  # yaw_rotation of each
-        s_rot = np.zeros((k, 3, 3))
-        s_rot[:, 0, 0], s_rot[:, 0, 1], s_rot[:, 1, 0], s_rot[:, 1, 1], s_rot[:, 2, 2] = c, -s, s, c, 1.0
+        s_rot = yaw_rotations(yaw)
         q_des, qd_des = np.empty((k, robot.na)), np.empty((k, robot.na))
         limits = np.full((k, len(contacts)), np.nan)
         preview = self.preview
