@@ -279,13 +279,18 @@ class RecoverEnv(BalanceEnv):
         lost 10-30 % of the survived push); the two blended over each weight transfer, so the command
         is continuous at the trigger, lift-off, touchdown and the end of the step. Then the step fields."""
         stepper = self.stepper
-        acc, rate = balance_command(self.robot, self.com_target(), self.balance_gains)
-        if stepper.phase is not StepPhase.SWINGING:
+        if stepper.phase is StepPhase.SWINGING:
+            acc, rate = balance_command(self.robot, self.com_target(), self.balance_gains)
+        else:
             s = stepper.transfer_progress(float(self.data.time))
             w = {StepPhase.STANDING: 1.0, StepPhase.SHIFTING: 1.0 - s, StepPhase.SETTLING: s}[stepper.phase]
             law = self._law(tuple(self.robot.spec.feet), super().com_target())
-            acc = w * law.com_acceleration + (1.0 - w) * acc
-            rate = w * law.angular_momentum_rate + (1.0 - w) * rate
+            if w == 1.0:  # standing, most physics steps: the law alone
+                acc, rate = law.com_acceleration, law.angular_momentum_rate
+            else:
+                acc, rate = balance_command(self.robot, self.com_target(), self.balance_gains)
+                acc = w * law.com_acceleration + (1.0 - w) * acc
+                rate = w * law.angular_momentum_rate + (1.0 - w) * rate
         return {"com_acceleration": acc, "angular_momentum_rate": rate, **self._nominal_task_values()}
 
     def _nominal_task_values(self) -> dict[str, np.ndarray]:
@@ -355,6 +360,14 @@ class RecoverEnv(BalanceEnv):
 
 def _shrunk(polygon: np.ndarray, margin: float) -> np.ndarray:
     """``polygon`` scaled about its centroid so that its edges move inward by about ``margin`` [m]."""
-    centre = polygon.mean(axis=0)
-    radius = float(np.min(np.linalg.norm(polygon - centre, axis=1)))
-    return centre + (polygon - centre) * max(0.0, 1.0 - margin / radius)
+    # On floats, every physics step: numpy's mean over the corners and its row norms sum in this
+    # order, so the corners are the same to the bit.
+    corners = polygon.tolist()
+    cx = cy = 0.0
+    for x, y in corners:
+        cx += x
+        cy += y
+    cx, cy = cx / len(corners), cy / len(corners)
+    radius = min(math.sqrt((x - cx) * (x - cx) + (y - cy) * (y - cy)) for x, y in corners)
+    scale = max(0.0, 1.0 - margin / radius)
+    return np.array([[cx + (x - cx) * scale, cy + (y - cy) * scale] for x, y in corners])

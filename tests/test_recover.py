@@ -10,6 +10,7 @@ import dbfc_gym  # noqa: F401
 from agents.push_sweep import survives
 from agents.scripted import scripted_policy
 from dbfc_gym.spatial import yaw_of, yaw_rotation
+from envs.recover import _shrunk
 
 PUSH_START, PUSH_DURATION = 0.5, 0.1
 
@@ -200,3 +201,15 @@ def test_the_foot_under_the_capture_point_stays_down() -> None:
     recover.stepper.request = recording_request
     assert survives(env, scripted_policy(env), np.array([0.0, -330.0, 0.0]), PUSH_DURATION, 0)
     assert len(sides) >= 2 and sides[0] != sides[1]
+
+
+def test_shrunk_polygon_is_numpys_to_the_bit() -> None:
+    """The trigger's shrunk polygon runs on floats every physics step: the corners numpy's mean and
+    row norms give, bit for bit (the trigger's decisions must not move)."""
+    rng = np.random.default_rng(0)
+    for _ in range(500):
+        polygon, margin = rng.uniform(-0.5, 0.5, (int(rng.integers(3, 12)), 2)), float(rng.uniform(0.0, 0.05))
+        centre = polygon.mean(axis=0)
+        radius = float(np.min(np.linalg.norm(polygon - centre, axis=1)))
+        expected = centre + (polygon - centre) * max(0.0, 1.0 - margin / radius)
+        assert _shrunk(polygon, margin).tobytes() == expected.tobytes()
