@@ -16,6 +16,8 @@ from dbfc_gym.model.robot import RobotModel
 from dbfc_gym.spatial import yaw_rotation
 from dbfc_gym.walking.ik import IKTargets, IKWeights, WholeBodyIK
 
+NATIVE = pytest.mark.skipif(not native_available(), reason="dbfc_native is not installed")
+
 MM = 1e-3
 
 
@@ -180,3 +182,38 @@ def test_native_ik_equals_the_python_reference() -> None:
         np.testing.assert_allclose(b.v, a.v, atol=1e-6 * max(1.0, np.abs(a.v).max()), rtol=0)
         assert b.com_error == pytest.approx(a.com_error, abs=1e-9)
         q_warm = a.q
+
+
+@pytest.mark.parametrize("backend", ["python", pytest.param("native", marks=NATIVE)])
+def test_solve_level_is_solve_on_level_targets(backend: str) -> None:
+    """The walker's solve_level (native: its targets straight to the compiled solve) gives what
+    solve gives on the same targets built as IKTargets; NaN targets get the same clear error."""
+    robot = RobotModel("humanoid")
+    ik = WholeBodyIK(robot, backend=backend)
+    standing = ik.targets_at(ik.nominal)
+    rng = np.random.default_rng(3)
+    q = ik.nominal
+    for _ in range(20):
+        feet = {
+            "left": standing.left_foot_position + rng.uniform([-0.1, -0.02, 0.0], [0.1, 0.05, 0.06]),
+            "right": standing.right_foot_position + rng.uniform([-0.1, -0.05, 0.0], [0.1, 0.02, 0.0]),
+        }
+        velocities = {"left": rng.normal(scale=0.5, size=3), "right": np.zeros(3)}
+        yaws = {"left": float(rng.uniform(-0.3, 0.3)), "right": float(rng.uniform(-0.3, 0.3))}
+        com = standing.com + rng.uniform([-0.05, -0.06, -0.06], [0.05, 0.06, 0.0])
+        com_velocity = rng.normal(scale=0.3, size=3)
+        level = ik.solve_level(q, com, com_velocity, feet, velocities, yaws, 0.2)
+        targets = IKTargets(
+            com, feet["left"], yaw_rotation(yaws["left"]), feet["right"], yaw_rotation(yaws["right"]),
+            torso_rotation=yaw_rotation(0.2), com_velocity=com_velocity,
+            left_foot_velocity=np.concatenate([velocities["left"], np.zeros(3)]),
+            right_foot_velocity=np.zeros(6),
+        )  # fmt: skip
+        full = ik.solve(targets, q)
+        assert level.iterations == full.iterations and level.converged == full.converged
+        # The quaternion normalised by Eigen instead of numpy: round-off through cond ~1e9 (above).
+        np.testing.assert_allclose(level.q, full.q, atol=1e-8, rtol=0)
+        np.testing.assert_allclose(level.v, full.v, atol=1e-6 * max(1.0, np.abs(full.v).max()), rtol=0)
+        q = level.q
+    with pytest.raises(InvalidCommandError, match="finite"):
+        ik.solve_level(q, np.full(3, np.nan), com_velocity, feet, velocities, yaws, 0.2)

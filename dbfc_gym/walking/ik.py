@@ -24,6 +24,7 @@ angular velocity in pelvis axes, joints] (see :mod:`dbfc_gym.model.robot`).
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass, field, fields
 from typing import NamedTuple
 
@@ -33,6 +34,7 @@ import pinocchio as pin
 from dbfc_gym.errors import ConfigurationError, InvalidCommandError
 from dbfc_gym.model.native import native_module, resolve_backend
 from dbfc_gym.model.robot import RobotModel, mujoco_to_pinocchio
+from dbfc_gym.spatial import yaw_rotation
 from dbfc_gym.validation import finite_vector, positive
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
@@ -289,6 +291,44 @@ class WholeBodyIK:
             )  # fmt: skip
         else:
             q, v, e, iterations = self._gauss_newton(q, targets)
+        return self._solution(q, v, e, iterations)
+
+    def solve_level(
+        self,
+        q_init: np.ndarray,
+        com: np.ndarray,
+        com_velocity: np.ndarray,
+        feet: Mapping[str, np.ndarray],
+        foot_velocities: Mapping[str, np.ndarray],
+        yaws: Mapping[str, float],
+        torso_yaw: float,
+    ) -> IKSolution:
+        """:meth:`solve` for the walker's targets: level soles at ``feet`` (3,) [m] moving at
+        ``foot_velocities`` (3,) [m/s] with headings ``yaws`` [rad] (by side, "left" and "right"),
+        the torso upright at heading ``torso_yaw`` [rad], the COM at ``com`` moving at
+        ``com_velocity`` [m, m/s]; no angular rates. Warm-started from ``q_init``. On the native
+        backend the targets go to the compiled solve as they are (twice a policy step, building
+        and checking :class:`IKTargets` cost more than the iterations); the same numbers as
+        :meth:`solve` on those targets."""
+        if self._engine is None:
+            targets = IKTargets(
+                com, feet["left"], yaw_rotation(yaws["left"]), feet["right"], yaw_rotation(yaws["right"]),
+                torso_rotation=yaw_rotation(torso_yaw), com_velocity=com_velocity,
+                left_foot_velocity=np.concatenate([foot_velocities["left"], np.zeros(3)]),
+                right_foot_velocity=np.concatenate([foot_velocities["right"], np.zeros(3)]),
+            )  # fmt: skip
+            return self.solve(targets, q_init)
+        try:
+            q, v, e, iterations = self._engine.solve_level(
+                q_init, com, com_velocity, feet["left"], feet["right"], foot_velocities["left"],
+                foot_velocities["right"], yaws["left"], yaws["right"], torso_yaw,
+            )  # fmt: skip
+        except (ValueError, TypeError) as error:  # a wrong size or NaN: the error solve() would raise
+            raise InvalidCommandError(f"IK targets: {error}") from None
+        return self._solution(q, v, e, iterations)
+
+    def _solution(self, q: np.ndarray, v: np.ndarray, e: np.ndarray, iterations: int) -> IKSolution:
+        """The :class:`IKSolution` of a solve's q_des, v_des, task errors e (18) and iterations."""
         # e's rows of 3: left foot position, orientation, right foot position, orientation, COM, torso.
         # In floats: numpy's norm and max cost more than the 18 numbers (twice per policy step).
         x = e.tolist()

@@ -38,7 +38,7 @@ from dbfc_gym.model.robot import RobotModel
 from dbfc_gym.spatial import yaw_of, yaw_rotation, yaw_rotations
 from dbfc_gym.walking.footsteps import Footstep, FootstepPlan, Side
 from dbfc_gym.walking.gait import Gait, GaitPhase, WalkingParameters, mean_angle
-from dbfc_gym.walking.ik import IKTargets, WholeBodyIK
+from dbfc_gym.walking.ik import WholeBodyIK
 from dbfc_gym.walking.preview import CLOCK_SLACK, PreviewController, PreviewTrack
 from dbfc_gym.walking.swing import swing_foot_acceleration
 
@@ -401,19 +401,9 @@ class WalkingController:
         """The IK at the references of time ``t``, warm-started from the last solution."""
         com, com_velocity, _ = self.reference_com(t)
         feet, velocities, yaws = self.gait.desired_feet(t)
-        yaw = mean_angle(yaws["left"], yaws["right"])
-        targets = IKTargets(
-            com,
-            feet["left"],
-            yaw_rotation(yaws["left"]),
-            feet["right"],
-            yaw_rotation(yaws["right"]),
-            torso_rotation=yaw_rotation(yaw),
-            com_velocity=com_velocity,
-            left_foot_velocity=np.concatenate([velocities["left"], np.zeros(3)]),
-            right_foot_velocity=np.concatenate([velocities["right"], np.zeros(3)]),
-        )
-        self._ik_solution = self.ik.solve(targets, self._ik_q)
+        q_init = self.ik.nominal if self._ik_q is None else self._ik_q
+        torso_yaw = mean_angle(yaws["left"], yaws["right"])
+        self._ik_solution = self.ik.solve_level(q_init, com, com_velocity, feet, velocities, yaws, torso_yaw)
         self._ik_q = self._ik_solution.q
         self._ik_time = t
 

@@ -441,7 +441,45 @@ NB_MODULE(_core, m) {
           },
           "q_init"_a, "com"_a, "left_position"_a, "left_rotation"_a, "right_position"_a, "right_rotation"_a,
           "torso_rotation"_a, "velocity"_a,
-          "(q_des, v_des, task errors e (18), Gauss-Newton iterations) from q_init (a unit quaternion).");
+          "(q_des, v_des, task errors e (18), Gauss-Newton iterations) from q_init (a unit quaternion).")
+      .def(
+          "solve_level",
+          [](WholeBodyIK& ik, const Eigen::VectorXd& q_init, const Vector3& com, const Vector3& com_velocity,
+             const Vector3& left_position, const Vector3& right_position, const Vector3& left_velocity,
+             const Vector3& right_velocity, double left_yaw, double right_yaw, double torso_yaw) {
+            const double yaws[3] = {left_yaw, right_yaw, torso_yaw};
+            if (!com.allFinite() || !com_velocity.allFinite() || !left_position.allFinite() ||
+                !right_position.allFinite() || !left_velocity.allFinite() || !right_velocity.allFinite() ||
+                !std::isfinite(yaws[0] + yaws[1] + yaws[2]))
+              throw std::invalid_argument("IK targets must be finite");
+            if (q_init.size() != ik.nq() || !q_init.allFinite())
+              throw std::invalid_argument("q_init must be a finite configuration (nq)");
+            // WholeBodyIK._configuration: the quaternion normalised.
+            Eigen::VectorXd q = q_init;
+            const double norm = q.segment<4>(3).norm();
+            if (!(norm > 0.5 && norm < 2.0)) throw std::invalid_argument("q_init[3:7] must be a unit quaternion");
+            q.segment<4>(3) /= norm;
+            // dbfc_gym.spatial.yaw_rotation of each heading: level soles, an upright torso.
+            const auto yaw = [](double a) {
+              const double c = std::cos(a), s = std::sin(a);
+              Matrix3 R;
+              R << c, -s, 0.0, s, c, 0.0, 0.0, 0.0, 1.0;
+              return R;
+            };
+            Vector18 velocity = Vector18::Zero();  // the soles' and the torso's angular rates zero
+            velocity.segment<3>(0) = left_velocity;
+            velocity.segment<3>(6) = right_velocity;
+            velocity.segment<3>(12) = com_velocity;
+            IKTargetValues targets{com, left_position, right_position, yaw(left_yaw), yaw(right_yaw), yaw(torso_yaw),
+                                   velocity};
+            IKResult result;
+            ik.solve(targets, q, result);
+            return nb::make_tuple(result.q, result.v, Vector18(result.errors), result.iterations);
+          },
+          "q_init"_a, "com"_a, "com_velocity"_a, "left_position"_a, "right_position"_a, "left_velocity"_a,
+          "right_velocity"_a, "left_yaw"_a, "right_yaw"_a, "torso_yaw"_a,
+          "solve for level soles and an upright torso at headings (yaws) [rad], linear velocities only\n"
+          "(dbfc_gym.walking.ik.WholeBodyIK.solve_level); q_init's quaternion is normalised here.");
 
   nb::class_<RobotModel>(m, "RobotModel",
                          "The humanoid's Pinocchio model built from its MJCF (free-flyer from <freejoint>),\n"
