@@ -104,32 +104,19 @@ class IKTargets:
     torso_angular_velocity: np.ndarray = field(default_factory=_zeros3)
 
     def __post_init__(self) -> None:
-        # The walker builds these twice per policy step: one finiteness check over all vectors
-        # (finite_vector per vector names the culprit only when that fails).
-        vectors = [np.array(getattr(self, name), dtype=float) for name in _TARGET_SIZES]
-        if tuple(v.shape for v in vectors) != _TARGET_SHAPES:
-            for name, size in _TARGET_SIZES.items():
-                finite_vector(getattr(self, name), size, name)
-        flat = np.concatenate(vectors)
-        if not math.isfinite(flat @ flat) and not np.isfinite(flat).all():
-            for name, size in _TARGET_SIZES.items():
-                finite_vector(getattr(self, name), size, name)
-        for name, value in zip(_TARGET_SIZES, vectors, strict=True):
-            object.__setattr__(self, name, value)
+        sizes = {
+            "com": 3,
+            "left_foot_position": 3,
+            "right_foot_position": 3,
+            "com_velocity": 3,
+            "left_foot_velocity": 6,
+            "right_foot_velocity": 6,
+            "torso_angular_velocity": 3,
+        }
+        for name, size in sizes.items():
+            object.__setattr__(self, name, finite_vector(getattr(self, name), size, name).copy())
         for name in ("left_foot_rotation", "right_foot_rotation", "torso_rotation"):
             object.__setattr__(self, name, _rotation(getattr(self, name), name))
-
-
-_TARGET_SIZES = {
-    "com": 3,
-    "left_foot_position": 3,
-    "right_foot_position": 3,
-    "com_velocity": 3,
-    "left_foot_velocity": 6,
-    "right_foot_velocity": 6,
-    "torso_angular_velocity": 3,
-}
-_TARGET_SHAPES = tuple((size,) for size in _TARGET_SIZES.values())
 
 
 class IKSolution(NamedTuple):
