@@ -95,11 +95,19 @@ ROArray matrix_view(const Eigen::MatrixXd& m, nb::handle owner) {  // column-maj
   return ROArray(m.data(), 2, shape, owner, strides);
 }
 
-nb::ndarray<nb::numpy, double> copy_rowmajor(const Eigen::MatrixXd& m) {
-  auto* data = new double[static_cast<size_t>(m.size())];
-  Eigen::Map<Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(data, m.rows(), m.cols()) = m;
+// A fresh row-major (rows, cols) float64 numpy array that owns its buffer, written by fill(data).
+template <typename Fill>
+nb::ndarray<nb::numpy, double> fresh_rows(size_t rows, size_t cols, Fill&& fill) {
+  auto* data = new double[std::max<size_t>(rows * cols, 1)];
   nb::capsule owner(data, [](void* p) noexcept { delete[] static_cast<double*>(p); });
-  return nb::ndarray<nb::numpy, double>(data, {static_cast<size_t>(m.rows()), static_cast<size_t>(m.cols())}, owner);
+  fill(data);
+  return nb::ndarray<nb::numpy, double>(data, {rows, cols}, owner);
+}
+
+nb::ndarray<nb::numpy, double> copy_rowmajor(const Eigen::MatrixXd& m) {
+  return fresh_rows(static_cast<size_t>(m.rows()), static_cast<size_t>(m.cols()), [&m](double* data) {
+    Eigen::Map<Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(data, m.rows(), m.cols()) = m;
+  });
 }
 
 const char* path_name(ContactPath path) {
@@ -348,11 +356,10 @@ NB_MODULE(_core, m) {
         swing::Trajectory trajectory{{start[0], start[1], start[2]}, {end[0], end[1], end[2]}, duration, apex,
                                      start_time, start_yaw, yaw_change};
         const size_t k = times.shape(0);
-        auto* data = new double[12 * std::max<size_t>(k, 1)];
-        nb::capsule owner(data, [](void* p) noexcept { delete[] static_cast<double*>(p); });
-        swing::sample(trajectory, starts.data(), deltas.data(), n, touchdown_time, touchdown_speed, times.data(),
-                      static_cast<int>(k), data);
-        return nb::ndarray<nb::numpy, double>(data, {k, 12}, owner);
+        return fresh_rows(k, 12, [&](double* data) {
+          swing::sample(trajectory, starts.data(), deltas.data(), n, touchdown_time, touchdown_speed, times.data(),
+                        static_cast<int>(k), data);
+        });
       },
       "times"_a, "start"_a, "end"_a, "duration"_a, "apex"_a, "start_time"_a, "start_yaw"_a, "yaw_change"_a,
       "starts"_a, "deltas"_a, "touchdown_time"_a, "touchdown_speed"_a,
@@ -397,10 +404,9 @@ NB_MODULE(_core, m) {
       "constant_jerk",
       [](const Matrix32& X, const Eigen::Vector2d& u, const Vector& tau) {
         const size_t k = tau.shape(0);
-        auto* data = new double[6 * std::max<size_t>(k, 1)];
-        nb::capsule owner(data, [](void* p) noexcept { delete[] static_cast<double*>(p); });
-        preview::constant_jerk(X.data(), u.data(), tau.data(), static_cast<int>(k), data);
-        return nb::ndarray<nb::numpy, double>(data, {k, 6}, owner);
+        return fresh_rows(k, 6, [&](double* data) {
+          preview::constant_jerk(X.data(), u.data(), tau.data(), static_cast<int>(k), data);
+        });
       },
       "X"_a, "u"_a, "tau"_a,
       "dbfc_gym.walking.preview.PreviewTrack._at at K offsets tau into the sample: (K, 6) rows [C, Ċ, C̈ (x, y each)].");
