@@ -1,0 +1,19 @@
+# hyperparams/ppo_recover_hard.yml (pushes up to ~2x the ankle bound) with a 30x lower learning
+# rate and a smaller initial std (0.05 of an action unit instead of 0.18), 100k steps: does PPO keep
+# the scripted stepper it starts from when it moves more slowly?
+dbfc_gym/Recover-v0:
+  n_timesteps: 100000
+  n_envs: 1
+  normalize: true
+  policy: MlpPolicy
+  n_steps: 512
+  batch_size: 128
+  n_epochs: 10
+  gamma: 0.99
+  gae_lambda: 0.95
+  learning_rate: 3.0e-5
+  clip_range: 0.2
+  ent_coef: 0.00010103277456997324
+  policy_kwargs: "dict(net_arch=dict(pi=[64, 64], vf=[64, 64]), log_std_init=-3.0)"
+  env_kwargs:
+    push_force: [150.0, 600.0]
