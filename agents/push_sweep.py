@@ -203,6 +203,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--env", default=None)
     parser.add_argument("--action-mode", default=None)
     parser.add_argument("--dbfc-frequency", type=float, default=None, help="DBFC solves a second (gym.make kwarg)")
+    parser.add_argument(
+        "--env-kwargs", type=json.loads, default={}, help='more gym.make kwargs as JSON, e.g. \'{"step_time": 0.16}\''
+    )
     parser.add_argument("--directions", type=int, default=8)
     parser.add_argument("--duration", type=float, default=0.1, help="push duration [s]")
     parser.add_argument("--iterations", type=int, default=6, help="bisection steps per direction")
@@ -230,6 +233,9 @@ def main(argv: list[str] | None = None) -> int:
         env_kwargs["robot"] = args.robot
     if args.dbfc_frequency is not None:
         env_kwargs["dbfc_frequency"] = args.dbfc_frequency
+    if not isinstance(args.env_kwargs, dict):
+        parser.error("--env-kwargs must be a JSON object")
+    env_kwargs.update(args.env_kwargs)
     if args.policy == "scripted":
         make_policy = functools.partial(scripted_policy, controller=args.controller)
         # "paper" is each task's own scripted controller (on Recover-v0: the stepper).

@@ -199,6 +199,28 @@ def test_push_sweep_grid_brackets_the_paper_controllers_forward_push() -> None:
     assert 0.5 * result.bound <= result.sure_impulse < impulses[[s for _, s in result.grid].index(False)]
 
 
+def test_push_sweep_cli_passes_env_kwargs_to_the_env(monkeypatch, tmp_path) -> None:
+    """``--env-kwargs`` reaches gym.make beside the sweep's own kwargs and is recorded in the JSON;
+    anything but a JSON object is refused."""
+    import json
+
+    from agents import push_sweep
+
+    seen = {}
+
+    def fake_sweep(env_id, make_policy, directions, duration, iterations, env_kwargs, grid_step=0.0):
+        seen.update(env_kwargs)
+        return [DirectionResult(0.0, 40.0, 30.0, 60.0)]
+
+    monkeypatch.setattr(push_sweep, "sweep", fake_sweep)
+    argv = ["--env", "dbfc_gym/Recover-v0", "--env-kwargs", '{"step_time": 0.16}', "--out", str(tmp_path)]
+    assert push_sweep.main(argv) == 0
+    assert seen == {"action_mode": "dbfc_residual", "step_time": 0.16}
+    assert json.loads((tmp_path / "push_sweep.json").read_text())["env_kwargs"]["step_time"] == 0.16
+    with pytest.raises(SystemExit):
+        push_sweep.main(["--env-kwargs", "[0.16]", "--out", str(tmp_path)])
+
+
 def test_convex_hull_keeps_every_corner_of_many_points() -> None:
     """Above 16 points the hull filters the points inside the extremes' octagon first: the corners
     must be Qhull's (general position) and of a Minkowski sum of soles (the law's polygon)."""
