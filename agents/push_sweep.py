@@ -204,7 +204,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--action-mode", default=None)
     parser.add_argument("--dbfc-frequency", type=float, default=None, help="DBFC solves a second (gym.make kwarg)")
     parser.add_argument(
-        "--env-kwargs", type=json.loads, default={}, help='more gym.make kwargs as JSON, e.g. \'{"step_time": 0.16}\''
+        "--env-kwargs", type=json.loads, default={}, help="more gym.make kwargs as JSON, e.g. '{\"step_time\": 0.16}'"
     )
     parser.add_argument("--directions", type=int, default=8)
     parser.add_argument("--duration", type=float, default=0.1, help="push duration [s]")
