@@ -235,6 +235,8 @@ def main(argv: list[str] | None = None) -> int:
         env_kwargs["dbfc_frequency"] = args.dbfc_frequency
     if not isinstance(args.env_kwargs, dict):
         parser.error("--env-kwargs must be a JSON object")
+    if set(args.env_kwargs) & set(skip):
+        parser.error(f"--env-kwargs may not set {', '.join(skip)}: the sweep sets them itself")
     env_kwargs.update(args.env_kwargs)
     if args.policy == "scripted":
         make_policy = functools.partial(scripted_policy, controller=args.controller)

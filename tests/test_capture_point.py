@@ -201,7 +201,7 @@ def test_push_sweep_grid_brackets_the_paper_controllers_forward_push() -> None:
 
 def test_push_sweep_cli_passes_env_kwargs_to_the_env(monkeypatch, tmp_path) -> None:
     """``--env-kwargs`` reaches gym.make beside the sweep's own kwargs and is recorded in the JSON;
-    anything but a JSON object is refused."""
+    anything but a JSON object, or a kwarg the sweep sets itself, is refused."""
     import json
 
     from agents import push_sweep
@@ -219,6 +219,8 @@ def test_push_sweep_cli_passes_env_kwargs_to_the_env(monkeypatch, tmp_path) -> N
     assert json.loads((tmp_path / "push_sweep.json").read_text())["env_kwargs"]["step_time"] == 0.16
     with pytest.raises(SystemExit):
         push_sweep.main(["--env-kwargs", "[0.16]", "--out", str(tmp_path)])
+    with pytest.raises(SystemExit):
+        push_sweep.main(["--env-kwargs", '{"random_pushes": true}', "--out", str(tmp_path)])
 
 
 def test_convex_hull_keeps_every_corner_of_many_points() -> None:
