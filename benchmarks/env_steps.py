@@ -67,7 +67,7 @@ def _timed_step(self: Plant, ctrl: np.ndarray | None = None, n: int = 1) -> None
     self.check_divergence()
 
 
-def _recorded_actions(env: gym.Env, steps: int, seed: int) -> list[np.ndarray]:
+def recorded_actions(env: gym.Env, steps: int, seed: int) -> list[np.ndarray]:
     policy = scripted_policy(env)
     obs, _ = env.reset(seed=seed)
     actions = []
@@ -93,7 +93,7 @@ def step_costs(
         envs[PYTHON_LOOP] = gym.make(env_id, action_mode="dbfc", **kwargs)
         envs[PYTHON_LOOP].unwrapped.actions.closed_loop = None
     seeds = {mode: ACTION_MODES.index(mode) if mode in ACTION_MODES else 0 for mode in envs}
-    actions = {mode: _recorded_actions(env, steps, seed=seeds[mode]) for mode, env in envs.items()}
+    actions = {mode: recorded_actions(env, steps, seed=seeds[mode]) for mode, env in envs.items()}
     links = {mode: getattr(env.unwrapped.actions, "closed_loop", None) for mode, env in envs.items()}
     links = {mode: loop.link for mode, loop in links.items() if loop is not None}
     for link in links.values():

@@ -185,6 +185,10 @@ class FootstepPlan:
         """The initial footstep of ``side``."""
         return self.left if side == "left" else self.right
 
+    def shifted(self, offset: np.ndarray) -> FootstepPlan:
+        """The plan with every footstep moved by ``offset`` (x, y) [m]."""
+        return replace(self, steps=tuple(s.moved_to(s.position + offset) for s in self.steps))
+
     def supports(self) -> list[Footstep]:
         """The supporting footsteps in order: the initial stance foot, then ``steps``."""
         return [self.foot(self.stance), *self.steps]
@@ -374,13 +378,30 @@ class FootstepPlanner:
         gain: float = 1.0,
     ) -> FootstepPlan:
         """Capture-point foot placement: move the next footstep (``plan.steps[0]``) by the capture
-        point deviation and shift the later footsteps with it.
+        point deviation and shift the later footsteps with it (:meth:`placement_shift`; the later
+        steps move by the displacement actually applied, so their step lengths and widths are kept).
+        """
+        shift = self.placement_shift(
+            plan, capture_point_measured, capture_point_planned, omega, time_to_touchdown, gain
+        )
+        return plan.shifted(shift)
+
+    def placement_shift(
+        self,
+        plan: FootstepPlan,
+        capture_point_measured: Sequence[float],
+        capture_point_planned: Sequence[float],
+        omega: float | None = None,
+        time_to_touchdown: float = 0.0,
+        gain: float = 1.0,
+    ) -> np.ndarray:
+        """The (x, y) displacement [m] that :meth:`adapt` applies to the footsteps of ``plan``
+        (the walker asks for it at every adaptation and builds the moved plan only when it retargets):
 
         Δ = gain · (ξ_measured - ξ_planned) · e^{ω Δt}   (Δt = ``time_to_touchdown``; ω needed if > 0)
 
-        The moved footstep is clamped to :attr:`limits` around the stance foot (never crossing it
-        laterally); the later steps move by the displacement actually applied, so their step
-        lengths and widths are kept.
+        the moved footstep clamped to :attr:`limits` around the stance foot (never crossing it
+        laterally).
         """
         xi_m = np.asarray(capture_point_measured, dtype=float)[:2]
         xi_p = np.asarray(capture_point_planned, dtype=float)[:2]
@@ -395,9 +416,7 @@ class FootstepPlanner:
         correction = gain * growth * (xi_m - xi_p)
         first = plan.steps[0]
         moved = self.limits.clamp(first.position + correction, plan.foot(plan.stance), first.side)
-        applied = moved - first.position
-        steps = tuple(s.moved_to(s.position + applied) for s in plan.steps)
-        return replace(plan, steps=steps)
+        return moved - first.position
 
 
 def _check_side(side: object) -> None:

@@ -299,13 +299,14 @@ class Gait:
         assert swing is not None
         self._adapt_time = t
         time_left = max(swing.touchdown_time - t, 0.0)
-        adapted = self.planner.adapt(
-            self._unadapted_plan, capture_point, planned_capture_point, omega, time_left, self.params.adapt_gain
+        plan = self._unadapted_plan
+        shift = self.planner.placement_shift(
+            plan, capture_point, planned_capture_point, omega, time_left, self.params.adapt_gain
         )
-        target = adapted.steps[0].position
-        if np.linalg.norm(target - swing.target[:2]) > 2e-3:
+        target = plan.steps[0].position + shift
+        if np.linalg.norm(target - swing.target[:2]) > 2e-3:  # most adaptations move it less
             swing.retarget(t, target)
-            self._plan = adapted
+            self._plan = plan.shifted(shift)
 
     # ------------------------------------------------------------------------------ outputs
     def desired_feet(self, t: float) -> tuple[dict[Side, np.ndarray], dict[Side, np.ndarray], dict[Side, float]]:
