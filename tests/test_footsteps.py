@@ -12,7 +12,7 @@ import pytest
 from dbfc_gym.errors import ConfigurationError, InvalidCommandError
 from dbfc_gym.laws.capture_point import capture_point
 from dbfc_gym.spatial import yaw_rotation, yaw_rotations
-from dbfc_gym.walking.footsteps import Footstep, FootstepPlanner, StepLimits, other_side
+from dbfc_gym.walking.footsteps import Footstep, FootstepPlan, FootstepPlanner, StepLimits, other_side
 
 T, T_DS, WIDTH = 0.6, 0.1, 0.18
 LEFT = Footstep(0.03, 0.09, 0.0, "left")
@@ -130,31 +130,36 @@ def test_capture_point() -> None:
     assert xi == pytest.approx([0.1 + 0.5 / omega, -0.2 + 0.3 / omega])
 
 
+def _adapt(planner: FootstepPlanner, plan: FootstepPlan, *args, **kwargs) -> FootstepPlan:
+    """The plan adapted by capture-point placement, as the walker builds it on a retarget."""
+    return plan.shifted(planner.placement_shift(plan, *args, **kwargs))
+
+
 def test_adaptation_follows_a_disturbance(planner: FootstepPlanner) -> None:
     plan = planner.plan(LEFT, RIGHT, "right", vx=0.2)
     xi_plan = np.array([0.10, -0.02])
     # A forward push: the next step lands further forward by the capture point deviation, and the
     # later steps move with it (step lengths and widths kept).
-    pushed = planner.adapt(plan, xi_plan + np.array([0.08, 0.0]), xi_plan)
+    pushed = _adapt(planner, plan, xi_plan + np.array([0.08, 0.0]), xi_plan)
     shift = pushed.steps[0].position - plan.steps[0].position
     assert shift == pytest.approx([0.08, 0.0])
     for a, b in zip(plan.steps, pushed.steps, strict=True):
         assert b.position - a.position == pytest.approx(shift)
         assert (b.side, b.yaw, b.time) == (a.side, a.yaw, a.time)
     # Sideways push to the left: the left foot steps out to the left.
-    out = planner.adapt(plan, xi_plan + np.array([0.0, 0.05]), xi_plan)
+    out = _adapt(planner, plan, xi_plan + np.array([0.0, 0.05]), xi_plan)
     assert out.steps[0].y == pytest.approx(plan.steps[0].y + 0.05)
     # The deviation grows by e^{ω Δt} until touchdown.
     omega = 3.3
-    grown = planner.adapt(plan, xi_plan + np.array([0.02, 0.0]), xi_plan, omega=omega, time_to_touchdown=0.2)
+    grown = _adapt(planner, plan, xi_plan + np.array([0.02, 0.0]), xi_plan, omega=omega, time_to_touchdown=0.2)
     assert grown.steps[0].x - plan.steps[0].x == pytest.approx(0.02 * math.exp(omega * 0.2))
     # Clamped: a big forward push stops at max_forward ahead of the stance foot; a push to the
     # right (toward the stance foot) never puts the left foot across it.
-    huge = planner.adapt(plan, xi_plan + np.array([1.0, 0.0]), xi_plan)
+    huge = _adapt(planner, plan, xi_plan + np.array([1.0, 0.0]), xi_plan)
     assert _in_frame(huge.steps[0], RIGHT)[0] == pytest.approx(planner.limits.max_forward)
-    inward = planner.adapt(plan, xi_plan + np.array([0.0, -0.5]), xi_plan)
+    inward = _adapt(planner, plan, xi_plan + np.array([0.0, -0.5]), xi_plan)
     assert _in_frame(inward.steps[0], RIGHT)[1] == pytest.approx(planner.limits.min_width)
-    wide = planner.adapt(plan, xi_plan + np.array([0.0, 2.0]), xi_plan)
+    wide = _adapt(planner, plan, xi_plan + np.array([0.0, 2.0]), xi_plan)
     assert _in_frame(wide.steps[0], RIGHT)[1] == pytest.approx(planner.limits.max_width)
     # The ZMP reference follows the moved footsteps.
     t = pushed.steps[0].time + T_DS + 0.1
@@ -186,9 +191,9 @@ def test_rejects_bad_input(planner: FootstepPlanner) -> None:
         planner.plan(LEFT, RIGHT, "both")  # type: ignore[arg-type]
     plan = planner.plan(LEFT, RIGHT, "right")
     with pytest.raises(InvalidCommandError):
-        planner.adapt(plan, [np.nan, 0.0], [0.0, 0.0])
+        _adapt(planner, plan, [np.nan, 0.0], [0.0, 0.0])
     with pytest.raises(InvalidCommandError):
-        planner.adapt(plan, [0.1, 0.0], [0.0, 0.0], time_to_touchdown=0.2)  # needs omega
+        _adapt(planner, plan, [0.1, 0.0], [0.0, 0.0], time_to_touchdown=0.2)  # needs omega
     with pytest.raises(InvalidCommandError):
         plan.zmp_reference(0.0, 0, 0.01)
 

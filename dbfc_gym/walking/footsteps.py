@@ -368,24 +368,6 @@ class FootstepPlanner:
             tuple(steps), left, right, stance, start_time, T, self.double_support_duration, start.copy(), stop
         )
 
-    def adapt(
-        self,
-        plan: FootstepPlan,
-        capture_point_measured: Sequence[float],
-        capture_point_planned: Sequence[float],
-        omega: float | None = None,
-        time_to_touchdown: float = 0.0,
-        gain: float = 1.0,
-    ) -> FootstepPlan:
-        """Capture-point foot placement: move the next footstep (``plan.steps[0]``) by the capture
-        point deviation and shift the later footsteps with it (:meth:`placement_shift`; the later
-        steps move by the displacement actually applied, so their step lengths and widths are kept).
-        """
-        shift = self.placement_shift(
-            plan, capture_point_measured, capture_point_planned, omega, time_to_touchdown, gain
-        )
-        return plan.shifted(shift)
-
     def placement_shift(
         self,
         plan: FootstepPlan,
@@ -395,13 +377,15 @@ class FootstepPlanner:
         time_to_touchdown: float = 0.0,
         gain: float = 1.0,
     ) -> np.ndarray:
-        """The (x, y) displacement [m] that :meth:`adapt` applies to the footsteps of ``plan``
-        (the walker asks for it at every adaptation and builds the moved plan only when it retargets):
+        """Capture-point foot placement: the (x, y) displacement [m] of the next footstep
+        (``plan.steps[0]``) by the capture point deviation,
 
-        Δ = gain · (ξ_measured - ξ_planned) · e^{ω Δt}   (Δt = ``time_to_touchdown``; ω needed if > 0)
+        Δ = gain · (ξ_measured - ξ_planned) · e^{ω Δt}   (Δt = ``time_to_touchdown``; ω needed if > 0),
 
         the moved footstep clamped to :attr:`limits` around the stance foot (never crossing it
-        laterally).
+        laterally). ``plan.shifted(Δ)`` is the adapted plan: the later steps move by the same
+        displacement, so their step lengths and widths are kept (the walker builds it only when the
+        swing retargets).
         """
         xi_m = np.asarray(capture_point_measured, dtype=float)[:2]
         xi_p = np.asarray(capture_point_planned, dtype=float)[:2]
@@ -411,7 +395,7 @@ class FootstepPlanner:
         growth = 1.0
         if time_to_touchdown:
             if omega is None:
-                raise InvalidCommandError("adapt(time_to_touchdown > 0) needs the LIPM omega")
+                raise InvalidCommandError("placement_shift(time_to_touchdown > 0) needs the LIPM omega")
             growth = math.exp(positive(omega, "omega") * max(_finite(time_to_touchdown, "time_to_touchdown"), 0.0))
         correction = gain * growth * (xi_m - xi_p)
         first = plan.steps[0]

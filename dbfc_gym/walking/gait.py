@@ -8,7 +8,7 @@ capture-point adaptation of the swing target and the weight-transfer bounds.
   at the planned times, a touchdown delayed (``touchdown_search``) until the plant reports the swing
   foot on the ground;
 - capture-point foot placement: the next footstep moves by the deviation of the measured capture
-  point ξ = C + Ċ/ω from the planned one (:meth:`FootstepPlanner.adapt`), blended into the swing
+  point ξ = C + Ċ/ω from the planned one (:meth:`FootstepPlanner.placement_shift`), blended into the swing
   (:class:`~dbfc_gym.walking.swing.RetargetableSwing`);
 - weight transfer: in double support the normal force of the unloading foot is bounded by
   f_min + β m g (1 - s) and that of the foot that just landed by f_min + β m g s (s: progress
