@@ -136,6 +136,11 @@ def sweep(
         bound = capture_point_bound(env, angle)
         one_step = getattr(env.unwrapped, "one_step_capture_bound", None)
         step_bound = None if one_step is None else one_step(angle)
+        if bound <= 0.0:
+            # The COM is outside the support after settling: the policy does not stand, so it
+            # survives no push (bisecting from a negative bound would push the other way).
+            results.append(DirectionResult(float(angle), 0.0, bound, step_bound, None))
+            continue
         unit = np.array([np.cos(angle), np.sin(angle), 0.0])
         lo, hi = 0.0, 2.0 * bound / duration
         while survives(env, policy, hi * unit, duration, seed) and hi < 20.0 * bound / duration:

@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 import dbfc_gym  # noqa: F401
+from agents import push_sweep
 from agents.push_sweep import DirectionResult, capture_point_bound, settle, survives, sweep
 from agents.scripted import scripted_policy
 from dbfc_gym.errors import ConfigurationError
@@ -197,6 +198,17 @@ def test_push_sweep_grid_brackets_the_paper_controllers_forward_push() -> None:
     assert np.allclose(np.diff(impulses), 0.5 * result.bound) and impulses[0] == pytest.approx(0.5 * result.bound)
     assert result.grid[0][1] and not result.grid[-1][1]
     assert 0.5 * result.bound <= result.sure_impulse < impulses[[s for _, s in result.grid].index(False)]
+
+
+def test_push_sweep_of_a_policy_that_does_not_stand_is_zero(monkeypatch) -> None:
+    # A policy that has let its COM leave the support while settling (as SAC's pd policies on
+    # Balance-v0 do) has a negative ankle bound there; bisecting from it pushed the other way and
+    # reported negative impulses. It survives no push.
+    monkeypatch.setattr(push_sweep, "capture_point_bound", lambda env, angle: -10.0)
+    trials = []
+    monkeypatch.setattr(push_sweep, "survives", lambda *args: trials.append(args) or True)
+    (result,) = sweep("dbfc_gym/Balance-v0", scripted_policy, 1, 0.1, 2, progress=False)
+    assert (result.impulse, result.bound, trials) == (0.0, -10.0, [])
 
 
 def test_push_sweep_cli_passes_env_kwargs_to_the_env(monkeypatch, tmp_path) -> None:
