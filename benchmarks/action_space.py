@@ -71,9 +71,10 @@ class Stage:
 
 
 PLANS: dict[str, tuple[Stage, ...]] = {
-    # ~8 h on 2 cores (measured rates: a PPO run steps ~400 env steps/s on Balance-v0 in the dbfc
-    # modes, ~250 on Walk-v0, SAC ~80 with its gradient step per env step): tuning ~1 h, PPO on
-    # Balance-v0 and Recover-v0 ~1.3 h each, Walk-v0 ~1.7 h, SAC ~1.3 h, evaluations ~1 h.
+    # Sized for ~8 h on 2 cores from rates measured one run at a time (a PPO run ~400 env steps/s on
+    # Balance-v0 in the dbfc modes, ~250 on Walk-v0, SAC ~80 with its gradient step per env step).
+    # Run two at a time on this 2-core machine it took ~14-15 h: 21.5 CPU-hours of final runs, the
+    # tuning ~2.5 h (README, "Action-space benchmark").
     "full": (
         Stage("dbfc_gym/Balance-v0", "ppo", trials=6, trial_steps=60_000, seeds=5, timesteps=200_000,
               eval_every=20_000),
