@@ -109,7 +109,9 @@ def train(args: argparse.Namespace, callbacks: tuple[BaseCallback, ...] = ()) ->
     # progress bar's total is the number of steps that will run (30,720, not "30,000" overrun).
     rollout = getattr(model, "n_steps", 1) * n_envs
     timesteps = -(-timesteps // rollout) * rollout
-    previous = signal.signal(signal.SIGTERM, _raise_keyboard_interrupt)
+    # A process started in the background by a non-interactive shell (`nohup python train.py &`)
+    # inherits SIGINT ignored, and Python then leaves it ignored: a `kill -INT` would be lost.
+    previous = {sig: signal.signal(sig, _raise_keyboard_interrupt) for sig in (signal.SIGINT, signal.SIGTERM)}
     start = time.time()
     try:
         model.learn(
@@ -126,7 +128,8 @@ def train(args: argparse.Namespace, callbacks: tuple[BaseCallback, ...] = ()) ->
         _close(venv)
         raise
     finally:
-        signal.signal(signal.SIGTERM, previous)
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
     save(run_dir / "final_model")
     _close(venv)
     elapsed = time.time() - start

@@ -106,12 +106,18 @@ def test_sigint_on_the_cli_saves_a_checkpoint(config: Path, tmp_path: Path) -> N
     out = tmp_path / "run"
     cmd = [sys.executable, str(ROOT / "train.py"), "--config", str(config), "--out", str(out), "--timesteps", "100000",
            "--checkpoint-every", "128", "--no-video", "--no-progress"]  # fmt: skip
-    proc = subprocess.Popen(cmd, cwd=ROOT, env={**os.environ, "PYTHONUNBUFFERED": "1"})
-    deadline = time.time() + 120
-    while not list((out / "checkpoints").glob("model_*_steps.zip")) and time.time() < deadline:
-        time.sleep(0.5)
-    proc.send_signal(signal.SIGINT)
-    assert proc.wait(timeout=60) == 130
+    # Started with SIGINT ignored, as `nohup python train.py &` from a script starts it: the
+    # signal must still reach train.py's handler.
+    proc = subprocess.Popen(cmd, cwd=ROOT, env={**os.environ, "PYTHONUNBUFFERED": "1"},
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_IGN))  # fmt: skip
+    try:
+        deadline = time.time() + 120
+        while not list((out / "checkpoints").glob("model_*_steps.zip")) and time.time() < deadline:
+            time.sleep(0.5)
+        proc.send_signal(signal.SIGINT)
+        assert proc.wait(timeout=60) == 130
+    finally:
+        proc.kill()  # never leave a training process behind (a no-op once it has exited)
     assert TrainedPolicy.load(out / "checkpoints" / "interrupted.zip").model.num_timesteps >= 128
 
 
