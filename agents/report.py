@@ -45,12 +45,20 @@ def iqm_ci(scores: Sequence[float], reps: int = 2000, seed: int = 0) -> tuple[fl
     if len(scores) == 1:
         value = float(scores[0, 0])
         return value, value, value
-    point, interval = rly.get_interval_estimates(
-        {"x": scores},
-        lambda s: np.array([metrics.aggregate_iqm(s)]),
-        reps=reps,
-        random_state=np.random.RandomState(seed),
-    )
+    # rliable's StratifiedBootstrap draws its resamples from numpy's global generator
+    # (update_indices calls np.random.choice) whatever random_state says: seed that one too, and
+    # give it back as it was, so that the same scores give the same interval in every report.
+    state = np.random.get_state()  # noqa: NPY002 (the generator rliable reads)
+    np.random.seed(seed)  # noqa: NPY002
+    try:
+        point, interval = rly.get_interval_estimates(
+            {"x": scores},
+            lambda s: np.array([metrics.aggregate_iqm(s)]),
+            reps=reps,
+            random_state=np.random.RandomState(seed),
+        )
+    finally:
+        np.random.set_state(state)  # noqa: NPY002
     return float(point["x"][0]), float(interval["x"][0, 0]), float(interval["x"][1, 0])
 
 

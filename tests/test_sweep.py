@@ -13,13 +13,14 @@ import time
 from dataclasses import asdict, replace
 from pathlib import Path
 
+import numpy as np
 import pytest
 import yaml
 
 pytest.importorskip("ray", reason="the sweep extra is not installed")
 
 from agents.experiment import steps_to
-from agents.report import best_trial
+from agents.report import best_trial, iqm_ci
 
 ROOT = Path(__file__).resolve().parents[1]
 BENCHMARK = [sys.executable, str(ROOT / "benchmarks" / "action_space.py")]
@@ -85,6 +86,19 @@ def test_the_best_trial_ran_its_budget_and_is_judged_by_its_last_evaluation() ->
     ]
     assert best_trial(trials)["trial"] == "stands at the end"
     assert best_trial(trials[:1])["trial"] == "stopped early, best score"  # all stopped: the best of them
+
+
+def test_the_iqm_interval_is_the_same_in_every_report() -> None:
+    """rliable resamples with numpy's global generator: whatever state a report leaves it in, the
+    same scores give the same interval, and the caller's generator is left as it was."""
+    scores = [0.0, 0.2, 0.6, 1.0, 1.0]
+    np.random.seed(1)  # noqa: NPY002 (the generator rliable reads)
+    first = iqm_ci(scores, reps=200)
+    np.random.seed(2)  # noqa: NPY002
+    after = np.random.get_state()[1].copy()  # noqa: NPY002
+    assert iqm_ci(scores, reps=200) == first
+    np.testing.assert_array_equal(np.random.get_state()[1], after)  # noqa: NPY002
+    assert first[1] < first[0] < first[2]
 
 
 def test_steps_to_a_level_counts_from_where_survival_stays_above_it() -> None:
