@@ -90,6 +90,33 @@ def test_weight_transfer_and_torques_are_continuous_at_touchdown_and_lift_off() 
     env.close()
 
 
+def test_weight_transfer_rows_of_a_stretch_equal_the_bounds_at_each_time() -> None:
+    """The stretch's F_z bounds in one pass (``normal_force_limit_rows``) are the per-time
+    ``normal_force_limits``, in both halves of a double support (before and after touchdown)."""
+    env = gym.make("dbfc_gym/Walk-v0", max_episode_steps=10**6)
+    obs, _ = env.reset(seed=0)
+    policy, walk_env = scripted_policy(env), env.unwrapped
+    walker, dt = walk_env.walker, walk_env.model.opt.timestep
+    seen = set()
+    for _ in range(150):  # 3 s
+        t = float(walk_env.data.time)
+        n = walker.steady_steps(t, dt, 10)
+        times = t + dt * np.arange(n)
+        contacts = walker.phase(t).contacts
+        robot = walk_env.robot
+        rows = walker.gait.normal_force_limit_rows(times, contacts, robot.mass, walker.gravity, walker.f_min)
+        for row, time in zip(rows, times, strict=True):
+            expected = np.full(len(contacts), np.nan)
+            for name, bound in walker.normal_force_limits(float(time), robot).items():
+                expected[contacts.index(name)] = bound
+            np.testing.assert_array_equal(row, expected)
+            seen.add(int(np.isfinite(row).sum()))
+        obs, _, terminated, _, _ = env.step(policy.predict(obs)[0])
+        assert not terminated
+    assert seen == {0, 1, 2}  # no bound, the unloading foot's, both feet's
+    env.close()
+
+
 @pytest.mark.parametrize("force", [100.0, -100.0])
 def test_lateral_push_mid_walk_is_survived(force: float) -> None:
     """The issue's extra: a 0.1 s, 100 N push to either side at t = 3 s, walking on to 6 s."""

@@ -333,8 +333,27 @@ class Gait:
             limits[plan.stance] = transfer_bound(s, mass, gravity, beta, f_min)
         return limits
 
+    def normal_force_limit_rows(
+        self, times: np.ndarray, contacts: tuple[str, ...], mass: float, gravity: float, f_min: float
+    ) -> np.ndarray:
+        """:meth:`normal_force_limits` at ``times`` [s] between two events (the phase fixed), one
+        row per time and a column per name in ``contacts``, NaN where a foot has no bound (the
+        same numbers, in one pass)."""
+        rows = np.full((len(times), len(contacts)), np.nan)
+        plan, beta = self.plan, self.params.load_transfer
+        if not (self._double and beta):
+            return rows
+        due = times >= plan.start_time
+        s = np.minimum((times[due] - plan.start_time) / plan.double_support_duration, 1.0)
+        rows[due, contacts.index(other_side(plan.stance))] = transfer_bound(1.0 - s, mass, gravity, beta, f_min)
+        if self._landed:
+            rows[due, contacts.index(plan.stance)] = transfer_bound(s, mass, gravity, beta, f_min)
+        return rows
 
-def transfer_bound(share: float, mass: float, gravity: float, beta: float, f_min: float) -> float:
+
+def transfer_bound(
+    share: float | np.ndarray, mass: float, gravity: float, beta: float, f_min: float
+) -> float | np.ndarray:
     """The weight-transfer bound on a foot's F_z [N]: f_min + β m g ``share`` (module docstring),
     ``share`` going 1 -> 0 on the foot being unloaded and 0 -> 1 on the foot taking the weight."""
     return f_min + beta * mass * gravity * share

@@ -287,7 +287,7 @@ class WalkingController:
             _, s_pos, s_vel, s_acc, yaw, s_rate, s_yaw_acc = swing.sample(times, p.touchdown_speed)
         s_rot = yaw_rotations(yaw)
         q_des, qd_des = np.empty((k, robot.na)), np.empty((k, robot.na))
-        limits = np.full((k, len(contacts)), np.nan)
+        limits = gait.normal_force_limit_rows(times, contacts, robot.mass, self.gravity, self.f_min)
         preview = self.preview
         sampled = held = 0  # rows from here on: in the current preview sample / the last IK's
         for i, t in enumerate(times.tolist()):
@@ -299,8 +299,6 @@ class WalkingController:
                 self._extrapolate(times[held:i], q_des[held:i], qd_des[held:i])
                 self._solve_ik(t)
                 held = i
-            for name, bound in self.normal_force_limits(t, robot).items():
-                limits[i, contacts.index(name)] = bound
         com[sampled:, :2], vel[sampled:, :2], acc[sampled:, :2] = preview.sample(times[sampled:])
         self._extrapolate(times[held:], q_des[held:], qd_des[held:])
         return WalkStretch(

@@ -306,9 +306,9 @@ NB_MODULE(_core, m) {
         Xp.topRows(X.rows()) = X;
         yp.head(y.size()) = y;
         Eigen::MatrixXd A(n, n);
-        Eigen::VectorXd q(n), r(rows), s(n);
+        Eigen::VectorXd q(n), r(rows), s(n), d(n);
         if (!dense::regularized_least_squares(k, Xp.data(), rows, rows, n, yp.data(), w, q.data(), A.data(), r.data(),
-                                              s.data()))
+                                              s.data(), d.data()))
           throw std::invalid_argument("XᵀX + w I is not positive definite");
         return q;
       },

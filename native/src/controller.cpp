@@ -136,6 +136,7 @@ Controller::Controller(std::shared_ptr<RobotModel> robot, ControllerConfig confi
   A_ = MatrixXd::Zero(nv_, nv_);
   qdd_ = VectorXd::Zero(nv_);
   delta_ = VectorXd::Zero(nv_);
+  inv_diag_ = VectorXd::Zero(nv_);
   tau_ff_ = VectorXd::Zero(na_);
   joint_rows_ = VectorXd::Zero(na_);
   f_joint_ = VectorXd::Zero(na_);
@@ -385,7 +386,7 @@ void Controller::solve_inverse_dynamics() {
   y_.segment(m, rows - m).setZero();
   const int ldx = static_cast<int>(X_.rows());
   if (!dense::regularized_least_squares(dense_, X_.data(), ldx, rows, nv_, y_.data(), config_.qdd_weight,
-                                        qdd_.data(), A_.data(), r_.data(), delta_.data()))
+                                        qdd_.data(), A_.data(), r_.data(), delta_.data(), inv_diag_.data()))
     throw std::runtime_error("eq (20) system is not positive definite: non-finite model terms?");
 
   // joint_rows = M_j q̈ - f_j; τ = joint_rows / (1 + w_τ).

@@ -147,7 +147,7 @@ class Controller {
   // X, y and r have dense::padded_rows rows, those past the step's own kept zero.
   const dense::Kernels& dense_;
   MatrixXd X_, A_;
-  VectorXd y_, qdd_, delta_, tau_ff_, joint_rows_, f_joint_, tau_raw_, r_, external_;
+  VectorXd y_, qdd_, delta_, inv_diag_, tau_ff_, joint_rows_, f_joint_, tau_raw_, r_, external_;
 
   // Eq (18): τ = P [q̈; F] + p0 (the joint rows of eq 16).
   MatrixXd P_;

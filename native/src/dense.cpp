@@ -12,8 +12,8 @@ namespace dense {
 #define DBFC_DENSE_DECLARE(NS)                                                                        \
   namespace NS {                                                                                      \
   void gram(const double*, int, int, int, double, double*);                                           \
-  bool cholesky(double*, int);                                                                        \
-  void cholesky_solve(const double*, int, double*);                                                   \
+  bool cholesky(double*, int, double*);                                                               \
+  void cholesky_solve(const double*, const double*, int, double*);                                    \
   void gemv_transposed(const double*, int, int, int, const double*, double*);                         \
   void residual(const double*, int, int, int, const double*, const double*, double*);                 \
   }                                                                                                   \
@@ -57,15 +57,15 @@ const Kernels& kernels(const char* name) {
 }
 
 bool regularized_least_squares(const Kernels& k, const double* X, int ldx, int rows, int n, const double* y,
-                               double w, double* q, double* A, double* r, double* s) {
+                               double w, double* q, double* A, double* r, double* s, double* d) {
   k.gram(X, ldx, rows, n, w, A);
   k.gemv_transposed(X, ldx, rows, n, y, q);
-  if (!k.cholesky(A, n)) return false;
-  k.cholesky_solve(A, n, q);
+  if (!k.cholesky(A, n, d)) return false;
+  k.cholesky_solve(A, d, n, q);
   k.residual(X, ldx, rows, n, q, y, r);
   k.gemv_transposed(X, ldx, rows, n, r, s);
   for (int i = 0; i < n; ++i) s[i] -= w * q[i];
-  k.cholesky_solve(A, n, s);
+  k.cholesky_solve(A, d, n, s);
   for (int i = 0; i < n; ++i) q[i] += s[i];
   return true;
 }

@@ -23,11 +23,11 @@ constexpr int padded_rows(int rows) { return (rows + kRowBlock - 1) / kRowBlock 
 struct Kernels {
   // Lower triangle of A = XᵀX + w I (A: n x n, leading dimension n).
   void (*gram)(const double* X, int ldx, int rows, int n, double w, double* A);
-  // In-place lower Cholesky factor of A (n x n, lower triangle read and written); false if A is
-  // not numerically positive definite.
-  bool (*cholesky)(double* A, int n);
-  // b <- (L Lᵀ)⁻¹ b for the factor L of `cholesky`.
-  void (*cholesky_solve)(const double* L, int n, double* b);
+  // In-place lower Cholesky factor of A (n x n, lower triangle read and written) and the inverse
+  // of its diagonal (inv_diag, n); false if A is not numerically positive definite.
+  bool (*cholesky)(double* A, int n, double* inv_diag);
+  // b <- (L Lᵀ)⁻¹ b for the factor L and inverse diagonal of `cholesky`.
+  void (*cholesky_solve)(const double* L, const double* inv_diag, int n, double* b);
   // out (n) = Xᵀ y, y with `rows` entries.
   void (*gemv_transposed)(const double* X, int ldx, int rows, int n, const double* y, double* out);
   // out (rows) = y - X q.
@@ -41,9 +41,9 @@ struct Kernels {
 // weights are tiny), so the factor alone leaves relative errors ~1e-7 in q (and any two
 // implementations differ by as much); the refinement brings q to ~1e-12 of the exact solution for
 // two mat-vecs and two triangular solves. Workspace: A (n x n, left holding the factor), r (rows),
-// s (n). False when XᵀX + w I is not numerically positive definite (non-finite X).
+// s and d (n each). False when XᵀX + w I is not numerically positive definite (non-finite X).
 bool regularized_least_squares(const Kernels& k, const double* X, int ldx, int rows, int n, const double* y,
-                               double w, double* q, double* A, double* r, double* s);
+                               double w, double* q, double* A, double* r, double* s, double* d);
 
 // The variant this CPU runs: "avx2" (AVX2 and FMA) or "generic". DBFC_NATIVE_KERNELS=generic in the
 // environment forces the baseline (to test both on one machine).

@@ -66,8 +66,8 @@ void gram(const double* X, int ldx, int rows, int n, double w, double* A) {
 }
 
 // Left-looking (column) Cholesky: column j is updated by the finished columns, four at a time,
-// so it is loaded and stored once per four axpys.
-bool cholesky(double* A, int n) {
+// so it is loaded and stored once per four axpys. inv_diag[j] = 1 / L(j, j), for the solves.
+bool cholesky(double* A, int n, double* inv_diag) {
   for (int j = 0; j < n; ++j) {
     double* __restrict a = A + j * n + j;
     const int len = n - j;
@@ -85,22 +85,67 @@ bool cholesky(double* A, int n) {
     if (!(d > 0.0) || d == __builtin_inf()) return false;
     const double s = 1.0 / __builtin_sqrt(d);
     for (int i = 0; i < len; ++i) a[i] *= s;
+    inv_diag[j] = s;
   }
   return true;
 }
 
-void cholesky_solve(const double* L, int n, double* b) {
-  for (int j = 0; j < n; ++j) {  // L z = b, column by column
-    const double* Lj = L + j * n;
-    b[j] /= Lj[j];
-    axpy(b + j + 1, Lj + j + 1, -b[j], n - j - 1);
+// Both triangular solves in blocks of four columns: a block's 4 x 4 triangle is solved in scalars,
+// then the rest of b is updated by its four columns in one pass (forward), or the block's four
+// dot products with the solved tail share one pass over it (backward). Multiplications by
+// 1 / L(j, j) instead of divisions keep the dependent chain from b[0] to b[n-1] short.
+void cholesky_solve(const double* L, const double* inv_diag, int n, double* b) {
+  int j = 0;
+  for (; j + 4 <= n; j += 4) {  // L z = b
+    const double* c0 = L + j * n;
+    const double* c1 = c0 + n;
+    const double* c2 = c1 + n;
+    const double* c3 = c2 + n;
+    const double b0 = b[j] * inv_diag[j];
+    const double b1 = (b[j + 1] - c0[j + 1] * b0) * inv_diag[j + 1];
+    const double b2 = (b[j + 2] - c0[j + 2] * b0 - c1[j + 2] * b1) * inv_diag[j + 2];
+    const double b3 = (b[j + 3] - c0[j + 3] * b0 - c1[j + 3] * b1 - c2[j + 3] * b2) * inv_diag[j + 3];
+    b[j] = b0;
+    b[j + 1] = b1;
+    b[j + 2] = b2;
+    b[j + 3] = b3;
+    for (int i = j + 4; i < n; ++i) b[i] -= (b0 * c0[i] + b1 * c1[i]) + (b2 * c2[i] + b3 * c3[i]);
   }
-  for (int j = n - 1; j >= 0; --j) {  // Lᵀ x = z: row j of Lᵀ is column j of L, below the diagonal
-    const double* Lj = L + j * n;
-    const int len = n - j - 1, head = len / W * W;
-    double s = b[j] - dot(Lj + j + 1, b + j + 1, head);
-    for (int i = head; i < len; ++i) s -= Lj[j + 1 + i] * b[j + 1 + i];
-    b[j] = s / Lj[j];
+  for (; j < n; ++j) {
+    const double bj = b[j] * inv_diag[j];
+    b[j] = bj;
+    axpy(b + j + 1, L + j * n + j + 1, -bj, n - j - 1);
+  }
+  // Lᵀ x = z: row j of Lᵀ is column j of L below the diagonal. The last n % 4 rows one by one,
+  // then blocks of four upwards.
+  int top = n / 4 * 4;
+  for (int r = n - 1; r >= top; --r) {
+    const double* Lr = L + r * n;
+    double s = b[r];
+    for (int i = r + 1; i < n; ++i) s -= Lr[i] * b[i];
+    b[r] = s * inv_diag[r];
+  }
+  for (j = top - 4; j >= 0; j -= 4) {
+    const double* c0 = L + j * n;
+    const double* c1 = c0 + n;
+    const double* c2 = c1 + n;
+    const double* c3 = c2 + n;
+    double s0 = 0.0, s1 = 0.0, s2 = 0.0, s3 = 0.0;
+    for (int i = j + 4; i < n; ++i) {
+      const double x = b[i];
+      s0 += c0[i] * x;
+      s1 += c1[i] * x;
+      s2 += c2[i] * x;
+      s3 += c3[i] * x;
+    }
+    const double x3 = (b[j + 3] - s3) * inv_diag[j + 3];
+    const double x2 = (b[j + 2] - s2 - c2[j + 3] * x3) * inv_diag[j + 2];
+    const double x1 = (b[j + 1] - s1 - c1[j + 2] * x2 - c1[j + 3] * x3) * inv_diag[j + 1];
+    const double x0 = (b[j] - s0 - c0[j + 1] * x1 - c0[j + 2] * x2 - c0[j + 3] * x3) * inv_diag[j];
+    b[j] = x0;
+    b[j + 1] = x1;
+    b[j + 2] = x2;
+    b[j + 3] = x3;
   }
 }
 

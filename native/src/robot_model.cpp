@@ -25,10 +25,10 @@ namespace {
 //
 // The Python reference calls computeAllTerms then forwardKinematics(q, v, 0). These two structs
 // are Pinocchio 4.1's CATForwardStep / CATBackwardStep (compute-all-terms.hxx) with the terms
-// nobody reads removed (dJ, doYcrb, dAg, per-joint COM, energy, Jcom, g): every kept expression
-// is evaluated with the same operands in the same order, so the numbers are bit-identical to
-// the reference while one joint sweep (jmodel.calc once) replaces the 4 of the public
-// sequence forwardKinematics + crba + nonLinearEffects + computeCentroidalMomentum.
+// nobody reads removed (dJ, doYcrb, dAg, per-joint COM, energy, Jcom, g) and gravity's part of
+// a_gf taken by rotation (below): the numbers equal the reference's to round-off while one joint
+// sweep (jmodel.calc once) replaces the 4 of the public sequence forwardKinematics + crba +
+// nonLinearEffects + computeCentroidalMomentum.
 // forwardKinematics(q, v, 0) computes a[i] = (S·0 + c) + v × v_J + liMi⁻¹ a[parent], the same
 // value as the sweep below.
 struct LeanForwardStep
@@ -58,9 +58,12 @@ struct LeanForwardStep
     ColsBlock J_cols = jmodel.jointCols(data.J);
     J_cols = data.oMi[i].act(jdata.S());
 
-    data.a_gf[i] = data.a[i] = jdata.c() + (data.v[i] ^ jdata.v());
+    data.a[i] = jdata.c() + (data.v[i] ^ jdata.v());
     if (parent > 0) data.a[i] += data.liMi[i].actInv(data.a[parent]);
-    data.a_gf[i] += data.liMi[i].actInv(data.a_gf[parent]);
+    // a_gf = a - oMi⁻¹ g: gravity, a pure linear acceleration, is carried by the rotation alone
+    // (a third of the motion transforms of Pinocchio's a_gf[parent] recursion; equal to round-off).
+    data.a_gf[i] = data.a[i];
+    data.a_gf[i].linear().noalias() -= data.oMi[i].rotation().transpose() * model.gravity.linear();
 
     data.h[i] = model.inertias[i] * data.v[i];
     data.f[i] = model.inertias[i] * data.a_gf[i] + data.v[i].cross(data.h[i]);
