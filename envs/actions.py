@@ -70,6 +70,8 @@ class ActionMode:
 
     def __init__(self, env: DBFCEnv) -> None:
         self.env = env
+        if env.held_fields and not isinstance(self, DBFCMode):
+            raise ConfigurationError(f"held_fields are command fields of the dbfc modes, not of {self.name!r}")
         self.layout: dict[str, ActionField] = self._layout()
         self.size = max(f.slice.stop for f in self.layout.values())
 
@@ -149,14 +151,30 @@ class DBFCMode(ActionMode):
             )
 
     def _layout(self) -> dict[str, ActionField]:
+        fields = self.env.command_fields()
+        held = set(self.env.held_fields)
+        if unknown := held - {f.name for f in fields}:
+            raise ConfigurationError(f"held_fields {sorted(unknown)} are not command fields of this task")
+        if held >= {f.name for f in fields}:
+            raise ConfigurationError("held_fields leave no command field in the action")
         layout, start = {}, 0
-        for f in self.env.command_fields():
+        self._held: dict[str, np.ndarray] = {}
+        """The values of the held fields: a zero action's."""
+        for f in fields:
             n = len(f.scale)
             desc = f.description + self._description_suffix
             offset = np.zeros(n) if f.offset is None or self._residual else np.asarray(f.offset, dtype=float)
+            if f.name in held:
+                self._held[f.name] = offset
+                continue
             layout[f.name] = ActionField(slice(start, start + n), f.unit, f.scale, offset, desc)
             start += n
         return layout
+
+    def values_from_action(self, action: np.ndarray) -> dict[str, np.ndarray]:
+        values = super().values_from_action(action)
+        values.update({name: value.copy() for name, value in self._held.items()})
+        return values
 
     def reset(self) -> None:
         self.last_output = None

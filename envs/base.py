@@ -25,6 +25,7 @@ the standing balance law itself (walking).
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import replace
 from typing import Any, ClassVar
 
@@ -78,6 +79,10 @@ class DBFCEnv(TaskHooks, gym.Env):
             damping is ``pd_damping`` times the stiffness [s] (both the robot's by default).
         render_mode: ``"rgb_array"`` (headless, MUJOCO_GL=egl) or ``"human"`` (needs a display).
         width, height: rendered image size [px].
+        held_fields: command fields the dbfc modes leave out of the action, each held at a zero
+            action's value (the scripted nominal in ``dbfc_residual``, the field's offset in
+            ``dbfc``): e.g. ``("step_trigger",)`` on Recover-v0 keeps the scripted stepper's
+            decision to step while the policy shapes the rest.
     """
 
     metadata: ClassVar[dict[str, Any]] = {"render_modes": list(RENDER_MODES), "render_fps": 50}
@@ -104,6 +109,7 @@ class DBFCEnv(TaskHooks, gym.Env):
         render_mode: str | None = None,
         width: int = 640,
         height: int = 480,
+        held_fields: Sequence[str] = (),
     ) -> None:
         if action_mode not in ACTION_MODES:
             raise ConfigurationError(f"unknown action_mode {action_mode!r}; choose one of {ACTION_MODES}")
@@ -173,6 +179,8 @@ class DBFCEnv(TaskHooks, gym.Env):
         self._bind_task()
 
         # 4. The spaces.
+        self.held_fields: tuple[str, ...] = tuple(held_fields)
+        """Command fields left out of the action (``held_fields``)."""
         self.actions = make_action_mode(action_mode, self)
         """The :class:`~envs.actions.ActionMode`: layout and action -> torques."""
         self.action_space = gym.spaces.Box(-1.0, 1.0, shape=(self.actions.size,), dtype=np.float32)

@@ -93,6 +93,42 @@ def test_step_fields_are_in_the_action_layout_with_units() -> None:
     env.close()
 
 
+def test_a_held_step_trigger_leaves_the_action_and_keeps_the_scripted_decision() -> None:
+    """``held_fields=("step_trigger",)``: the field leaves the action (the others keep their order)
+    and a residual action of zeros on the rest runs the scripted stepper's rollout to the bit,
+    the step it takes after a push included; a held field outside the dbfc modes, or one the
+    task lacks, is refused."""
+    from gymnasium.utils.env_checker import check_env
+
+    from dbfc_gym.errors import ConfigurationError
+
+    kwargs = dict(random_pushes=False, max_episode_steps=10**6)
+    full = gym.make("dbfc_gym/Recover-v0", **kwargs)
+    held = gym.make("dbfc_gym/Recover-v0", held_fields=("step_trigger",), **kwargs)
+    assert "step_trigger" not in held.unwrapped.action_layout
+    assert held.action_space.shape[0] == full.action_space.shape[0] - 1
+    assert list(held.unwrapped.action_layout) == [n for n in full.unwrapped.action_layout if n != "step_trigger"]
+    check_env(held.unwrapped, skip_render_check=True)
+    infos = []
+    for env in (full, held):
+        env.reset(seed=0)
+        trace = []
+        for k in range(60):
+            if k == 10:
+                env.unwrapped.push(np.array([400.0, 0.0, 0.0]), 0.1)
+            _, _, terminated, _, info = env.step(np.zeros(env.action_space.shape, dtype=np.float32))
+            trace.append(env.unwrapped.data.qpos.copy())
+            assert not terminated
+        infos.append((np.array(trace), info["steps_taken"]))
+        env.close()
+    np.testing.assert_array_equal(infos[0][0], infos[1][0])
+    assert infos[1][1] >= 1
+    with pytest.raises(ConfigurationError, match="dbfc modes"):
+        gym.make("dbfc_gym/Recover-v0", action_mode="torque", held_fields=("step_trigger",))
+    with pytest.raises(ConfigurationError, match="not command fields"):
+        gym.make("dbfc_gym/Balance-v0", held_fields=("step_trigger",))
+
+
 def test_a_one_hot_step_trigger_starts_a_step_in_dbfc_mode() -> None:
     env = gym.make("dbfc_gym/Recover-v0", action_mode="dbfc", random_pushes=False)
     env.reset(seed=0)
