@@ -5,7 +5,11 @@
 
 The same command for both kinds of policy. Prints return, survival and task errors, and writes
 ``report.json`` and ``evaluation.png`` (and with ``--video``, an MP4 of the first episode) to --out.
-For a saved model the env id, action mode and env kwargs are read from the run's ``run.json``.
+For a saved model the env id, action mode and env kwargs are read from the run's ``run.json``
+(beside the model, or one folder up for a checkpoint); ``--env-kwargs`` adds to or overrides them:
+
+    python -m agents.evaluate --policy scripted --env dbfc_gym/Recover-v0 --episodes 50 \\
+        --env-kwargs '{"push_force": [150, 600]}'
 """
 
 from __future__ import annotations
@@ -163,12 +167,6 @@ def policy_factory(policy: str) -> Callable[[gym.Env], Any]:
     return lambda env: trained
 
 
-def run_config(policy: str) -> dict[str, Any]:
-    """env id, action mode and env kwargs recorded by train.py next to a saved model."""
-    meta = Path(policy).parent / "run.json"
-    return json.loads(meta.read_text()) if meta.exists() else {}
-
-
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--policy", default="scripted", help="'scripted' or the path of a saved model (.zip)")
@@ -178,11 +176,24 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--seed", type=int, default=1000, help="first evaluation seed (training uses low seeds)")
     parser.add_argument("--out", type=Path, default=None)
     parser.add_argument("--video", action="store_true")
+    parser.add_argument(
+        "--env-kwargs",
+        type=json.loads,
+        default={},
+        help="gym.make kwargs as JSON over the run's, e.g. '{\"push_force\": [150, 600]}'",
+    )
     args = parser.parse_args(argv)
+    if not isinstance(args.env_kwargs, dict):
+        parser.error("--env-kwargs must be a JSON object")
 
-    config = {} if args.policy == "scripted" else run_config(args.policy)
+    if args.policy == "scripted":
+        config = {}
+    else:
+        from agents.sb3 import run_config
+
+        config = run_config(args.policy)
     env_id = args.env or config.get("env", "dbfc_gym/Balance-v0")
-    env_kwargs = dict(config.get("env_kwargs", {}))
+    env_kwargs = {**config.get("env_kwargs", {}), **args.env_kwargs}
     env_kwargs["action_mode"] = args.action_mode or config.get("action_mode", "dbfc_residual")
     out = args.out or (Path(args.policy).parent / "eval" if args.policy != "scripted" else Path("outputs/eval"))
     make_policy = policy_factory(args.policy)

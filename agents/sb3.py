@@ -24,7 +24,16 @@ import dbfc_gym  # noqa: F401  (registers the ids in this process)
 ALGOS: dict[str, type[BaseAlgorithm]] = {"ppo": PPO, "sac": SAC, "td3": TD3}
 HYPERPARAMS_DIR = Path(__file__).resolve().parent.parent / "hyperparams"
 """Where ``{algo}.yml`` hyperparameter files live (rl-baselines3-zoo style, keyed by env id)."""
-_NON_ALGO_KEYS = ("n_timesteps", "n_envs", "normalize", "env_kwargs", "policy", "noise_type", "noise_std")
+_NON_ALGO_KEYS = (
+    "n_timesteps",
+    "n_envs",
+    "normalize",
+    "env_kwargs",
+    "policy",
+    "noise_type",
+    "noise_std",
+    "zero_initial_action",
+)
 
 
 def load_hyperparams(algo: str, env_id: str, path: Path | None = None) -> dict[str, Any]:
@@ -72,9 +81,32 @@ def build_model(
     if hyperparams.get("noise_type") == "normal":
         n = venv.action_space.shape[0]
         kwargs["action_noise"] = NormalActionNoise(np.zeros(n), hyperparams.get("noise_std", 0.1) * np.ones(n))
-    return ALGOS[algo](
+    model = ALGOS[algo](
         hyperparams.get("policy", "MlpPolicy"), venv, seed=seed, tensorboard_log=tensorboard_log, verbose=0, **kwargs
     )
+    if hyperparams.get("zero_initial_action"):
+        zero_action_head(model)
+    return model
+
+
+def zero_action_head(model: BaseAlgorithm) -> None:
+    """Zero the last layer of ``model``'s actor, so that its deterministic action is exactly 0 at
+    every observation (``zero_initial_action: true`` in a hyperparameter file): in a residual mode
+    the policy then starts as the scripted controller itself (residual RL's zero initialisation;
+    SB3's default output layer, orthogonal with gain 0.01, starts a few hundredths of an action
+    unit away, which on Recover-v0's step fields costs 8 of the scripted stepper's 94 % survival)."""
+    import torch
+
+    policy = model.policy
+    if hasattr(policy, "action_net"):  # on-policy (PPO): the mean's linear head
+        head = policy.action_net
+    else:  # SAC, TD3: the actor's last linear layer before any squashing
+        head = [m for m in policy.actor.mu.modules() if isinstance(m, torch.nn.Linear)][-1]
+    with torch.no_grad():
+        head.weight.zero_()
+        head.bias.zero_()
+    if hasattr(policy, "actor_target"):  # TD3 starts its target actor as a copy
+        policy.actor_target.load_state_dict(policy.actor.state_dict())
 
 
 def vecnormalize_path(model_path: Path) -> Path:
@@ -85,6 +117,16 @@ def vecnormalize_path(model_path: Path) -> Path:
         prefix, steps = stem[: -len("_steps")].rsplit("_", 1)
         return model_path.with_name(f"{prefix}_vecnormalize_{steps}_steps.pkl")
     return model_path.with_name(f"{stem}_vecnormalize.pkl")
+
+
+def run_config(model_path: str | Path) -> dict[str, Any]:
+    """What train.py recorded in the run's ``run.json`` (env id, algo, action mode, env kwargs, ...)
+    for a saved model: beside a final model, one folder up for a checkpoint; {} without one."""
+    model_path = Path(model_path)
+    for meta in (model_path.parent / "run.json", model_path.parent.parent / "run.json"):
+        if meta.exists():
+            return json.loads(meta.read_text())
+    return {}
 
 
 class TrainedPolicy:
@@ -103,11 +145,7 @@ class TrainedPolicy:
     def load(cls, model_path: str | Path) -> TrainedPolicy:
         """A saved model (.zip) and, if present beside it, its VecNormalize statistics."""
         model_path = Path(model_path)
-        meta_path = model_path.parent / "run.json"
-        if not meta_path.exists():  # a checkpoint: run.json is one folder up
-            meta_path = model_path.parent.parent / "run.json"
-        meta = json.loads(meta_path.read_text()) if meta_path.exists() else {}
-        algo = meta.get("algo") or _guess_algo(model_path)
+        algo = run_config(model_path).get("algo") or _guess_algo(model_path)
         model = ALGOS[algo].load(model_path, device="cpu")
         stats = vecnormalize_path(model_path)
         vecnormalize = None

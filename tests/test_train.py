@@ -20,7 +20,7 @@ from stable_baselines3.common.callbacks import BaseCallback
 
 import train
 from agents.evaluate import evaluate, policy_factory, summarize
-from agents.sb3 import ALGOS, TrainedPolicy, load_hyperparams, vecnormalize_path
+from agents.sb3 import ALGOS, TrainedPolicy, build_model, load_hyperparams, make_venv, run_config, vecnormalize_path
 from dbfc_gym._registration import ENV_IDS
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -73,6 +73,8 @@ def test_train_save_reload_evaluate_resume(config: Path, tmp_path: Path) -> None
 
     checkpoint = run / "checkpoints" / "model_256_steps.zip"
     assert checkpoint.exists() and vecnormalize_path(checkpoint).exists()
+    # A checkpoint is evaluated in its run's env (run.json is one folder up from it).
+    assert run_config(checkpoint) == run_config(final) == json.loads((run / "run.json").read_text())
     resumed = train.train(_args(config, tmp_path / "ignored", "--resume", str(checkpoint), "--timesteps", "768"))
     assert resumed == run
     assert TrainedPolicy.load(run / "final_model.zip").model.num_timesteps >= 768
@@ -126,3 +128,17 @@ def test_every_env_has_hyperparameters_for_every_algorithm(algo: str) -> None:
     for env_id in ENV_IDS:
         hyperparams = load_hyperparams(algo, env_id)
         assert hyperparams["n_timesteps"] > 0 and hyperparams["policy"] == "MlpPolicy", env_id
+
+
+@pytest.mark.parametrize("algo", sorted(ALGOS))
+def test_zero_initial_action_starts_the_residual_at_the_scripted_controller(algo: str) -> None:
+    """``zero_initial_action: true``: the fresh model's deterministic action is exactly 0 (in
+    ``dbfc_residual``, the scripted controller) whatever the observation; without it, it is not."""
+    venv = make_venv("dbfc_gym/Balance-v0", 1, 0, {"max_episode_steps": 20}, subprocess=False)
+    hyperparams = {**load_hyperparams(algo, "dbfc_gym/Balance-v0"), "policy_kwargs": "dict(net_arch=[16, 16])"}
+    obs = np.random.default_rng(0).normal(size=(4, *venv.observation_space.shape)).astype(np.float32)
+    for zero in (True, False):
+        model = build_model(algo, venv, {**hyperparams, "zero_initial_action": zero}, 0, None)
+        action, _ = model.predict(obs, deterministic=True)
+        assert np.all(action == 0.0) == zero, algo
+    venv.close()
