@@ -38,7 +38,7 @@ from stable_baselines3.common.callbacks import BaseCallback, CheckpointCallback
 from stable_baselines3.common.vec_env import VecNormalize
 
 from agents.evaluate import evaluate, plot_results, policy_factory, record_video, summarize
-from agents.sb3 import ALGOS, build_model, load_hyperparams, make_venv, vecnormalize_path
+from agents.sb3 import ALGOS, CriticWarmup, build_model, load_hyperparams, make_venv, vecnormalize_path
 from envs.base import ACTION_MODES
 
 
@@ -105,6 +105,7 @@ def train(args: argparse.Namespace, callbacks: tuple[BaseCallback, ...] = ()) ->
         if normalize:
             venv.save(str(vecnormalize_path(path.with_suffix(".zip"))))
 
+    warmup = [CriticWarmup(int(hyperparams["critic_warmup_steps"]))] if hyperparams.get("critic_warmup_steps") else []
     # On-policy algorithms collect whole rollouts: round the budget up to them, so that the
     # progress bar's total is the number of steps that will run (30,720, not "30,000" overrun).
     rollout = getattr(model, "n_steps", 1) * n_envs
@@ -116,7 +117,7 @@ def train(args: argparse.Namespace, callbacks: tuple[BaseCallback, ...] = ()) ->
     try:
         model.learn(
             total_timesteps=max(timesteps - model.num_timesteps, 0),
-            callback=[checkpoint, *callbacks],
+            callback=[checkpoint, *warmup, *callbacks],
             progress_bar=not args.no_progress,
             reset_num_timesteps=args.resume is None,
             tb_log_name=args.algo,

@@ -15,6 +15,7 @@ import numpy as np
 import yaml
 from stable_baselines3 import PPO, SAC, TD3
 from stable_baselines3.common.base_class import BaseAlgorithm
+from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.noise import NormalActionNoise
 from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv, VecNormalize
@@ -33,6 +34,7 @@ _NON_ALGO_KEYS = (
     "noise_type",
     "noise_std",
     "zero_initial_action",
+    "critic_warmup_steps",
 )
 
 
@@ -107,6 +109,49 @@ def zero_action_head(model: BaseAlgorithm) -> None:
         head.bias.zero_()
     if hasattr(policy, "actor_target"):  # TD3 starts its target actor as a copy
         policy.actor_target.load_state_dict(policy.actor.state_dict())
+
+
+class CriticWarmup(BaseCallback):
+    """Train only the value function for the first ``steps`` env steps of a PPO run (the actor's
+    layers and log std frozen; ``critic_warmup_steps`` in a hyperparameter file).
+
+    A residual policy that starts at the scripted controller (``zero_initial_action``) is only as
+    good as its first updates: with an untrained critic the advantages are noise, and the actor's
+    first steps move it away from the prior (Recover-v0: 94 % survival at step 0, 80 % at 10k).
+    Residual policy learning (Silver et al. 2018) trains the critic alone first for this reason.
+    """
+
+    def __init__(self, steps: int) -> None:
+        super().__init__()
+        if steps < 0:
+            raise ValueError(f"critic_warmup_steps must be >= 0, got {steps}")
+        self.steps = int(steps)
+        self.frozen = False
+
+    def _actor_parameters(self):
+        policy = self.model.policy
+        if not hasattr(policy, "action_net"):
+            raise ValueError("critic_warmup_steps needs an on-policy actor-critic (PPO)")
+        yield from policy.mlp_extractor.policy_net.parameters()
+        yield from policy.action_net.parameters()
+        yield policy.log_std
+        if not policy.share_features_extractor:
+            yield from policy.pi_features_extractor.parameters()
+
+    def _set_frozen(self, frozen: bool) -> None:
+        for parameter in self._actor_parameters():
+            parameter.requires_grad_(not frozen)
+        self.frozen = frozen
+
+    def _on_training_start(self) -> None:
+        self._set_frozen(self.model.num_timesteps < self.steps)
+
+    def _on_rollout_end(self) -> None:  # before each PPO update: the first on steps past the warm-up
+        if self.frozen and self.model.num_timesteps > self.steps:
+            self._set_frozen(False)
+
+    def _on_step(self) -> bool:
+        return True
 
 
 def vecnormalize_path(model_path: Path) -> Path:

@@ -142,3 +142,34 @@ def test_zero_initial_action_starts_the_residual_at_the_scripted_controller(algo
         action, _ = model.predict(obs, deterministic=True)
         assert np.all(action == 0.0) == zero, algo
     venv.close()
+
+
+def test_critic_warmup_trains_the_value_function_alone_first() -> None:
+    """``critic_warmup_steps``: PPO's actor (layers, head, log std) stays as built over the warm-up
+    while the critic learns; after it both train."""
+    import torch
+
+    from agents.sb3 import CriticWarmup
+
+    venv = make_venv("dbfc_gym/Balance-v0", 1, 0, {"max_episode_steps": 40}, subprocess=False)
+    hyperparams = {**TINY, "zero_initial_action": True}
+    model = build_model("ppo", venv, hyperparams, 0, None)
+    policy = model.policy
+
+    def actor() -> list[torch.Tensor]:
+        parts = [*policy.mlp_extractor.policy_net.parameters(), *policy.action_net.parameters(), policy.log_std]
+        return [p.detach().clone() for p in parts]
+
+    def critic() -> list[torch.Tensor]:
+        parts = [*policy.mlp_extractor.value_net.parameters(), *policy.value_net.parameters()]
+        return [p.detach().clone() for p in parts]
+
+    actor0, critic0 = actor(), critic()
+    warmup = CriticWarmup(256)
+    model.learn(256, callback=warmup)
+    assert all(torch.equal(a, b) for a, b in zip(actor(), actor0, strict=True))
+    assert not all(torch.equal(a, b) for a, b in zip(critic(), critic0, strict=True))
+    model.learn(256, callback=warmup, reset_num_timesteps=False)
+    assert not warmup.frozen
+    assert not all(torch.equal(a, b) for a, b in zip(actor(), actor0, strict=True))
+    venv.close()
