@@ -67,10 +67,12 @@ class ActionMode:
     name: ClassVar[str]
     holds_control: ClassVar[bool] = False
     """The ctrl is the action's alone, the same every physics step of a policy step."""
+    commands: ClassVar[bool] = False
+    """The action is the task's command fields (so some may be held, ``held_fields``)."""
 
     def __init__(self, env: DBFCEnv) -> None:
         self.env = env
-        if env.held_fields and not isinstance(self, DBFCMode):
+        if env.held_fields and not self.commands:
             raise ConfigurationError(f"held_fields are command fields of the dbfc modes, not of {self.name!r}")
         self.layout: dict[str, ActionField] = self._layout()
         self.size = max(f.slice.stop for f in self.layout.values())
@@ -133,6 +135,7 @@ class DBFCMode(ActionMode):
     """
 
     name = "dbfc"
+    commands = True
     _description_suffix = ""
     _residual = False
 
@@ -152,10 +155,10 @@ class DBFCMode(ActionMode):
 
     def _layout(self) -> dict[str, ActionField]:
         fields = self.env.command_fields()
-        held = set(self.env.held_fields)
-        if unknown := held - {f.name for f in fields}:
+        held, names = set(self.env.held_fields), {f.name for f in fields}
+        if unknown := held - names:
             raise ConfigurationError(f"held_fields {sorted(unknown)} are not command fields of this task")
-        if held >= {f.name for f in fields}:
+        if held >= names:
             raise ConfigurationError("held_fields leave no command field in the action")
         layout, start = {}, 0
         self._held: dict[str, np.ndarray] = {}
