@@ -59,7 +59,6 @@ import numpy as np
 from dbfc_gym.dbfc.command import Command
 from dbfc_gym.dbfc.native_step import ClosedLoop
 from dbfc_gym.model.robots import robot_spec
-from dbfc_gym.spatial import yaw_rotation
 from dbfc_gym.walking.walker import WalkingController, WalkingParameters
 from envs.base import DBFCEnv
 
@@ -97,6 +96,7 @@ class WalkEnv(DBFCEnv):
         self.walking_params = walking
         self._controller_kwargs = {"joint_kp": joint_kp, "joint_kd": joint_kd, "residual_weights": residual_weights}
         self._held_command: tuple[dict, tuple[str, ...], Command] | None = None
+        self._heading_cache: tuple[tuple, np.ndarray, np.ndarray] | None = None
         super().__init__(random_pushes=random_pushes, **kwargs)
 
     # ------------------------------------------------------------------------------ the walker
@@ -198,19 +198,27 @@ class WalkEnv(DBFCEnv):
         """Yaw of the heading frame: the walker's, the mean of the placed feet's yaws [rad]."""
         return self.walker.heading
 
-    def _velocity_error(self) -> np.ndarray:
-        R = yaw_rotation(self.heading())[:2, :2]
-        return R.T @ self.robot.com_velocity[:2] - self.velocity_command[:2]
+    def _heading_terms(self) -> tuple[np.ndarray, np.ndarray]:
+        """(the heading's 2 x 2 rotation, the horizontal COM velocity minus the commanded one in
+        the heading frame [m/s]) at the model's state: the reward and the observation both read
+        them, once an env step."""
+        key = (self.robot.updates, self.heading(), self.velocity_command)
+        cached = self._heading_cache
+        if cached is None or cached[0][:2] != key[:2] or cached[0][2] is not key[2]:
+            c, s = math.cos(key[1]), math.sin(key[1])
+            R = np.array([[c, -s], [s, c]])
+            cached = self._heading_cache = (key, R, R.T @ self.robot.com_velocity[:2] - self.velocity_command[:2])
+        return cached[1], cached[2]
 
     def _task_observation(self) -> dict[str, np.ndarray]:
         walker = self.walker
         t = float(self.data.time)
         phase = walker.phase(t)
-        R = yaw_rotation(self.heading())[:2, :2]
+        R, error = self._heading_terms()
         step = walker.next_footstep()
         return {
             "commanded_velocity": self.velocity_command.copy(),
-            "velocity_error": self._velocity_error(),
+            "velocity_error": error.copy(),
             "gait_phase": np.array([math.sin(2 * math.pi * phase.phase), math.cos(2 * math.pi * phase.phase)]),
             "stance": np.array([float("left" in phase.contacts), float("right" in phase.contacts)]),
             "next_footstep": R.T @ (step.position - self.robot.com[:2]),
@@ -218,7 +226,7 @@ class WalkEnv(DBFCEnv):
 
     def _motion_reward(self, info: dict[str, Any]) -> dict[str, float]:
         """Velocity tracking, in place of the standing tasks' COM over the support."""
-        error = float(np.linalg.norm(self._velocity_error()))
+        error = math.hypot(*self._heading_terms()[1].tolist())
         return {"velocity": float(np.exp(-((error / 0.25) ** 2)))}
 
     def _task_info(self) -> dict[str, Any]:
@@ -231,7 +239,7 @@ class WalkEnv(DBFCEnv):
             "com_velocity": self.robot.com_velocity.copy(),
             "com_velocity_reference": vel,
             "zmp_reference": walker.plan.zmp_at(t),
-            "velocity_command": yaw_rotation(self.heading())[:2, :2] @ self.velocity_command[:2],
+            "velocity_command": self._heading_terms()[0] @ self.velocity_command[:2],
             "double_support": phase.double_support,
             "stance": phase.stance,
             "steps_taken": dict(walker.n_steps_taken),

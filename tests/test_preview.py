@@ -209,7 +209,8 @@ def test_compiled_step_and_sample_are_the_python_reference(plan) -> None:
     """The walker's compiled preview: ``step_along`` (the reference interpolated from the plan's
     breakpoints in C++, as np.interp does) against :meth:`step` on ``zmp_reference``, sample by
     sample through a whole walk, started before the plan and run past its end (the reference held
-    at both ends); PreviewTrack.sample against its numpy reference _at."""
+    at both ends); PreviewTrack.sample against its numpy reference _at, and evaluate (one time, in
+    floats) against sample."""
     compiled, python = PreviewController(Z_C), PreviewController(Z_C)
     for pc in (compiled, python):
         pc.reset([0.03, 0.01], [0.1, -0.05], [0.2, 0.0], [1.0, -2.0])
@@ -226,5 +227,8 @@ def test_compiled_step_and_sample_are_the_python_reference(plan) -> None:
         track.advance(t, plan)
         times = t + rng.uniform(-0.002, 0.012, 7)
         tau = np.minimum(np.maximum(times - track._t, 0.0), track.dt)[:, None]
-        for got, want in zip(track.sample(times), track._at(tau), strict=True):
+        sampled = track.sample(times)
+        for got, want in zip(sampled, track._at(tau), strict=True):
             np.testing.assert_allclose(got, want, rtol=0, atol=1e-14)
+        # One time in floats (the walker's C(t)): the compiled sample's numbers exactly.
+        assert [track.evaluate(float(s)) for s in times] == [tuple(r) for r in np.hstack(sampled).tolist()]

@@ -19,6 +19,7 @@ Coordinates: world x, y [m] on flat ground, yaw [rad] about z, times [s].
 
 from __future__ import annotations
 
+import bisect
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
@@ -248,10 +249,20 @@ class FootstepPlan:
 
     def zmp_at(self, t: float | np.ndarray) -> np.ndarray:
         """ZMP reference p_ref(t) [m]: (2,) for a scalar ``t`` [s], (K, 2) for K times."""
+        if isinstance(t, float | int):  # one time (the env's info, every step): np.interp's arithmetic
+            times, points = self._breakpoint_lists
+            j = bisect.bisect_right(times, t) - 1
+            if j < 0 or j >= len(times) - 1 or times[j] == t:
+                return np.array(points[min(max(j, 0), len(times) - 1)])
+            (x0, y0), (x1, y1), dt = points[j], points[j + 1], times[j + 1] - times[j]
+            return np.array([(x1 - x0) / dt * (t - times[j]) + x0, (y1 - y0) / dt * (t - times[j]) + y0])
         times, points = self.zmp_breakpoints()
         t_arr = np.asarray(t, dtype=float)
-        out = np.stack([np.interp(t_arr, times, points[:, a]) for a in range(2)], axis=-1)
-        return out
+        return np.stack([np.interp(t_arr, times, points[:, a]) for a in range(2)], axis=-1)
+
+    @cached_property
+    def _breakpoint_lists(self) -> tuple[list[float], list[list[float]]]:
+        return self._breakpoints[0].tolist(), self._breakpoints[1].tolist()
 
     def zmp_reference(self, t_start: float, n_samples: int, dt: float) -> np.ndarray:
         """The sampled reference p_ref(t_start + k dt), k = 0..n_samples-1, (n_samples, 2) [m]: the

@@ -336,19 +336,31 @@ class PreviewTrack:
 
     def _start(self, t: float, plan) -> None:
         """Preview sample k at time t: the state X_k and its jerk u_k (the preview steps once)."""
-        st = self.controller.state
         self._t = t
-        self._X = np.stack([st.position, st.velocity, st.acceleration])
+        self._X = self.controller._X.copy()  # the state property's rows, without its copies
         self._u = self.controller.step_along(plan, t)
 
-    def evaluate(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """COM position, velocity, acceleration (x, y) [m, m/s, m/s²] at ``t`` inside the current
-        sample (held at its end after it)."""
-        pos, vel, acc = self.sample(np.array([t]))
-        return pos[0], vel[0], acc[0]
+    def evaluate(self, t: float) -> tuple[float, float, float, float, float, float]:
+        """COM position, velocity, acceleration at ``t`` [s] inside the current sample (held at its
+        end after it): x, y of each [m, m/s, m/s²], six floats (one time's arithmetic in floats costs
+        less than numpy's calls on 2-vectors; the env reads C(t) every step). The compiled
+        :meth:`sample`'s operations in its order: the same numbers."""
+        tau = min(max(t - self._t, 0.0), self.dt)
+        (x, y), (vx, vy), (ax, ay) = self._X.tolist()
+        ux, uy = self._u.tolist()
+        tau3 = tau * tau * tau
+        return (
+            x + vx * tau + 0.5 * ax * tau * tau + ux * tau3 / 6.0,
+            y + vy * tau + 0.5 * ay * tau * tau + uy * tau3 / 6.0,
+            vx + ax * tau + 0.5 * ux * tau * tau,
+            vy + ay * tau + 0.5 * uy * tau * tau,
+            ax + ux * tau,
+            ay + uy * tau,
+        )
 
     def sample(self, times: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """:meth:`evaluate` at K times (within the current sample) at once, (K, 2) each; compiled
+        """:meth:`evaluate` at K times (within the current sample) at once, (K, 2) position, velocity
+        and acceleration; compiled
         where ``dbfc_native`` loads (the walker reads C(t) at every DBFC step), else :meth:`_at`."""
         tau = np.minimum(np.maximum(np.asarray(times, dtype=float) - self._t, 0.0), self.dt)
         core = compiled_core()

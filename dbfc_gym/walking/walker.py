@@ -310,9 +310,8 @@ class WalkingController:
     def reference_com(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """C(t), Ċ(t), C̈(t) (3,) each: the preview's cart-table state inside the current sample
         (constant jerk), the height held at the initial COM height."""
-        pos, vel, acc = self.preview.evaluate(t)
-        z = self._z
-        return np.array([pos[0], pos[1], z]), np.array([vel[0], vel[1], 0.0]), np.array([acc[0], acc[1], 0.0])
+        x, y, vx, vy, ax, ay = self.preview.evaluate(t)
+        return np.array([x, y, self._z]), np.array([vx, vy, 0.0]), np.array([ax, ay, 0.0])
 
     def reference(self, t: float) -> WalkingReference:
         """The desired COM and feet at time ``t`` (between two calls of :meth:`advance`)."""
