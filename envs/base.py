@@ -172,6 +172,7 @@ class DBFCEnv(TaskHooks, gym.Env):
         """Controller-model frames of the feet, in the order of the per-foot arrays."""
         self.plant.reset(self.keyframe)
         self.robot.update_from_mujoco(*self.robot_state())
+        self._model_current = False
         self.com_height = float(self.robot.com[2])
         """COM height of the keyframe [m]: the height of the nominal C_des."""
 
@@ -318,6 +319,7 @@ class DBFCEnv(TaskHooks, gym.Env):
         self.pushes.reset(self.data.time, self.np_random)
         self._reset_task()
         mujoco.mj_forward(self.model, self.data)
+        self._model_current = False
         self._sense()
         self.actions.reset()
         info = step_info(self, np.zeros(3), diverged=False, fallen=False, tilt=self.torso_tilt())
@@ -340,6 +342,7 @@ class DBFCEnv(TaskHooks, gym.Env):
         # Where Python computes nothing between physics steps (torque mode, the dbfc modes' closed
         # loop), they run in one call over _steady_steps; the fall is checked after the last.
         substep, steady = 0, self.actions.spans_physics
+        self._model_current = False  # the state may have been set since the last step
         while substep < self.n_substeps:
             push_force = self.pushes.apply(self.data)
             n = self._steady_steps(self.n_substeps - substep) if steady else 1
@@ -348,6 +351,8 @@ class DBFCEnv(TaskHooks, gym.Env):
             except SimulationDivergedError:
                 diverged = True
                 break
+            finally:
+                self._model_current = False
             self._after_physics_step()
             substep += n
         fallen = not diverged and self.plant.has_fallen()
@@ -370,10 +375,18 @@ class DBFCEnv(TaskHooks, gym.Env):
         cos_tilt = float(self.data.xmat[self.torso_body, 8])  # R[2, 2]: z of the torso's z axis
         return math.acos(min(1.0, max(-1.0, cos_tilt)))
 
+    def update_model(self) -> None:
+        """Bring the controller's model to MjData's current state (the robot's qpos, qvel), unless it
+        is there already: after a physics step the task's hooks, the next control step and the
+        observation all read the model at the same state (cleared whenever physics runs)."""
+        if not self._model_current:
+            self.robot.update_from_mujoco(*self.robot_state())
+            self._model_current = True
+
     def _sense(self) -> None:
         """Update the controller's model from the plant and take the plant's measurements (once an
         env step: the observation, the info and the reward read them)."""
-        self.robot.update_from_mujoco(*self.robot_state())
+        self.update_model()
         self.measurement = self._sensors(self)
         center = self.measurement.support_center
         center.flags.writeable = False

@@ -132,7 +132,7 @@ class RecoverEnv(BalanceEnv):
         t = float(self.data.time)
         values = self.last_command_values
         if values is not None:
-            self.robot.update_from_mujoco(*self.robot_state())
+            self.update_model()
             target = self.capture_point() + values["step_target"]
             if not self.stepper.busy and values["step_trigger"][0] > 0.0:
                 duration = float(values["step_duration"][0])
@@ -142,7 +142,7 @@ class RecoverEnv(BalanceEnv):
         if self.stepper.busy:
             # Lift-off and touchdown read the state: refresh the model (in torque/pd modes it is
             # otherwise only updated once per policy step).
-            self.robot.update_from_mujoco(*self.robot_state())
+            self.update_model()
             contact = dict(zip(self.robot.spec.feet, self.plant.foot_normal_forces() > CONTACT_FORCE, strict=True))
             self.stepper.advance(t, self.robot, contact)
 

@@ -120,7 +120,7 @@ class WalkEnv(DBFCEnv):
         if self.walker.event_due(t):
             # Lift-off / touchdown read the state: refresh the model (in torque/pd modes it is
             # otherwise only updated once per policy step).
-            self.robot.update_from_mujoco(*self.robot_state())
+            self.update_model()
             contact = dict(zip(("left", "right"), self.plant.foot_normal_forces() > 20.0, strict=True))
         self.walker.advance(t, self.robot, contact)
 

@@ -146,6 +146,30 @@ def test_mj_step_address_is_in_the_libmujoco_the_package_loaded() -> None:
     assert any(low <= address < high for low, high in ranges)
 
 
+def _count_dbfc_steps(env) -> list[int]:
+    """A counter of the DBFC steps ``env`` takes from now on: its controller's solves in the Python
+    loop, the model updates inside the compiled closed loop's runs (one a solve)."""
+    count = [0]
+    solve, loop = env.dbfc.solve, env.actions.closed_loop
+
+    def counted_solve(command):
+        count[0] += 1
+        return solve(command)
+
+    env.dbfc.solve = counted_solve
+    if loop is not None:
+        run = loop.run
+
+        def counted_run(*args, **kwargs):
+            before = env.robot.updates
+            out = run(*args, **kwargs)
+            count[0] += env.robot.updates - before
+            return out
+
+        loop.run = counted_run
+    return count
+
+
 @pytest.mark.parametrize(
     ("mode", "robot", "kwargs"),
     [
@@ -165,6 +189,7 @@ def test_walking_closed_loop_tracks_the_python_loop(mode: str, robot: str, kwarg
         env = _env(mode, robot, closed, env_id="dbfc_gym/Walk-v0", **kwargs)
         assert env.actions.spans_physics == closed
         env.reset(seed=3)
+        dbfc_steps = _count_dbfc_steps(env)
         rng = np.random.default_rng(0)
         qpos = []
         for i in range(80):
@@ -174,11 +199,11 @@ def test_walking_closed_loop_tracks_the_python_loop(mode: str, robot: str, kwarg
             _, _, terminated, _, _ = env.step(np.clip(action, -1, 1).astype(np.float32))
             assert not terminated
             qpos.append(env.data.qpos.copy())
-        runs.append((np.array(qpos), env.robot.updates, dict(env.walker.n_steps_taken)))
+        runs.append((np.array(qpos), dbfc_steps[0], dict(env.walker.n_steps_taken)))
         env.close()
-    (closed_q, closed_updates, closed_steps), (python_q, python_updates, python_steps) = runs
+    (closed_q, closed_solves, closed_steps), (python_q, python_solves, python_steps) = runs
     assert closed_steps == python_steps and sum(closed_steps.values()) >= 1
-    assert closed_updates == python_updates
+    assert closed_solves == python_solves == 80 * env.n_substeps // env.dbfc_every
     np.testing.assert_allclose(closed_q, python_q, atol=1e-7, rtol=0)
 
 
