@@ -14,6 +14,7 @@ from hypothesis import strategies as st
 
 from dbfc_gym import Command, DBFCController, TaskWrench
 from dbfc_gym.dbfc.contact import ContactSurface, foot_contacts
+from dbfc_gym.dbfc.contact_qp import ContactPath
 from dbfc_gym.errors import ConfigurationError, InvalidCommandError, UnknownFrameError
 from dbfc_gym.model import native
 from dbfc_gym.model.native import native_available, robot_model
@@ -129,6 +130,35 @@ def test_native_joint_qp_eq_18_equals_the_python_reference() -> None:
         assert a.contact.path is b.contact.path
         np.testing.assert_allclose(b.contact.wrenches, a.contact.wrenches, atol=1e-6)
         np.testing.assert_allclose(b.tau_ff, a.tau_ff, atol=1e-5)
+
+
+@needs_native
+def test_native_joint_qp_solves_redundant_equalities_as_the_reference() -> None:
+    """Both legs straight (the zero pose): eq (18)'s equalities (16) base rows, (17) and K F = u
+    are rank-deficient (23 of 24), consistent. The compiled QP eliminates them by a rank-revealing
+    QR and takes the QP path as the reference's daqp does (eiquadprog on the whole problem refused
+    them as redundant and fell back to the least-squares path, 1 cm·N·m off)."""
+    py = DBFCController(robot_model("humanoid", "python"), method="full_qp")
+    nat = DBFCController(robot_model("humanoid", "native"), method="full_qp")
+    qpos = py.robot.keyframes[py.robot.spec.stand_keyframe].copy()
+    qpos[7:] = 0.0
+    qvel = np.zeros(py.robot.nv)
+    command = Command(np.array([0.5, 0.2, 0.0]), np.array([1.0, 0.0, 2.0]))
+    py.update(qpos, qvel)
+    problem = py.formulate(command)
+    nv, nf = py.robot.nv, problem.K.shape[1]
+    CE = np.block([
+        [py.robot.M[:6], -problem.J_contact[:, :6].T],
+        [problem.J, np.zeros((problem.J.shape[0], nf))],
+        [np.zeros((6, nv)), problem.K],
+    ])  # fmt: skip
+    sv = np.linalg.svd(CE, compute_uv=False)
+    assert np.sum(sv > 1e-10 * sv[0]) == CE.shape[0] - 1
+    a, b = py.compute(qpos, qvel, command), nat.compute(qpos, qvel, command)
+    assert a.contact.path is b.contact.path is ContactPath.QP
+    np.testing.assert_allclose(b.contact.wrenches, a.contact.wrenches, atol=1e-6)
+    np.testing.assert_allclose(b.tau_ff, a.tau_ff, atol=1e-5)
+    assert b.dynamics.residual < 1e-9
 
 
 @needs_native

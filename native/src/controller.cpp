@@ -143,6 +143,9 @@ Controller::Controller(std::shared_ptr<RobotModel> robot, ControllerConfig confi
   tau_raw_ = VectorXd::Zero(na_);
   lever_ = Eigen::Matrix3Xd::Zero(3, nc_max_);
   external_ = VectorXd::Zero(nv_);
+  // Eq (18)'s equalities count as dependent below 1e-10 of the largest pivot (their entries are
+  // masses, lever arms and Jacobians of order 1-100): both legs straight make them so.
+  equality_qr_.setThreshold(1e-10);
 }
 
 Controller::~Controller() = default;
@@ -447,6 +450,91 @@ void Controller::solve(const StepCommand& command, StepResult& result) {
   finish(command, result);
 }
 
+// Eq (18)'s QP in z (solve_full_qp) solved in the null space of its first `me` equalities
+// CE z + ce0 = 0 (CE_, ce0_): CEᵀΠ = Q R (rank-revealing Householder QR, rank r), z = z_p + Z y with
+// Z = Q₂ (orthonormal, n - r columns, CE Z = 0) and z_p = Q₁s₁, R₁₁ᵀs₁ = -(Πᵀce0)₁ (the least-norm
+// point of the equalities), then eiquadprog on y alone with the cost and the inequalities carried
+// over: ½yᵀZᵀHZy + (Zᵀ(H z_p + g))ᵀy, CI Z y + CI z_p + ci0 >= 0. The same optimum (the QP is
+// strictly convex) without eiquadprog taking the equalities one by one (24 for two feet, each a
+// Givens sweep over all 41 variables: most of its time), and redundant but consistent equalities
+// (both legs straight) are solved as the reference's daqp solves them, not refused. H and CI are
+// never formed: their products with Z go through τ = P z + p0 and W's diagonal. Equalities that
+// contradict each other are infeasible.
+EiquadprogFast_status Controller::solve_in_null_space(int me, int kind, bool least_squares) {
+  const int n = nv_ + 6 * nc_, nf = 6 * nc_;
+  const auto CE = CE_.topLeftCorner(me, n);
+  const auto ce0 = ce0_.head(me);
+  equality_qr_.compute(CE.transpose());
+  const int r = static_cast<int>(equality_qr_.rank());
+  const int nr = n - r;
+  pce0_.noalias() = equality_qr_.colsPermutation().transpose() * ce0;  // Πᵀce0
+  z_p_.setZero(n);
+  z_p_.head(r) = -pce0_.head(r);
+  equality_qr_.matrixQR().topLeftCorner(r, r).triangularView<Eigen::Upper>().transpose().solveInPlace(z_p_.head(r));
+  // The dependent equalities must hold at z_p too: R₁₂ᵀs₁ = -(Πᵀce0)₂.
+  const double scale = std::max(1.0, ce0.cwiseAbs().maxCoeff());
+  if (r < me) {
+    const auto R12 = equality_qr_.matrixQR().block(0, r, r, me - r);
+    if (((R12.transpose() * z_p_.head(r)).eval() + pce0_.tail(me - r)).cwiseAbs().maxCoeff() > 1e-9 * scale)
+      return eiquadprog::solvers::EIQUADPROG_FAST_INFEASIBLE;
+  }
+  z_p_.applyOnTheLeft(equality_qr_.householderQ());
+  Z_.setZero(n, nr);
+  Z_.bottomRows(nr).setIdentity();
+  Z_.applyOnTheLeft(equality_qr_.householderQ());
+  const auto Z_F = Z_.bottomRows(nf);
+  const auto z_F = z_p_.tail(nf);
+
+  QPWorkspace& ws = workspace(kind, nr, 0, n_rows_ + 2 * n_limited_);
+  // H = 2 diag(W_q, W_F) + 2 w_τ PᵀP [+ 2 KᵀQK on F], g = 2 w_τ Pᵀp0 [- 2 KᵀQu on F].
+  const double w_tau = config_.tau_weight;
+  PZ_.noalias() = P_ * Z_;
+  tau_p_ = p0_;
+  tau_p_.noalias() += P_ * z_p_;  // τ at z_p
+  WZ_ = Z_;
+  WZ_.topRows(nv_) *= 2.0 * config_.qdd_weight;
+  for (int i = 0; i < nc_; ++i)
+    WZ_.middleRows<6>(nv_ + 6 * i).array().colwise() *= 2.0 * config_.contact_weights.array();
+  ws.H.noalias() = Z_.transpose() * WZ_;
+  ws.H.noalias() += (2.0 * w_tau) * PZ_.transpose() * PZ_;
+  ws.g0.noalias() = WZ_.transpose() * z_p_;
+  ws.g0.noalias() += (2.0 * w_tau) * PZ_.transpose() * tau_p_;
+  if (least_squares) {  // eq (14) in the cost: + (KF - u)ᵀQ(KF - u)
+    const auto K = K_.leftCols(nf);
+    const auto Q = config_.residual_weights.asDiagonal();
+    KZ_.noalias() = K * Z_F;
+    Vector6 residual = -u_;
+    residual.noalias() += K * z_F;
+    ws.H.noalias() += 2.0 * KZ_.transpose() * Q * KZ_;
+    ws.g0.noalias() += 2.0 * KZ_.transpose() * (Q * residual);
+  }
+  // B F <= c; τ_max ∓ τ >= 0.
+  const auto B = B_.topLeftCorner(n_rows_, nf);
+  ws.CI.topRows(n_rows_).noalias() = -B * Z_F;
+  ws.ci0.head(n_rows_) = c_.head(n_rows_);
+  ws.ci0.head(n_rows_).noalias() -= B * z_F;
+  const VectorXd& limit = config_.torque_limit;
+  int row = n_rows_;
+  for (int j = 0; j < na_; ++j) {
+    if (!std::isfinite(limit[j])) continue;
+    ws.CI.row(row) = -PZ_.row(j);
+    ws.ci0[row++] = limit[j] - tau_p_[j];
+    ws.CI.row(row) = PZ_.row(j);
+    ws.ci0[row++] = limit[j] + tau_p_[j];
+  }
+  EiquadprogFast_status status;
+  if (nr == 0) {  // the equalities alone fix z: feasible or not
+    status = ws.ci0.size() == 0 || ws.ci0.minCoeff() >= -1e-9 ? eiquadprog::solvers::EIQUADPROG_FAST_OPTIMAL
+                                                               : eiquadprog::solvers::EIQUADPROG_FAST_INFEASIBLE;
+  } else {
+    ws.solver.is_inverse_provided_ = false;
+    status = ws.solve();
+  }
+  z_ = z_p_;
+  if (nr > 0) z_.noalias() += Z_ * ws.x;
+  return status;
+}
+
 // The joint QP of eq (18) (WholeBodyQP.solve) over x = [q̈; τ; F]:
 //     min  q̈ᵀW_q q̈ + τᵀW_τ τ + FᵀW_F F
 //     s.t. M q̈ - S τ - J_cᵀF = -N - Σ J_taskᵀW_task     (16) with the VMC reaction (22)
@@ -461,8 +549,9 @@ void Controller::solve(const StepCommand& command, StepResult& result) {
 // The joint rows of (16) give τ exactly, τ = P z + p0 with z = [q̈; F], P = [M_j, -J_c,jᵀ],
 // p0 = N_j + Σ J_task,jᵀW_task, so τ is substituted out: the same optimum from a QP in z with
 // 6 + k + 6 equalities instead of nv + k + 6 (41 variables instead of 64 for two feet), about 3x
-// faster in eiquadprog. Joints with an infinite torque limit get no limit rows (the reference
-// passes +inf bounds: the same problem).
+// faster in eiquadprog; and those equalities are eliminated in turn (solve_in_null_space: eiquadprog
+// on the 17 free variables for two feet, 2x faster again). Joints with an infinite torque limit get
+// no limit rows (the reference passes +inf bounds: the same problem).
 void Controller::solve_full_qp(const StepCommand& command, StepResult& result) {
   formulate(command);
   const RobotModel& robot = *robot_;
@@ -472,9 +561,8 @@ void Controller::solve_full_qp(const StepCommand& command, StepResult& result) {
   const int k = 6 * (nc_ + ns_);
   const int n = nv_ + nf;  // z = [q̈; F]
   const VectorXd& limit = config_.torque_limit;
-  int n_limited = 0;
-  for (int j = 0; j < na_; ++j) n_limited += std::isfinite(limit[j]) ? 1 : 0;
-  const int n_in = n_rows_ + 2 * n_limited;
+  n_limited_ = 0;
+  for (int j = 0; j < na_; ++j) n_limited_ += std::isfinite(limit[j]) ? 1 : 0;
   const auto K = K_.leftCols(nf);
   const auto J_c = J_.topRows(nf);
 
@@ -484,55 +572,27 @@ void Controller::solve_full_qp(const StepCommand& command, StepResult& result) {
   P_.rightCols(nf).noalias() = -J_c.rightCols(na_).transpose();
   p0_ = N.tail(na_) + task_force_.tail(na_);
 
-  // The part of both QPs that does not involve K F = u.
-  auto fill = [&](QPWorkspace& ws) {
-    ws.H.setZero();
-    ws.H.selfadjointView<Eigen::Lower>().rankUpdate(P_.transpose(), 2.0 * config_.tau_weight);
-    ws.H.triangularView<Eigen::StrictlyUpper>() = ws.H.transpose();
-    ws.H.diagonal().head(nv_).array() += 2.0 * config_.qdd_weight;
-    for (int i = 0; i < nc_; ++i) ws.H.diagonal().segment<6>(nv_ + 6 * i) += 2.0 * config_.contact_weights;
-    ws.g0.noalias() = (2.0 * config_.tau_weight) * (P_.transpose() * p0_);
-    // Base rows of (16): M_b q̈ - J_c,bᵀF + N_b + t_b = 0; (17): J q̈ + J̇q̇ - P̈_des = 0.
-    ws.CE.topLeftCorner(6, nv_) = M.topRows<6>();
-    ws.CE.block(0, nv_, 6, nf).noalias() = -J_c.leftCols<6>().transpose();
-    ws.ce0.head<6>() = N.head<6>() + task_force_.head<6>();
-    ws.CE.block(6, 0, k, nv_) = J_.topRows(k);
-    ws.ce0.segment(6, k) = drift_.head(k) - foot_acc_.head(k);
-    // B F <= c; τ_max ∓ (P z + p0) >= 0.
-    ws.CI.block(0, nv_, n_rows_, nf) = -B_.topLeftCorner(n_rows_, nf);
-    ws.ci0.head(n_rows_) = c_.head(n_rows_);
-    int row = n_rows_;
-    for (int j = 0; j < na_; ++j) {
-      if (!std::isfinite(limit[j])) continue;
-      ws.CI.row(row) = -P_.row(j);
-      ws.ci0[row++] = limit[j] - p0_[j];
-      ws.CI.row(row) = P_.row(j);
-      ws.ci0[row++] = limit[j] + p0_[j];
-    }
-    ws.solver.is_inverse_provided_ = false;
-  };
+  // Equalities: base rows of (16), M_b q̈ - J_c,bᵀF + N_b + t_b = 0; (17), J q̈ + J̇q̇ - P̈_des = 0;
+  // then K F = u (the least-squares QP leaves it out).
+  const int me = 6 + k;
+  CE_.setZero(me + 6, n);  // no allocation once the shape repeats
+  ce0_.resize(me + 6);
+  CE_.topLeftCorner(6, nv_) = M.topRows<6>();
+  CE_.block(0, nv_, 6, nf).noalias() = -J_c.leftCols<6>().transpose();
+  ce0_.head<6>() = N.head<6>() + task_force_.head<6>();
+  CE_.block(6, 0, k, nv_) = J_.topRows(k);
+  ce0_.segment(6, k) = drift_.head(k) - foot_acc_.head(k);
+  CE_.block(me, nv_, 6, nf) = K;
+  ce0_.tail<6>() = -u_;
 
-  QPWorkspace& ws = workspace(QPWorkspace::kFullQP, n, 6 + k + 6, n_in);
-  fill(ws);
-  ws.CE.block(6 + k, nv_, 6, nf) = K;  // K F = u
-  ws.ce0.tail<6>() = -u_;
-  EiquadprogFast_status status = ws.solve();
-  QPWorkspace* used = &ws;
+  EiquadprogFast_status status = solve_in_null_space(me + 6, QPWorkspace::kFullQP, false);
   ContactPath path = ContactPath::qp;
   if (!(status == eiquadprog::solvers::EIQUADPROG_FAST_OPTIMAL &&
-        (K * ws.x.tail(nf) - u_).norm() <= 1e-4 * std::max(1.0, u_.norm()))) {
-    // Eq (14) in the cost: + (KF - u)ᵀQ(KF - u).
-    QPWorkspace& ls = workspace(QPWorkspace::kFullLeastSquares, n, 6 + k, n_in);
-    fill(ls);
-    auto KtQ = KtQ_.topRows(nf);
-    KtQ.noalias() = K.transpose() * config_.residual_weights.asDiagonal();
-    ls.H.bottomRightCorner(nf, nf).noalias() += 2.0 * KtQ * K;
-    ls.g0.tail(nf).noalias() -= 2.0 * KtQ * u_;
-    status = ls.solve();
-    used = &ls;
+        (K * z_.tail(nf) - u_).norm() <= 1e-4 * std::max(1.0, u_.norm()))) {
+    status = solve_in_null_space(me, QPWorkspace::kFullLeastSquares, true);
     path = ContactPath::least_squares;
   }
-  const VectorXd& z = used->x;
+  const VectorXd& z = z_;
   if (status == eiquadprog::solvers::EIQUADPROG_FAST_OPTIMAL && z.allFinite()) {
     qdd_ = z.head(nv_);
     F_.head(nf) = z.tail(nf);

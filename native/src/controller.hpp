@@ -16,6 +16,8 @@
 
 #include <Eigen/Cholesky>
 #include <Eigen/Core>
+#include <Eigen/QR>
+#include <eiquadprog/eiquadprog-fast.hpp>
 
 #include <memory>
 #include <string>
@@ -114,6 +116,7 @@ class Controller {
   void solve_inverse_dynamics();
   void finish(const StepCommand& command, StepResult& result);
   QPWorkspace& workspace(int kind, int n, int n_eq, int n_in);
+  eiquadprog::solvers::EiquadprogFast_status solve_in_null_space(int me, int kind, bool least_squares);
   void contact_solution(const VectorXd& F, ContactPath path, const char* status);
 
   std::shared_ptr<RobotModel> robot_;
@@ -149,9 +152,18 @@ class Controller {
   MatrixXd X_, A_;
   VectorXd y_, qdd_, delta_, inv_diag_, tau_ff_, joint_rows_, f_joint_, tau_raw_, r_, external_;
 
-  // Eq (18): τ = P [q̈; F] + p0 (the joint rows of eq 16).
+  // Eq (18): τ = P [q̈; F] + p0 (the joint rows of eq 16); its equalities CE z + ce0 = 0, their QR,
+  // null space Z (with 2W Z, P Z, K Z), least-norm point z_p, τ there, and the solution z
+  // (solve_in_null_space).
   MatrixXd P_;
   VectorXd p0_;
+  int n_limited_ = 0;  // joints with a finite torque limit (two inequality rows each)
+  MatrixXd CE_;
+  VectorXd ce0_, pce0_;
+  Eigen::ColPivHouseholderQR<MatrixXd> equality_qr_;
+  MatrixXd Z_, WZ_, PZ_;
+  Eigen::Matrix<double, 6, Eigen::Dynamic> KZ_;
+  VectorXd z_p_, tau_p_, z_;
   double dynamics_residual_ = 0.0;
 };
 
