@@ -12,8 +12,8 @@ path for a while). On every state the backend computes two scenarios:
 
 Every stage is timed on every step with time.perf_counter_ns; medians are printed with the ratios
 to mj_step measured in the same loop. Then, on states recorded along the way, the python contact
-QP with clarabel and the joint QP of eq (18) (python daqp and clarabel, native eiquadprog; these
-ratios use the python pass's mj_step, measured warm).
+QP with clarabel and the joint QP of eq (18) (python daqp and clarabel, native eiquadprog), each in
+its own pass over those states; these ratios use the python pass's mj_step.
 """
 
 from __future__ import annotations
@@ -128,11 +128,15 @@ def _time_alternatives(py: DBFCController, recorded: list, add: Callable[[str, i
         native_robot = robot_model(robot.spec, "native")
         full["joint QP (18), native"] = DBFCController(native_robot, method="full_qp", backend="native")
     clock = time.perf_counter_ns
-    for qpos, qvel, command, problem in recorded:
+    # Each alternative in its own pass over the states, as its own control loop would run it:
+    # interleaved per state, the solvers evict each other's caches (the native joint QP 1.5-2.5x
+    # slower, an alternation of daqp, clarabel and eiquadprog no controller does).
+    for *_, problem in recorded:
         t0 = clock()
         clarabel_qp.solve(problem.K, problem.u, problem.B, problem.c)
         add("contact QP (clarabel)", clock() - t0)
-        for name, controller in full.items():
+    for name, controller in full.items():
+        for qpos, qvel, command, _ in recorded:
             controller.update(qpos, qvel)
             t0 = clock()
             controller.solve(command)
