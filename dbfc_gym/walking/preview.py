@@ -360,8 +360,8 @@ class PreviewTrack:
 
     def sample(self, times: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """:meth:`evaluate` at K times (within the current sample) at once, (K, 2) position, velocity
-        and acceleration; compiled
-        where ``dbfc_native`` loads (the walker reads C(t) at every DBFC step), else :meth:`_at`."""
+        and acceleration; compiled where ``dbfc_native`` loads (the walker reads C(t) at every DBFC
+        step), else :meth:`_at`."""
         tau = np.minimum(np.maximum(np.asarray(times, dtype=float) - self._t, 0.0), self.dt)
         core = compiled_core()
         if core is None:
