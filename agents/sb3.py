@@ -112,13 +112,15 @@ def zero_action_head(model: BaseAlgorithm) -> None:
 
 
 class CriticWarmup(BaseCallback):
-    """Train only the value function for the first ``steps`` env steps of a PPO run (the actor's
-    layers and log std frozen; ``critic_warmup_steps`` in a hyperparameter file).
+    """Train only the critic for the first ``steps`` env steps of a run (the actor frozen: PPO's
+    policy layers, mean head and log std; SAC's and TD3's actor network; ``critic_warmup_steps`` in
+    a hyperparameter file).
 
     A residual policy that starts at the scripted controller (``zero_initial_action``) is only as
-    good as its first updates: with an untrained critic the advantages are noise, and the actor's
-    first steps move it away from the prior (Recover-v0: 94 % survival at step 0, 80 % at 10k).
-    Residual policy learning (Silver et al. 2018) trains the critic alone first for this reason.
+    good as its first updates: with an untrained critic the advantages (PPO) or the Q gradients
+    (SAC, TD3) are noise, and the actor's first steps move it away from the prior (Recover-v0, PPO:
+    94 % survival at step 0, 80 % at 10k; SAC: 0 % at 10k). Residual policy learning (Silver et al.
+    2018) trains the critic alone first for this reason.
     """
 
     def __init__(self, steps: int) -> None:
@@ -130,8 +132,9 @@ class CriticWarmup(BaseCallback):
 
     def _actor_parameters(self):
         policy = self.model.policy
-        if not hasattr(policy, "action_net"):
-            raise ValueError("critic_warmup_steps needs an on-policy actor-critic (PPO)")
+        if hasattr(policy, "actor"):  # SAC, TD3: the actor network (its target follows it)
+            yield from policy.actor.parameters()
+            return
         yield from policy.mlp_extractor.policy_net.parameters()
         yield from policy.action_net.parameters()
         yield policy.log_std
@@ -146,7 +149,7 @@ class CriticWarmup(BaseCallback):
     def _on_training_start(self) -> None:
         self._set_frozen(self.model.num_timesteps < self.steps)
 
-    def _on_rollout_end(self) -> None:  # before each PPO update: the first on steps past the warm-up
+    def _on_rollout_end(self) -> None:  # before each update (PPO's, or SAC's and TD3's every train_freq)
         if self.frozen and self.model.num_timesteps > self.steps:
             self._set_frozen(False)
 

@@ -173,3 +173,30 @@ def test_critic_warmup_trains_the_value_function_alone_first() -> None:
     assert not warmup.frozen
     assert not all(torch.equal(a, b) for a, b in zip(actor(), actor0, strict=True))
     venv.close()
+
+
+def test_critic_warmup_freezes_sac_actor_while_its_q_networks_learn() -> None:
+    """The same warm-up for SAC: its actor network stays as built (the zero-initialised residual
+    the stepper is) while the Q networks learn from the replay buffer; after it both train."""
+    import torch
+
+    from agents.sb3 import CriticWarmup
+
+    venv = make_venv("dbfc_gym/Balance-v0", 1, 0, {"max_episode_steps": 40}, subprocess=False)
+    hyperparams = {"normalize": True, "policy": "MlpPolicy", "zero_initial_action": True, "learning_starts": 32,
+                   "batch_size": 32, "buffer_size": 1000, "ent_coef": 0.001,
+                   "policy_kwargs": "dict(net_arch=[32, 32])"}  # fmt: skip
+    model = build_model("sac", venv, hyperparams, 0, None)
+
+    def snapshot(module: torch.nn.Module) -> list[torch.Tensor]:
+        return [p.detach().clone() for p in module.parameters()]
+
+    actor0, critic0 = snapshot(model.actor), snapshot(model.critic)
+    warmup = CriticWarmup(96)
+    model.learn(96, callback=warmup)
+    assert all(torch.equal(a, b) for a, b in zip(snapshot(model.actor), actor0, strict=True))
+    assert not all(torch.equal(a, b) for a, b in zip(snapshot(model.critic), critic0, strict=True))
+    model.learn(32, callback=warmup, reset_num_timesteps=False)
+    assert not warmup.frozen
+    assert not all(torch.equal(a, b) for a, b in zip(snapshot(model.actor), actor0, strict=True))
+    venv.close()
