@@ -137,6 +137,26 @@ def test_full_qp_respects_torque_limits_that_two_stage_clips(backend: str) -> No
     assert full.dynamics.residual < 1e-4
 
 
+def test_full_qp_falls_back_to_the_two_stage_step_where_torque_limits_leave_no_solution(backend: str) -> None:
+    """Torque limits at 10 % and a swing foot asked for 10 m/s² upward in single support leave eq
+    (18) no solution, its least-squares form included (the stance leg cannot produce it): the joint
+    QP returns the two-stage step, its torques clipped to the limits, and says so in its status,
+    instead of zero torque."""
+    robot = robot_model("humanoid", backend)
+    robot.torque_limit = robot.torque_limit * 0.1
+    swing = {"right": np.array([0.0, 0.0, 10.0, 0.0, 0.0, 0.0])}
+    command = Command(np.zeros(3), contacts=("left",), swing_accelerations=swing)
+    qpos, qvel = robot.keyframes["stand"], np.zeros(robot.nv)
+    two = DBFCController(robot).compute(qpos, qvel, command)
+    full = DBFCController(robot, method="full_qp").compute(qpos, qvel, command)
+    assert full.contact.status.startswith("joint QP infeasible")
+    assert full.contact.status.endswith(f"; two-stage {two.contact.status}")
+    assert full.contact.path is two.contact.path is not ContactPath.FAILED
+    np.testing.assert_array_equal(full.contact.wrenches, two.contact.wrenches)
+    np.testing.assert_array_equal(full.tau, two.tau)
+    assert full.n_clipped > 0 and np.all(np.abs(full.tau) <= robot.torque_limit) and np.any(full.tau != 0.0)
+
+
 @pytest.mark.parametrize("friction", ["pyramid", "cone"])
 def test_clarabel_controller_matches_daqp(controller: DBFCController, friction: str) -> None:
     robot = controller.robot

@@ -19,7 +19,7 @@ import numpy as np
 from dbfc_gym.dbfc.centroidal import centroidal_matrix, centroidal_target
 from dbfc_gym.dbfc.command import Command
 from dbfc_gym.dbfc.contact import ContactSurface, foot_contacts, rotate_rows
-from dbfc_gym.dbfc.contact_qp import ContactSolution, ContactWrenchQP
+from dbfc_gym.dbfc.contact_qp import ContactPath, ContactSolution, ContactWrenchQP
 from dbfc_gym.dbfc.inverse_dynamics import DBFCInverseDynamics, InverseDynamicsSolution
 from dbfc_gym.dbfc.native_step import NativeStep
 from dbfc_gym.dbfc.output import ControlOutput
@@ -30,7 +30,9 @@ from dbfc_gym.model.native import native_module, resolve_backend, robot_model
 from dbfc_gym.model.robot import RobotModel
 
 METHODS = ("two_stage", "full_qp")
-"""``two_stage``: contact QP then eq (20) (the paper's DBFC); ``full_qp``: eq (18)."""
+"""``two_stage``: contact QP then eq (20) (the paper's DBFC); ``full_qp``: eq (18), and the two-stage
+step where eq (18) has no solution (the torque limits with (16)-(17) and the contacts; its status
+then reads ``"joint QP <status>; two-stage <status>"``)."""
 FRICTION_MODELS = ("pyramid", "cone")
 """``pyramid``: eq (12)-(13); ``cone``: the exact cone (11) as a second-order cone."""
 _NORMAL_FORCE_ROW = np.array([[0.0, 0.0, 1.0, 0.0, 0.0, 0.0]])
@@ -156,6 +158,13 @@ class DBFCController:
             dynamics = self.inverse_dynamics_for(problem, contact)
         else:
             contact, dynamics = self.whole_body_qp.solve(self.robot.M, self.robot.N, problem)
+            if contact.path is ContactPath.FAILED:
+                # No q̈, τ, F meets (16)-(17), the contacts and the torque limits together: the
+                # two-stage step (its torques clipped by finish) rather than zero torque.
+                failed = contact.status
+                contact = self.contact_qp.solve(problem.K, problem.u, problem.B, problem.c, problem.cones)
+                contact = contact._replace(status=f"joint QP {failed}; two-stage {contact.status}")
+                dynamics = self.inverse_dynamics_for(problem, contact)
         return self.finish(command, problem, contact, dynamics)
 
     @property

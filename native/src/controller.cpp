@@ -598,23 +598,25 @@ void Controller::solve_full_qp(const StepCommand& command, StepResult& result) {
     F_.head(nf) = z.tail(nf);
     tau_ff_.noalias() = P_ * z;
     tau_ff_ += p0_;
+    contact_solution(F_, path, status_name(status));
+    // ||A_eq x - b_eq|| over (16) and (17) with x = [q̈; τ; F], as the reference reports it.
+    auto r = r_.head(nv_ + k);
+    r.head(nv_).noalias() = M * qdd_;
+    r.head(nv_).noalias() -= J_c.transpose() * F_.head(nf);
+    r.head(nv_) += N + task_force_;
+    r.segment(6, na_) -= tau_ff_;
+    r.tail(k).noalias() = J_.topRows(k) * qdd_;
+    r.tail(k) += drift_.head(k) - foot_acc_.head(k);
+    dynamics_residual_ = r.norm();
   } else {
-    path = ContactPath::failed;
-    qdd_.setZero();
-    tau_ff_.setZero();
-    F_.head(nf).setZero();
-    for (int i = 0; i < nc_; ++i) F_[6 * i + 2] = std::max(u_[2], 0.0) / nc_;
+    // No q̈, τ, F meets (16)-(17), the contacts and the torque limits together: the two-stage
+    // step (its torques clipped in finish), as DBFCController.solve falls back, not zero torque.
+    const std::string failed = status_name(status);
+    solve_contact_qp();
+    solve_inverse_dynamics();
+    fallback_status_ = "joint QP " + failed + "; two-stage " + status_;
+    status_ = fallback_status_.c_str();
   }
-  contact_solution(F_, path, status_name(status));
-  // ||A_eq x - b_eq|| over (16) and (17) with x = [q̈; τ; F], as the reference reports it.
-  auto r = r_.head(nv_ + k);
-  r.head(nv_).noalias() = M * qdd_;
-  r.head(nv_).noalias() -= J_c.transpose() * F_.head(nf);
-  r.head(nv_) += N + task_force_;
-  r.segment(6, na_) -= tau_ff_;
-  r.tail(k).noalias() = J_.topRows(k) * qdd_;
-  r.tail(k) += drift_.head(k) - foot_acc_.head(k);
-  dynamics_residual_ = r.norm();
   finish(command, result);
 }
 

@@ -143,6 +143,7 @@ class Controller {
   Eigen::LLT<Matrix6> llt_K_;                        // of K W⁻¹ Kᵀ
   ContactPath path_ = ContactPath::failed;
   const char* status_ = "";
+  std::string fallback_status_;  // the joint QP's failure and the two-stage step's status
   double residual_ = 0.0, violation_ = 0.0;
   std::vector<std::unique_ptr<QPWorkspace>> workspaces_;
 
