@@ -255,9 +255,14 @@ class DBFCEnv(TaskHooks, gym.Env):
     # -------------------------------------------------------------------------------- task hooks
     def _steady_steps(self, limit: int) -> int:
         """Physics steps from now (<= ``limit``) with no push change and no task state to advance."""
-        if type(self)._after_physics_step is not TaskHooks._after_physics_step:
-            return 1  # the task advances its state every physics step
+        if self._advances_every_physics_step():
+            return 1
         return self.pushes.steady_steps(self.data.time, self._timestep, limit)
+
+    def _advances_every_physics_step(self) -> bool:
+        """Whether the task's state moves after every physics step (its ``_after_physics_step``
+        acts), so that no two physics steps may run in one call."""
+        return type(self)._after_physics_step is not TaskHooks._after_physics_step
 
     def com_target(self) -> np.ndarray:
         """C_des of the nominal COM PD (24) [m]: above the centre of the feet by default."""

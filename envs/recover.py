@@ -146,12 +146,10 @@ class RecoverEnv(BalanceEnv):
             contact = dict(zip(self.robot.spec.feet, self.plant.foot_normal_forces() > CONTACT_FORCE, strict=True))
             self.stepper.advance(t, self.robot, contact)
 
-    def _steady_steps(self, limit: int) -> int:
-        """Up to the next push change in the torque and pd modes, where nothing drives the stepper;
-        one in the dbfc modes (a step is requested, retargeted and advanced every physics step)."""
-        if self.actions.commands:
-            return 1
-        return self.pushes.steady_steps(self.data.time, self._timestep, limit)
+    def _advances_every_physics_step(self) -> bool:
+        # Only the dbfc modes drive the stepper (a step requested, retargeted and advanced every
+        # physics step); in the torque and pd modes the physics runs up to the next push change.
+        return self.actions.commands
 
     def _swing_side(self, target: np.ndarray, duration: float) -> str:
         """Which foot steps to ``target`` (clamped to its reach around the other foot), among those
