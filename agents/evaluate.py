@@ -167,6 +167,16 @@ def policy_factory(policy: str) -> Callable[[gym.Env], Any]:
     return lambda env: trained
 
 
+def policy_config(policy: str) -> dict[str, Any]:
+    """``"scripted"`` -> {}; a path -> what train.py recorded for the model (``run.json``: env id,
+    action mode, env kwargs, ...). A scripted run never imports torch."""
+    if policy == "scripted":
+        return {}
+    from agents.sb3 import run_config
+
+    return run_config(policy)
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--policy", default="scripted", help="'scripted' or the path of a saved model (.zip)")
@@ -186,12 +196,7 @@ def main(argv: list[str] | None = None) -> int:
     if not isinstance(args.env_kwargs, dict):
         parser.error("--env-kwargs must be a JSON object")
 
-    if args.policy == "scripted":
-        config = {}
-    else:
-        from agents.sb3 import run_config
-
-        config = run_config(args.policy)
+    config = policy_config(args.policy)
     env_id = args.env or config.get("env", "dbfc_gym/Balance-v0")
     env_kwargs = {**config.get("env_kwargs", {}), **args.env_kwargs}
     env_kwargs["action_mode"] = args.action_mode or config.get("action_mode", "dbfc_residual")

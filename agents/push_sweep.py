@@ -197,7 +197,7 @@ def load_sweep(path: Path) -> tuple[dict[str, Any], list[DirectionResult]]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    from agents.evaluate import policy_factory
+    from agents.evaluate import policy_config, policy_factory
     from agents.provenance import provenance
     from agents.scripted import CONTROLLERS, scripted_policy
 
@@ -229,12 +229,7 @@ def main(argv: list[str] | None = None) -> int:
             sweeps[args.labels[k] if args.labels else f"{report['policy']} on {report['env'].split('/')[-1]}"] = results
         print(plot_sweeps(sweeps, args.out, args.title))
         return 0
-    if args.policy == "scripted":
-        config = {}
-    else:
-        from agents.sb3 import run_config
-
-        config = run_config(args.policy)
+    config = policy_config(args.policy)
     env_id = args.env or config.get("env", "dbfc_gym/Balance-v0")
     skip = ("random_pushes", "max_episode_steps")  # the sweep sets both itself
     env_kwargs = {k: v for k, v in config.get("env_kwargs", {}).items() if k not in skip}
