@@ -154,18 +154,21 @@ class DBFCController:
             return self._native.solve(command, self.checked_supports(command))
         problem = self.formulate(command)
         if self.method == "two_stage":
-            contact = self.contact_qp.solve(problem.K, problem.u, problem.B, problem.c, problem.cones)
-            dynamics = self.inverse_dynamics_for(problem, contact)
+            contact, dynamics = self._two_stage(problem)
         else:
             contact, dynamics = self.whole_body_qp.solve(self.robot.M, self.robot.N, problem)
             if contact.path is ContactPath.FAILED:
                 # No q̈, τ, F meets (16)-(17), the contacts and the torque limits together: the
                 # two-stage step (its torques clipped by finish) rather than zero torque.
                 failed = contact.status
-                contact = self.contact_qp.solve(problem.K, problem.u, problem.B, problem.c, problem.cones)
+                contact, dynamics = self._two_stage(problem)
                 contact = contact._replace(status=f"joint QP {failed}; two-stage {contact.status}")
-                dynamics = self.inverse_dynamics_for(problem, contact)
         return self.finish(command, problem, contact, dynamics)
+
+    def _two_stage(self, problem: DBFCProblem) -> tuple[ContactSolution, InverseDynamicsSolution]:
+        """Stages 2 and 3 of the paper's DBFC: the contact QP (6)-(15), then eq (20)."""
+        contact = self.contact_qp.solve(problem.K, problem.u, problem.B, problem.c, problem.cones)
+        return contact, self.inverse_dynamics_for(problem, contact)
 
     @property
     def native_step(self) -> NativeStep | None:
