@@ -110,14 +110,16 @@ def test_sigint_on_the_cli_saves_a_checkpoint(config: Path, tmp_path: Path) -> N
            "--checkpoint-every", "128", "--no-video", "--no-progress"]  # fmt: skip
     # Started with SIGINT ignored, as `nohup python train.py &` from a script starts it: the
     # signal must still reach train.py's handler.
-    proc = subprocess.Popen(cmd, cwd=ROOT, env={**os.environ, "PYTHONUNBUFFERED": "1"},
-                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_IGN))  # fmt: skip
+    ignore_sigint = lambda: signal.signal(signal.SIGINT, signal.SIG_IGN)  # noqa: E731
+    proc = subprocess.Popen(cmd, cwd=ROOT, env={**os.environ, "PYTHONUNBUFFERED": "1"}, stdout=subprocess.PIPE,
+                            stderr=subprocess.STDOUT, preexec_fn=ignore_sigint)  # fmt: skip
     try:
         deadline = time.time() + 120
         while not list((out / "checkpoints").glob("model_*_steps.zip")) and time.time() < deadline:
             time.sleep(0.5)
         proc.send_signal(signal.SIGINT)
-        assert proc.wait(timeout=60) == 130
+        output = proc.communicate(timeout=60)[0].decode(errors="replace")
+        assert proc.returncode == 130, output[-3000:]  # what train.py printed, to see why
     finally:
         proc.kill()  # never leave a training process behind (a no-op once it has exited)
     assert TrainedPolicy.load(out / "checkpoints" / "interrupted.zip").model.num_timesteps >= 128
