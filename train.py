@@ -23,6 +23,7 @@ until --timesteps in total.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import os
 import signal
@@ -110,27 +111,26 @@ def train(args: argparse.Namespace, callbacks: tuple[BaseCallback, ...] = ()) ->
     # progress bar's total is the number of steps that will run (30,720, not "30,000" overrun).
     rollout = getattr(model, "n_steps", 1) * n_envs
     timesteps = -(-timesteps // rollout) * rollout
-    # A process started in the background by a non-interactive shell (`nohup python train.py &`)
-    # inherits SIGINT ignored, and Python then leaves it ignored: a `kill -INT` would be lost.
-    previous = {sig: signal.signal(sig, _raise_keyboard_interrupt) for sig in (signal.SIGINT, signal.SIGTERM)}
+    stop = _StopOnSignal()
     start = time.time()
     try:
-        model.learn(
-            total_timesteps=max(timesteps - model.num_timesteps, 0),
-            callback=[checkpoint, *warmup, *callbacks],
-            progress_bar=not args.no_progress,
-            reset_num_timesteps=args.resume is None,
-            tb_log_name=args.algo,
-        )
-    except KeyboardInterrupt:
+        with stop.installed():
+            model.learn(
+                total_timesteps=max(timesteps - model.num_timesteps, 0),
+                callback=[checkpoint, *warmup, *callbacks, stop],
+                progress_bar=not args.no_progress,
+                reset_num_timesteps=args.resume is None,
+                tb_log_name=args.algo,
+            )
+        if stop.signum is not None:
+            raise KeyboardInterrupt
+    # Once a signal has come, workers gone are that same Ctrl-C (evaluated when raised).
+    except (KeyboardInterrupt, *(_WORKER_GONE if stop.signum is not None else ())):
         save(checkpoints / "interrupted")
         print(f"\ninterrupted at step {model.num_timesteps}: saved {checkpoints / 'interrupted.zip'}")
         print(f"resume with: python train.py --resume {checkpoints / 'interrupted.zip'} --timesteps {timesteps}")
         _close(venv)
-        raise
-    finally:
-        for sig, handler in previous.items():
-            signal.signal(sig, handler)
+        raise KeyboardInterrupt from None
     save(run_dir / "final_model")
     _close(venv)
     elapsed = time.time() - start
@@ -162,14 +162,47 @@ def report_final(run_dir: Path, args: argparse.Namespace, env_kwargs: dict[str, 
     print(f"run folder: {run_dir}")
 
 
-def _raise_keyboard_interrupt(signum, frame) -> None:
-    raise KeyboardInterrupt
+# What a SubprocVecEnv raises once its workers are gone: a terminal's Ctrl-C reaches them too.
+_WORKER_GONE = (EOFError, BrokenPipeError, ConnectionResetError)
+
+
+class _StopOnSignal(BaseCallback):
+    """SIGINT/SIGTERM during ``learn``: the first ends training at the next env step (``_on_step``
+    returns False), a second raises KeyboardInterrupt at once.
+
+    Raising from the handler at the first signal could cut a checkpoint's zip or the optimizer's
+    step in half, wherever Python happened to be; stopping between env steps leaves the model
+    whole for checkpoints/interrupted.zip.
+    """
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.signum: int | None = None
+
+    def _handle(self, signum: int, frame) -> None:
+        if self.signum is not None:
+            raise KeyboardInterrupt
+        self.signum = signum
+
+    def _on_step(self) -> bool:
+        return self.signum is None
+
+    @contextlib.contextmanager
+    def installed(self):
+        # A process started in the background by a non-interactive shell (`nohup python train.py &`)
+        # inherits SIGINT ignored, and Python then leaves it ignored: a `kill -INT` would be lost.
+        previous = {sig: signal.signal(sig, self._handle) for sig in (signal.SIGINT, signal.SIGTERM)}
+        try:
+            yield self
+        finally:
+            for sig, handler in previous.items():
+                signal.signal(sig, handler)
 
 
 def _close(venv) -> None:
     try:
         venv.close()
-    except (EOFError, BrokenPipeError, ConnectionResetError):  # subprocesses already gone after Ctrl-C
+    except _WORKER_GONE:  # subprocesses already gone after Ctrl-C
         pass
 
 
