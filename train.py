@@ -124,8 +124,9 @@ def train(args: argparse.Namespace, callbacks: tuple[BaseCallback, ...] = ()) ->
             )
         if stop.signum is not None:
             raise KeyboardInterrupt
-    # Once a signal has come, workers gone are that same Ctrl-C (evaluated when raised).
-    except (KeyboardInterrupt, *(_WORKER_GONE if stop.signum is not None else ())):
+    except (KeyboardInterrupt, *_WORKER_GONE) as err:
+        if not isinstance(err, KeyboardInterrupt) and stop.signum is None:
+            raise  # workers died on their own; after a signal, it is that same Ctrl-C
         save(checkpoints / "interrupted")
         print(f"\ninterrupted at step {model.num_timesteps}: saved {checkpoints / 'interrupted.zip'}")
         print(f"resume with: python train.py --resume {checkpoints / 'interrupted.zip'} --timesteps {timesteps}")
