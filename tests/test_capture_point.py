@@ -272,3 +272,40 @@ def test_compiled_geometry_is_the_python_reference_bit_for_bit() -> None:
         for p in probes:
             assert inside(hull, p) == cp._python_inside(hull, p)
             assert closest_point(hull, p).tobytes() == cp._python_closest_point(hull, p).tobytes()
+
+
+@pytest.mark.skipif(compiled_core() is None, reason="dbfc_native is not installed")
+@pytest.mark.parametrize("robot_name", ["humanoid", "g1"])
+def test_compiled_law_on_the_native_model_is_the_python_reference_bit_for_bit(robot_name: str) -> None:
+    """On the native model, robot_support_polygon and capture_point_command are one compiled call
+    each: the same polygon and command as the Python reference (support_polygon of the frames'
+    placements, capture_point_law on it) at random states, one or both soles, with and without a
+    margin, the hip strategy on and off."""
+    import pinocchio as pin
+
+    from dbfc_gym.model.native import NativeRobotModel
+
+    robot = NativeRobotModel(robot_name)
+    feet = list(robot.spec.feet.values())
+    frames = [robot.model.getFrameId(f.site) for f in feet]
+    gains = CapturePointGains.of(robot.spec)
+    rng = np.random.default_rng(3)
+    q0, hips = robot.q.copy(), set()
+    for k in range(300):
+        robot.update(pin.integrate(robot.model, q0, rng.normal(scale=0.15, size=robot.nv)),
+                     rng.normal(scale=[0.05, 0.5, 2.0][k % 3], size=robot.nv))  # fmt: skip
+        chosen = [[0, 1], [0], [1]][k % 3]
+        fr, ft, margin = [frames[i] for i in chosen], [feet[i] for i in chosen], [0.0, 0.01][k % 2]
+        target = np.array([*rng.normal(scale=0.05, size=2), robot.com[2] + rng.normal(scale=0.05)])
+        polygon = support_polygon([robot.frame_position(f) for f in fr], [robot.frame_rotation(f) for f in fr], ft,
+                                  margin, gains.min_share)  # fmt: skip
+        assert cp.robot_support_polygon(robot, fr, ft, margin, gains.min_share).tobytes() == polygon.tobytes()
+        ground = float(np.mean([robot.frame_position(f)[2] for f in fr]))
+        reference = capture_point_law(robot.com, robot.com_velocity, robot.angular_momentum, robot.mass,
+                                      robot.gravity_magnitude, polygon, ground, target, gains)  # fmt: skip
+        compiled = cp.capture_point_command(robot, fr, ft, target, margin, gains)
+        for field in ("com_acceleration", "angular_momentum_rate", "capture_point", "cop", "cmp"):
+            assert getattr(compiled, field).tobytes() == getattr(reference, field).tobytes(), field
+        assert (compiled.omega, compiled.hip) == (reference.omega, reference.hip)
+        hips.add(reference.hip)
+    assert hips == {True, False}

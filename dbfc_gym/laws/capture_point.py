@@ -30,7 +30,10 @@ ankle-strategy bound m ω d uses them) and of the support-polygon geometry. Wher
 is installed, :func:`convex_hull`, :func:`inside` and :func:`closest_point` run compiled (the law
 and the stepper ask for them several times every physics step), the same numbers bit for bit as
 the Python here (``_python_convex_hull``, ``_python_inside``, ``_python_closest_point``), which
-``tests/test_capture_point.py`` checks.
+``tests/test_capture_point.py`` checks. On the native robot model :func:`robot_support_polygon`
+and :func:`capture_point_command` (Recover-v0's nominal, every physics step) are one compiled call
+each, again the Python's numbers bit for bit: the law and the sole corners are written in float
+arithmetic for that (numpy's BLAS-backed dot and norm may fuse multiply-adds, machine by machine).
 
 Gains (:class:`CapturePointGains`, humanoid): k_ξ 0.5, height PD 40 /s² and 2√40 /s, K_L 5 /s,
 |L̇_hip| <= 60 N·m, faded out at |L| = 15 N·m·s, 5 % of the load on each foot (hip bounds x the
@@ -138,10 +141,10 @@ def support_polygon(
     unloads a foot entirely would lift it (the contact QP keeps f_min on it anyway).
     """
     soles = []
-    for p, R, foot in zip(positions, rotations, feet, strict=True):
-        hx, hy = positive(0.5 * foot.length - margin, "half-length"), positive(0.5 * foot.width - margin, "half-width")
-        local = np.array([[-hx, -hy], [hx, -hy], [hx, hy], [-hx, hy]])
-        soles.append(np.asarray(p)[:2] + local @ np.asarray(R)[:2, :2].T)
+    for p, R, (hx, hy) in zip(positions, rotations, _half_extents(feet, margin).tolist(), strict=True):
+        (x, y), ((r00, r01), (r10, r11)) = np.asarray(p)[:2].tolist(), np.asarray(R)[:2, :2].tolist()
+        corners = ((-hx, -hy), (hx, -hy), (hx, hy), (-hx, hy))
+        soles.append(np.array([[x + (lx * r00 + ly * r01), y + (lx * r10 + ly * r11)] for lx, ly in corners]))
     hull = convex_hull(np.concatenate(soles))
     if min_share <= 0.0:
         return hull
@@ -157,8 +160,21 @@ def robot_support_polygon(
     robot: RobotModel, frames: Sequence[int], feet: Sequence[FootSpec], margin: float = 0.0, min_share: float = 0.0
 ) -> np.ndarray:
     """:func:`support_polygon` of the sole frames ``frames`` of ``robot`` at its last update."""
+    engine = getattr(robot, "engine", None)  # the native model: one compiled call
+    if engine is not None:
+        return compiled_core().robot_support_polygon(engine, list(frames), _half_extents(feet, margin), min_share)
     positions = [robot.frame_position(f) for f in frames]
     return support_polygon(positions, [robot.frame_rotation(f) for f in frames], feet, margin, min_share)
+
+
+def _half_extents(feet: Sequence[FootSpec], margin: float) -> np.ndarray:
+    """(n, 2) half length and half width [m] of the soles ``feet``, each shrunk by ``margin``."""
+    return np.array(
+        [
+            [positive(0.5 * f.length - margin, "half-length"), positive(0.5 * f.width - margin, "half-width")]
+            for f in feet
+        ]
+    )
 
 
 def inside(polygon: np.ndarray, point: np.ndarray, tol: float = 1e-12) -> bool:
@@ -295,38 +311,42 @@ def capture_point_law(
         ground_height: z of the soles [m] (z₀ = C_z - ground_height).
         com_target: (ξ_des x, ξ_des y, z_des) [m]: where ξ, then C, return to; the COM height.
     """
-    com, velocity, L = (np.asarray(v, dtype=float) for v in (com, com_velocity, angular_momentum))
-    target = np.asarray(com_target, dtype=float)
+    (cx, cy, cz), (vx, vy, vz), (Lx, Ly, Lz) = (
+        np.asarray(v, dtype=float).tolist() for v in (com, com_velocity, angular_momentum)
+    )
+    tx, ty, tz = np.asarray(com_target, dtype=float).tolist()
     # A collapsing robot (COM near the soles) still gets a finite command: its episode ends anyway.
-    height = max(com[2] - ground_height, 0.01)
-    acc_z = gains.height_kp * (target[2] - com[2]) - gains.height_kd * velocity[2]
+    height = max(cz - ground_height, 0.01)
+    acc_z = gains.height_kp * (tz - cz) - gains.height_kd * vz
     # The vertical force is m (g + C̈_z): the LIPM's ω² and the CMP shift of L̇ use it, so that
     # C̈_xy and L̇ leave the contacts no moment to make up (a floor at g/10 keeps it a pendulum).
     g_eff = max(gravity + acc_z, 0.1 * gravity)
     omega = math.sqrt(g_eff / height)
-    xi = com[:2] + velocity[:2] / omega
-    cmp = xi + gains.xi_gain * (xi - target[:2])
-    cop = closest_point(polygon, cmp)
+    xi = (cx + vx / omega, cy + vy / omega)
+    cmp = (xi[0] + gains.xi_gain * (xi[0] - tx), xi[1] + gains.xi_gain * (xi[1] - ty))
+    px, py = closest_point(polygon, np.array(cmp)).tolist()
     weight = mass * g_eff
-    hip = not (abs(cop[0] - cmp[0]) <= 1e-9 and abs(cop[1] - cmp[1]) <= 1e-9)
+    hip = not (abs(px - cmp[0]) <= 1e-9 and abs(py - cmp[1]) <= 1e-9)
     if hip:
         # L̇ = m g ẑ × (r - p): the angular momentum rate that moves the CMP from p to r.
-        rate = weight * _z_cross(cmp - cop)
-        size = float(np.linalg.norm(rate))
+        rx, ry = weight * -(cmp[1] - py), weight * (cmp[0] - px)
+        size = math.sqrt(rx * rx + ry * ry)
         if size > gains.hip_rate_limit:
-            rate *= gains.hip_rate_limit / size
-        if rate @ L[:2] > 0.0:  # fade the swing out as |L| grows: the trunk and arms run out of range
-            rate *= float(np.clip(1.0 - np.linalg.norm(L[:2]) / gains.angular_momentum_limit, 0.0, 1.0))
+            scale = gains.hip_rate_limit / size
+            rx, ry = rx * scale, ry * scale
+        if rx * Lx + ry * Ly > 0.0:  # fade the swing out as |L| grows: the trunk and arms run out of range
+            fade = min(max(1.0 - math.sqrt(Lx * Lx + Ly * Ly) / gains.angular_momentum_limit, 0.0), 1.0)
+            rx, ry = rx * fade, ry * fade
     else:
         # Damping only with the COP room ξ leaves: p = r + (ẑ × L̇)/(m g), kept in the polygon.
-        wanted = cmp + _z_cross(-gains.angular_gain * L[:2]) / weight
-        cop = closest_point(polygon, wanted)
-        rate = weight * _z_cross(cmp - cop)
-    realised = cop - _z_cross(rate) / weight  # r = p - (ẑ × L̇)/(m g)
-    acc = np.empty(3)
-    acc[:2] = omega**2 * (com[:2] - realised)
-    acc[2] = acc_z
-    angular = np.array([rate[0], rate[1], -gains.angular_gain * L[2]])
+        dx, dy = -gains.angular_gain * Lx, -gains.angular_gain * Ly
+        px, py = closest_point(polygon, np.array([cmp[0] + -dy / weight, cmp[1] + dx / weight])).tolist()
+        rx, ry = weight * -(cmp[1] - py), weight * (cmp[0] - px)
+    realised = np.array([px - -ry / weight, py - rx / weight])  # r = p - (ẑ × L̇)/(m g)
+    omega2 = omega * omega
+    acc = np.array([omega2 * (cx - realised[0]), omega2 * (cy - realised[1]), acc_z])
+    angular = np.array([rx, ry, -gains.angular_gain * Lz])
+    xi, cop = np.array(xi), np.array([px, py])
     return CapturePointCommand(acc, angular, xi, cop, realised, omega, hip)
 
 
@@ -341,6 +361,15 @@ def capture_point_command(
     """:func:`capture_point_law` at the state of ``robot``'s last update, the support polygon of its
     sole frames ``frames`` (soles ``feet``, in the same order) shrunk by ``margin`` [m]."""
     feet = list(feet.values()) if isinstance(feet, Mapping) else list(feet)
+    engine = getattr(robot, "engine", None)  # the native model: one compiled call
+    if engine is not None:
+        g = (gains.xi_gain, gains.height_kp, gains.height_kd, gains.angular_gain, gains.hip_rate_limit,
+             gains.angular_momentum_limit, gains.min_share)  # fmt: skip
+        target = np.asarray(com_target, dtype=float)
+        out = compiled_core().capture_point_command(
+            engine, list(frames), _half_extents(feet, margin), target, robot.gravity_magnitude, g
+        )
+        return CapturePointCommand(*out)
     polygon = robot_support_polygon(robot, frames, feet, margin, gains.min_share)
     ground = float(np.mean([robot.frame_position(f)[2] for f in frames]))
     return capture_point_law(
@@ -354,8 +383,3 @@ def capture_point_command(
         com_target,
         gains,
     )
-
-
-def _z_cross(v: np.ndarray) -> np.ndarray:
-    """(ẑ × v)_xy = (-v_y, v_x) of a horizontal vector."""
-    return np.array([-v[1], v[0]])

@@ -5,6 +5,7 @@
 // model's cached terms and a result's fields are read-only views into the C++ object (zero
 // copy), frame quantities are fresh copies. Sizes are checked here (ValueError); NaN/inf in a
 // command is the Python caller's to reject, but the state is checked for finiteness.
+#include "capture_point.hpp"
 #include "closed_loop.hpp"
 #include "controller.hpp"
 #include "dense.hpp"
@@ -18,6 +19,7 @@
 #include <nanobind/eigen/dense.h>
 #include <nanobind/nanobind.h>
 #include <nanobind/ndarray.h>
+#include <nanobind/stl/array.h>
 #include <nanobind/stl/pair.h>
 #include <nanobind/stl/shared_ptr.h>
 #include <nanobind/stl/string.h>
@@ -343,6 +345,39 @@ NB_MODULE(_core, m) {
         return Eigen::Vector2d(p[0], p[1]);
       },
       "polygon"_a, "x"_a, "y"_a, "dbfc_gym.laws.capture_point.closest_point of the point (x, y): (2,).");
+  // The capture-point law's soles: (n, 2) half extents, one row per sole frame.
+  const auto halves = [corners](const Polygon& a) {
+    std::vector<std::array<double, 2>> out(static_cast<size_t>(corners(a, "half_extents")));
+    for (size_t i = 0; i < out.size(); ++i) out[i] = {a.data()[2 * i], a.data()[2 * i + 1]};
+    return out;
+  };
+  const auto polygon_rows = [](const std::vector<geometry::Point>& polygon) {
+    Eigen::MatrixXd out(static_cast<Eigen::Index>(polygon.size()), 2);
+    for (size_t i = 0; i < polygon.size(); ++i) out.row(static_cast<Eigen::Index>(i)) << polygon[i][0], polygon[i][1];
+    return copy_rowmajor(out);
+  };
+  m.def(
+      "robot_support_polygon",
+      [halves, polygon_rows](const RobotModel& robot, const std::vector<int>& frames, const Polygon& half_extents,
+                             double min_share) {
+        return polygon_rows(robot_support_polygon(robot, frames, halves(half_extents), min_share));
+      },
+      "robot"_a, "frames"_a, "half_extents"_a, "min_share"_a,
+      "dbfc_gym.laws.capture_point.robot_support_polygon of the sole frames, soles of (n, 2) half extents\n"
+      "(already shrunk by the margin): corners (k, 2), counter-clockwise.");
+  m.def(
+      "capture_point_command",
+      [halves](const RobotModel& robot, const std::vector<int>& frames, const Polygon& half_extents,
+               const Eigen::Vector3d& com_target, double gravity, const std::array<double, 7>& gains) {
+        const CapturePointGains g{gains[0], gains[1], gains[2], gains[3], gains[4], gains[5], gains[6]};
+        const CapturePointResult r = capture_point_command(robot, frames, halves(half_extents), com_target, gravity, g);
+        return nb::make_tuple(Eigen::Vector3d(r.com_acceleration), Eigen::Vector3d(r.angular_momentum_rate),
+                              Eigen::Vector2d(r.capture_point[0], r.capture_point[1]),
+                              Eigen::Vector2d(r.cop[0], r.cop[1]), Eigen::Vector2d(r.cmp[0], r.cmp[1]), r.omega, r.hip);
+      },
+      "robot"_a, "frames"_a, "half_extents"_a, "com_target"_a, "gravity"_a, "gains"_a,
+      "dbfc_gym.laws.capture_point.capture_point_command at the robot's last update; gains in\n"
+      "CapturePointGains' field order. (C̈_des, L̇_des, ξ, p, r, ω, hip).");
 
   using Vector = nb::ndarray<const double, nb::ndim<1>, nb::c_contig, nb::device::cpu>;
   m.def(

@@ -40,6 +40,36 @@ std::vector<Point> convex_hull(const double* xy, int n) {
   return hull;
 }
 
+std::vector<Point> support_polygon(const std::vector<Sole>& soles, double min_share) {
+  // The corners in the reference's order: (-hx, -hy), (hx, -hy), (hx, hy), (-hx, hy) about each centre.
+  constexpr double kSigns[4][2] = {{-1.0, -1.0}, {1.0, -1.0}, {1.0, 1.0}, {-1.0, 1.0}};
+  std::vector<std::array<Point, 4>> corners(soles.size());
+  std::vector<double> xy;
+  xy.reserve(8 * soles.size());
+  for (size_t i = 0; i < soles.size(); ++i) {
+    const Sole& s = soles[i];
+    for (int c = 0; c < 4; ++c) {
+      const double lx = kSigns[c][0] * s.hx, ly = kSigns[c][1] * s.hy;
+      corners[i][c] = {s.x + (lx * s.r00 + ly * s.r01), s.y + (lx * s.r10 + ly * s.r11)};
+      xy.push_back(corners[i][c][0]);
+      xy.push_back(corners[i][c][1]);
+    }
+  }
+  std::vector<Point> hull = convex_hull(xy.data(), static_cast<int>(xy.size() / 2));
+  if (min_share <= 0.0) return hull;
+  const double free_share = 1.0 - static_cast<double>(soles.size()) * min_share;
+  std::vector<Point> points(hull.size());
+  for (size_t k = 0; k < hull.size(); ++k) points[k] = {free_share * hull[k][0], free_share * hull[k][1]};
+  for (const auto& sole : corners) {  // Minkowski sum with s·sole, vertex by vertex (row k·4 + c)
+    std::vector<Point> sum;
+    sum.reserve(4 * points.size());
+    for (const Point& p : points)
+      for (const Point& c : sole) sum.push_back({p[0] + min_share * c[0], p[1] + min_share * c[1]});
+    points.swap(sum);
+  }
+  return convex_hull(points.data()->data(), static_cast<int>(points.size()));
+}
+
 bool inside(const double* polygon, int k, double x, double y, double tol) {
   if (k == 0) return true;  // numpy's all() of nothing
   double ox = polygon[2 * (k - 1)], oy = polygon[2 * (k - 1) + 1];
