@@ -107,6 +107,7 @@ class RecoverEnv(BalanceEnv):
         self.step_margin, self.step_time = float(step_margin), float(step_time)
         self.trigger_margin = float(trigger_margin)
         self.min_progress = float(min_progress)
+        self._xi: tuple[int, np.ndarray] | None = None  # ξ at a model update (capture_point)
         super().__init__(**kwargs)
 
     # --------------------------------------------------------------------------------- the task
@@ -200,9 +201,14 @@ class RecoverEnv(BalanceEnv):
         return lipm_frequency(self.com_height, self.robot.gravity_magnitude)
 
     def capture_point(self) -> np.ndarray:
-        """ξ = C + Ċ/ω (x, y) [m], world, at the model's last update."""
+        """ξ = C + Ċ/ω (x, y) [m], world, at the model's last update (read-only)."""
+        # The trigger, the step's retarget and the observation all ask for it: once a model update.
         robot = self.robot
-        return capture_point(robot.com, robot.com_velocity, self.com_height, robot.gravity_magnitude)
+        if self._xi is None or self._xi[0] != robot.updates:
+            xi = capture_point(robot.com, robot.com_velocity, self.com_height, robot.gravity_magnitude)
+            xi.flags.writeable = False
+            self._xi = (robot.updates, xi)
+        return self._xi[1]
 
     def one_step_capture_bound(self, angle: float) -> float:
         """The push impulse [N·s] one protective step can capture, for a push at ``angle`` [rad]
@@ -233,7 +239,8 @@ class RecoverEnv(BalanceEnv):
         """(ξ(T), p): ξ after ``horizon`` T [s] with the COP held at the point p of ``polygon``
         nearest to ξ, ξ(T) = p + (ξ - p) e^{ωT} (the LIPM's divergence, ξ̇ = ω (ξ - p))."""
         cop = closest_point(polygon, xi)
-        return cop + (xi - cop) * math.exp(self.omega() * horizon), cop
+        (x, y), (px, py), growth = xi.tolist(), cop.tolist(), math.exp(self.omega() * horizon)
+        return np.array([px + (x - px) * growth, py + (y - py) * growth]), cop
 
     def _polygon(self, names: tuple[str, ...]) -> np.ndarray:
         """The soles ``names`` shrunk by the COP margin, world xy (k, 2) [m]."""
@@ -313,13 +320,21 @@ class RecoverEnv(BalanceEnv):
             predicted, cop = self._predict(xi, polygon, self.step_params.shift_duration + self.step_time)
             leaving = not stepper.busy and not inside(_shrunk(polygon, self.trigger_margin), predicted)
         # The margin points along ξ's escape from the COP; while ξ is still inside the polygon (a
-        # trigger by the shrunk polygon), along its way out from the centre of the feet.
-        escape = predicted - cop if np.linalg.norm(predicted - cop) > 1e-3 else predicted - self.support_center()[:2]
-        distance = float(np.linalg.norm(escape))
-        margin = self.step_margin * escape / distance if leaving and distance > 1e-3 else 0.0
+        # trigger by the shrunk polygon), along its way out from the centre of the feet. In floats:
+        # 2-vectors, every physics step.
+        (x, y), (qx, qy) = predicted.tolist(), cop.tolist()
+        ex, ey = x - qx, y - qy
+        if not math.sqrt(ex * ex + ey * ey) > 1e-3:
+            cx, cy, _ = self.support_center().tolist()
+            ex, ey = x - cx, y - cy
+        distance = math.sqrt(ex * ex + ey * ey)
+        mx = my = 0.0
+        if leaving and distance > 1e-3:
+            mx, my = self.step_margin * ex / distance, self.step_margin * ey / distance
+        (xx, xy) = xi.tolist()
         return {
             "step_trigger": np.array([1.0 if leaving and not stepper.busy else -1.0]),
-            "step_target": predicted - xi + margin,
+            "step_target": np.array([x - xx + mx, y - xy + my]),
             "step_duration": np.array([self.step_time]),
         }
 

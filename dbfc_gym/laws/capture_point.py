@@ -45,6 +45,7 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from functools import cache
 
 import numpy as np
 
@@ -169,12 +170,17 @@ def robot_support_polygon(
 
 def _half_extents(feet: Sequence[FootSpec], margin: float) -> np.ndarray:
     """(n, 2) half length and half width [m] of the soles ``feet``, each shrunk by ``margin``."""
-    return np.array(
-        [
-            [positive(0.5 * f.length - margin, "half-length"), positive(0.5 * f.width - margin, "half-width")]
-            for f in feet
-        ]
-    )
+    return _half_extents_of(tuple(feet), float(margin))
+
+
+@cache  # the same few soles and margins every physics step
+def _half_extents_of(feet: tuple[FootSpec, ...], margin: float) -> np.ndarray:
+    rows = [
+        [positive(0.5 * f.length - margin, "half-length"), positive(0.5 * f.width - margin, "half-width")] for f in feet
+    ]
+    halves = np.array(rows)
+    halves.flags.writeable = False
+    return halves
 
 
 def inside(polygon: np.ndarray, point: np.ndarray, tol: float = 1e-12) -> bool:
