@@ -84,8 +84,7 @@ class Footstep:
 
     def moved_to(self, position: Sequence[float]) -> Footstep:
         """The same footstep at another (x, y) [m]."""
-        # The constructor itself: dataclasses.replace reads the fields back first (the walker
-        # moves the whole plan at every capture-point adaptation).
+        # The constructor: dataclasses.replace reads every field back first (every adaptation).
         return Footstep(float(position[0]), float(position[1]), self.yaw, self.side, self.time)
 
 
