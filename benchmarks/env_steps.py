@@ -3,17 +3,19 @@
     python benchmarks/env_steps.py [--envs Balance-v0 Walk-v0] [--robots humanoid g1]
                                    [--backends native python] [--steps 300] [--rounds 3]
                                    [--processes 1 2] [--memory 100000] [--dbfc-frequency 250]
+                                   [--actions scripted|random]
 
 For every env x robot x backend, each action mode gets its own env. The actions are the scripted
-policy's, recorded first (untimed) and then replayed in ``--rounds`` timed blocks of ``--steps``
-policy steps, round-robin over the modes so that machine noise hits them alike; episodes reset
-when they end. Every mj_step inside the env is timed too (in Python, and in the compiled closed loop
-of the dbfc mode by its own clock), so each mode's step is also reported as
-a multiple of its own physics (``x mj``: an env step over the mj_steps it ran). Printed: median µs
-per step, steps/s, ``x mj``, and each mode's ``x mj`` over the torque mode's: the cost of a step
-relative to a torque step at equal physics (the modes' trajectories differ: a falling robot has
-more contacts and costlier mj_steps, which the raw times would count against the mode that
-stands).
+policy's (``--actions random``: seeded samples of the action space, what a policy trained from
+scratch sends at first, falls and resets included), recorded first (untimed) and then replayed in
+``--rounds`` timed blocks of ``--steps`` policy steps, round-robin over the modes so that machine
+noise hits them alike; episodes reset when they end. Every mj_step inside the env is timed too (in
+Python, and in the compiled closed loop of the dbfc mode by its own clock), so each mode's step is
+also reported as a multiple of its own physics (``x mj``: an env step over the mj_steps it ran).
+Printed: median µs per step, steps/s, ``x mj``, and each mode's ``x mj`` over the torque mode's:
+the cost of a step relative to a torque step at equal physics (the modes' trajectories differ: a
+falling robot has more contacts and costlier mj_steps, which the raw times would count against the
+mode that stands).
 
 ``--processes``: steps/s of ``gym.make_vec(..., vectorization_mode="async")`` with that many
 worker processes (dbfc and torque modes, zero actions). ``--memory N``: RSS growth over N dbfc-mode
@@ -67,7 +69,10 @@ def _timed_step(self: Plant, ctrl: np.ndarray | None = None, n: int = 1) -> None
     self.check_divergence()
 
 
-def recorded_actions(env: gym.Env, steps: int, seed: int) -> list[np.ndarray]:
+def recorded_actions(env: gym.Env, steps: int, seed: int, source: str = "scripted") -> list[np.ndarray]:
+    if source == "random":
+        env.action_space.seed(seed)
+        return [env.action_space.sample() for _ in range(steps)]
     policy = scripted_policy(env)
     obs, _ = env.reset(seed=seed)
     actions = []
@@ -81,7 +86,7 @@ def recorded_actions(env: gym.Env, steps: int, seed: int) -> list[np.ndarray]:
 
 
 def step_costs(
-    env_id: str, robot: str, backend: str, steps: int, rounds: int, **env_kwargs
+    env_id: str, robot: str, backend: str, steps: int, rounds: int, actions: str = "scripted", **env_kwargs
 ) -> tuple[dict[str, tuple[float, float]], dict[str, tuple[float, float]]]:
     """Mode -> (median seconds per env step, median env step / its mj_steps); and, for the modes
     that ran the compiled closed loop, mode -> (median seconds of the DBFC layer a physics step
@@ -93,7 +98,7 @@ def step_costs(
         envs[PYTHON_LOOP] = gym.make(env_id, action_mode="dbfc", **kwargs)
         envs[PYTHON_LOOP].unwrapped.actions.closed_loop = None
     seeds = {mode: ACTION_MODES.index(mode) if mode in ACTION_MODES else 0 for mode in envs}
-    actions = {mode: recorded_actions(env, steps, seed=seeds[mode]) for mode, env in envs.items()}
+    recorded = {mode: recorded_actions(env, steps, seeds[mode], actions) for mode, env in envs.items()}
     links = {mode: getattr(env.unwrapped.actions, "closed_loop", None) for mode, env in envs.items()}
     links = {mode: loop.link for mode, loop in links.items() if loop is not None}
     for link in links.values():
@@ -108,7 +113,7 @@ def step_costs(
             _physics[0] = _in_loop[0] = 0.0
             if mode in links:
                 links[mode].physics_seconds = 0.0
-            for action in actions[mode]:
+            for action in recorded[mode]:
                 start = time.perf_counter()
                 _, _, terminated, truncated, _ = env.step(action)
                 elapsed += time.perf_counter() - start
@@ -179,18 +184,19 @@ def main() -> None:
     parser.add_argument(
         "--dbfc-frequency", type=float, default=None, help="DBFC solves a second (default: physics rate)"
     )
+    parser.add_argument("--actions", choices=["scripted", "random"], default="scripted")
     args = parser.parse_args()
     Plant.step = _timed_step
     ClosedLoop.run = _timed_run
     print(f"dbfc-gym env steps, {platform.machine()}, {os.cpu_count()} cores, python {platform.python_version()}, "
           f"mujoco {mujoco.__version__}; policy 50 Hz, physics 500 Hz, DBFC {args.dbfc_frequency or 500:g} Hz; "
-          "one process unless said")  # fmt: skip
+          f"one process unless said; {args.actions} actions")  # fmt: skip
     for name in args.envs:
         env_id = f"dbfc_gym/{name}"
         for robot in args.robots:
             for backend in args.backends:
                 extra = {} if args.dbfc_frequency is None else {"dbfc_frequency": args.dbfc_frequency}
-                costs, layer = step_costs(env_id, robot, backend, args.steps, args.rounds, **extra)
+                costs, layer = step_costs(env_id, robot, backend, args.steps, args.rounds, args.actions, **extra)
                 torque = costs["torque"][1]
                 print(f"\n{name}, {robot}, {backend} backend")
                 print(f"  {'mode':<15}{'µs/step':>9}{'steps/s':>9}{'x mj':>7}{'/ torque':>10}")

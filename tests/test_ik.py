@@ -5,6 +5,7 @@ conventions, and input checks."""
 from __future__ import annotations
 
 from dataclasses import replace
+from itertools import pairwise
 
 import numpy as np
 import pinocchio as pin
@@ -133,6 +134,30 @@ def test_unreachable_target_stays_finite_and_within_limits(ik: WholeBodyIK, stan
     lower, upper = ik.model.lowerPositionLimit[7:], ik.model.upperPositionLimit[7:]
     assert np.all(sol.joint_positions >= lower) and np.all(sol.joint_positions <= upper)
     assert sol.com_error > 0.1
+
+
+def _objective(ik: WholeBodyIK, q: np.ndarray, targets: IKTargets) -> float:
+    """Φ(q) of the IK's module docstring, on the reference's kinematics."""
+    reference = WholeBodyIK(ik.robot, backend="python")
+    reference._kinematics(q)
+    return reference._objective(q, reference._errors(targets))
+
+
+def test_near_the_legs_reach_the_iteration_converges_and_never_cycles(ik: WholeBodyIK, standing: IKTargets) -> None:
+    """The COM 3 cm above the standing pose: reachable with straighter legs, but the plain
+    Gauss-Newton step overshoots along their weak directions into a 2-cycle (Φ 0.014 / 0.010 at
+    40 / 41 iterations and still at 200, q_des swinging by 0.2 rad). A step that does not lower Φ
+    is halved: it converges, and more iterations never raise Φ (7 cm up, out of reach in 50)."""
+    sol = ik.solve(replace(standing, com=standing.com + np.array([0.0, 0.0, 0.03])))
+    assert sol.converged and sol.iterations < ik.max_iterations
+    assert sol.com_error < 1e-5 and sol.foot_position_error < 1e-5
+    target = replace(standing, com=standing.com + np.array([0.0, 0.0, 0.07]))
+    objectives = [
+        _objective(ik, WholeBodyIK(ik.robot, max_iterations=n, backend=ik.backend).solve(target).q, target)
+        for n in range(38, 44)
+    ]
+    assert all(b <= a for a, b in pairwise(objectives)), objectives
+    assert objectives[-1] < 1e-3
 
 
 def test_rejects_bad_input(ik: WholeBodyIK, standing: IKTargets, robot: RobotModel) -> None:

@@ -10,7 +10,13 @@ rows [linear; angular], world axes) and errors e_i, each iteration solves
        = (Σ w_i J_iᵀ J_i + w_p SSᵀ + λ² I)⁻¹ (Σ w_i J_iᵀ e_i + w_p S (q_nom - q)_j)
 
 and q ← integrate(q, Δq) (Pinocchio's Lie-group integration for the free-flyer), clipped to the
-joint limits, until the task errors fall below the tolerance. Tasks: both feet 6D (sole position
+joint limits, until the task errors fall below the tolerance. A step is taken only if it lowers
+the objective Φ(q) = Σ_i w_i ||e_i||² + w_p ||(q_nom - q)_j||², otherwise it is halved (backtracking,
+at most ``MAX_HALVINGS`` times; then q is stationary to that resolution and the iteration stops).
+Without it Gauss-Newton falls into 2-cycles near the legs' reach: the COM 5 cm above the standing
+pose swings q_des by 0.24 rad from one iteration to the next and never converges (a step back
+converges in ~15), a fallen robot's walking targets ran every solve to the iteration cap.
+Each trial step counts as an iteration. Tasks: both feet 6D (sole position
 [m] and orientation log(R_des Rᵀ) [rad]), the COM 3D [m], the torso orientation 3D [rad]; the
 posture term pulls the joints (S selects q[7:] / v[6:]) gently toward a nominal pose and fixes the
 redundant directions. Velocities use the same weighted problem on task velocities ẋ_i:
@@ -38,6 +44,9 @@ from dbfc_gym.spatial import yaw_rotation
 from dbfc_gym.validation import finite_vector, positive
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+
+MAX_HALVINGS = 10
+"""Halvings of a Gauss-Newton step that does not lower Φ before the iteration stops (to 1/1024 of it)."""
 
 
 @dataclass(frozen=True)
@@ -128,7 +137,7 @@ class IKSolution(NamedTuple):
         joint_positions: q_des[7:], the actuated joints of eq (25) [rad].
         joint_velocities: v_des[6:] [rad/s].
         converged: every task error below the tolerance.
-        iterations: Gauss-Newton iterations taken.
+        iterations: Gauss-Newton trial steps taken, halved ones included (module docstring).
         foot_position_error: max over the feet of ||p_des - p|| [m].
         foot_orientation_error: max over the feet of ||log(R_des Rᵀ)|| [rad].
         com_error: ||C_des - C|| [m].
@@ -160,7 +169,7 @@ class WholeBodyIK:
         left_foot, right_foot: sole sites; torso: the torso frame (the robot description's by
             default).
         tolerance: task error below which the iteration stops [m, rad].
-        max_iterations: Gauss-Newton iteration limit.
+        max_iterations: limit on the Gauss-Newton trial steps (halved ones included).
         max_step: largest ||Δq|| per iteration [rad, m]; keeps far targets from overshooting.
         backend: ``"native"`` (``dbfc_native.WholeBodyIK``: the same iterations compiled, ~10x
             faster), ``"python"`` (this class's reference loop), or None: the robot's backend.
@@ -337,26 +346,40 @@ class WholeBodyIK:
 
     def _gauss_newton(self, q: np.ndarray, targets: IKTargets) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
         """The reference iteration (module docstring): (q_des, v_des, task errors e, iterations)."""
-        w_rows = self._row_weights
-        posture = self.weights.posture
-        iterations = 0
-        while True:
-            J = self._kinematics(q)
-            e = self._errors(targets)
-            if self._task_error_max(e) < self.tolerance or iterations >= self.max_iterations:
-                break
-            JW = J.T * w_rows
-            H = JW @ J + np.diag(self._regulariser)
-            g = JW @ e
-            g[6:] += posture * (self.nominal[7:] - q[7:])
-            dq = np.linalg.solve(H, g)
-            norm = float(np.linalg.norm(dq))
-            if norm > self.max_step:
-                dq *= self.max_step / norm
-            q = pin.integrate(self.model, q, dq)
-            q[7:] = np.clip(q[7:], self._lower, self._upper)
+        J = self._kinematics(q)
+        e = self._errors(targets)
+        cost = self._objective(q, e)
+        iterations = halvings = 0
+        dq = None  # the step from q, halved while it does not lower Φ
+        while self._task_error_max(e) >= self.tolerance and iterations < self.max_iterations:
+            if dq is None:
+                JW = J.T * self._row_weights
+                g = JW @ e
+                g[6:] += self.weights.posture * (self.nominal[7:] - q[7:])
+                dq = np.linalg.solve(JW @ J + np.diag(self._regulariser), g)
+                norm = float(np.linalg.norm(dq))
+                if norm > self.max_step:
+                    dq *= self.max_step / norm
+            q_next = pin.integrate(self.model, q, dq)
+            q_next[7:] = np.clip(q_next[7:], self._lower, self._upper)
+            J_next = self._kinematics(q_next)
+            e_next = self._errors(targets)
+            cost_next = self._objective(q_next, e_next)
             iterations += 1
+            if cost_next < cost:
+                q, J, e, cost = q_next, J_next, e_next, cost_next
+                dq, halvings = None, 0
+            elif halvings == MAX_HALVINGS:
+                break
+            else:
+                dq *= 0.5
+                halvings += 1
         return q, self._velocities(J, targets), e, iterations
+
+    def _objective(self, q: np.ndarray, e: np.ndarray) -> float:
+        """Φ(q) of the module docstring from the task errors e at q."""
+        joints = self.nominal[7:] - q[7:]
+        return float(e @ (self._row_weights * e)) + self.weights.posture * float(joints @ joints)
 
     def joint_velocities(self, q: np.ndarray, targets: IKTargets) -> np.ndarray:
         """v_des (nv,) realising the task velocities of ``targets`` at configuration q."""

@@ -42,6 +42,7 @@ WholeBodyIK::WholeBodyIK(const std::string& xml_path, IKConfig config) : impl_(n
   H_.setZero(nv_, nv_);
   g_.setZero(nv_);
   dq_.setZero(nv_);
+  q_next_.setZero(nq_);
   lower_ = model.lowerPositionLimit.tail(nv_ - 6);
   upper_ = model.upperPositionLimit.tail(nv_ - 6);
 }
@@ -83,32 +84,59 @@ void WholeBodyIK::errors(const IKTargetValues& t, Vector18& e) const {
   e.segment<3>(15) = pin::log3(Matrix3(t.torso_rotation * data.oMf[config_.torso_frame].rotation().transpose()));
 }
 
+// WholeBodyIK._objective: Φ(q) = Σ w_i e_i² + w_p ||(q_nom - q)_j||².
+double WholeBodyIK::objective(const Eigen::VectorXd& q, const Vector18& e) const {
+  const int na = nv_ - 6;
+  return e.dot(config_.row_weights.cwiseProduct(e)) + config_.posture * (config_.nominal.tail(na) - q.tail(na)).squaredNorm();
+}
+
 void WholeBodyIK::solve(const IKTargetValues& targets, const Eigen::VectorXd& q_init, IKResult& out) {
   if (q_init.size() != nq_) throw std::invalid_argument("q_init must have nq entries");
   const pin::Model& model = impl_->model;
   const int na = nv_ - 6;
   Eigen::VectorXd q = q_init;
   Vector18& e = out.errors;
-  int iterations = 0;
+  Vector18 e_next;
+  int iterations = 0, halvings = 0;
+  bool new_step = true;  // dq_ is the step from q, halved while it does not lower Φ
   Eigen::LLT<Eigen::MatrixXd>& llt = llt_;
-  while (true) {
-    kinematics(q);
-    errors(targets, e);
-    if (e.cwiseAbs().maxCoeff() < config_.tolerance || iterations >= config_.max_iterations) break;
-    JW_.noalias() = J_.transpose() * config_.row_weights.asDiagonal();
-    H_.noalias() = JW_ * J_;
-    H_.diagonal() += config_.regulariser;
-    g_.noalias() = JW_ * e;
-    g_.tail(na) += config_.posture * (config_.nominal.tail(na) - q.tail(na));
-    llt.compute(H_);
-    if (llt.info() != Eigen::Success) throw std::runtime_error("IK normal matrix is not positive definite");
-    dq_ = llt.solve(g_);
-    const double norm = dq_.norm();
-    if (norm > config_.max_step) dq_ *= config_.max_step / norm;
-    q = pin::integrate(model, q, dq_);
-    q.tail(na) = q.tail(na).cwiseMax(lower_).cwiseMin(upper_);
+  kinematics(q);
+  errors(targets, e);
+  double cost = objective(q, e);
+  while (e.cwiseAbs().maxCoeff() >= config_.tolerance && iterations < config_.max_iterations) {
+    if (new_step) {
+      JW_.noalias() = J_.transpose() * config_.row_weights.asDiagonal();
+      H_.noalias() = JW_ * J_;
+      H_.diagonal() += config_.regulariser;
+      g_.noalias() = JW_ * e;
+      g_.tail(na) += config_.posture * (config_.nominal.tail(na) - q.tail(na));
+      llt.compute(H_);
+      if (llt.info() != Eigen::Success) throw std::runtime_error("IK normal matrix is not positive definite");
+      dq_ = llt.solve(g_);
+      const double norm = dq_.norm();
+      if (norm > config_.max_step) dq_ *= config_.max_step / norm;
+    }
+    q_next_ = pin::integrate(model, q, dq_);
+    q_next_.tail(na) = q_next_.tail(na).cwiseMax(lower_).cwiseMin(upper_);
+    kinematics(q_next_);
+    errors(targets, e_next);
+    const double cost_next = objective(q_next_, e_next);
     ++iterations;
+    if (cost_next < cost) {
+      q.swap(q_next_);
+      e = e_next;
+      cost = cost_next;
+      new_step = true;
+      halvings = 0;
+    } else if (halvings == kMaxHalvings) {
+      break;
+    } else {
+      dq_ *= 0.5;
+      new_step = false;
+      ++halvings;
+    }
   }
+  if (!new_step) kinematics(q);  // J_ back at q from the rejected trial, for v_des
   // WholeBodyIK._velocities at q_des, with the Jacobian of the last evaluation.
   JW_.noalias() = J_.transpose() * config_.row_weights.asDiagonal();
   H_.noalias() = JW_ * J_;

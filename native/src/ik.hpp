@@ -1,7 +1,8 @@
 // Whole-body IK of a biped, compiled: a twin of dbfc_gym.walking.ik.WholeBodyIK (its docstring
 // has the method). Damped weighted least squares over [left foot 6; right foot 6; COM 3; torso
-// orientation 3], Gauss-Newton on Pinocchio's configuration space, q̇_des from the same weighted
-// problem on the task velocities. Pinocchio stays out of this header, as in robot_model.hpp.
+// orientation 3], Gauss-Newton on Pinocchio's configuration space (a step that does not lower the
+// objective is halved), q̇_des from the same weighted problem on the task velocities. Pinocchio
+// stays out of this header, as in robot_model.hpp.
 #pragma once
 
 #include "robot_model.hpp"
@@ -15,6 +16,9 @@ namespace dbfc {
 
 using Vector18 = Eigen::Matrix<double, 18, 1>;
 
+// dbfc_gym.walking.ik.MAX_HALVINGS: halvings of a step that does not lower Φ before the IK stops.
+constexpr int kMaxHalvings = 10;
+
 struct IKConfig {
   int left_frame = 0, right_frame = 0, torso_frame = 0;  // sole sites and torso, Pinocchio frame ids
   Vector18 row_weights = Vector18::Ones();                // w_i per task row
@@ -22,7 +26,7 @@ struct IKConfig {
   double posture = 0.0;                                   // w_p
   Eigen::VectorXd nominal;                                // q_nom, nq
   double tolerance = 1e-5;                                // on max |e|
-  int max_iterations = 50;
+  int max_iterations = 50;                                // trial steps, halved ones included
   double max_step = 0.5;                                  // on ||Δq||
 };
 
@@ -53,6 +57,7 @@ class WholeBodyIK {
  private:
   void kinematics(const Eigen::VectorXd& q);
   void errors(const IKTargetValues& targets, Vector18& e) const;
+  double objective(const Eigen::VectorXd& q, const Vector18& e) const;
 
   struct Impl;
   std::unique_ptr<Impl> impl_;
@@ -62,7 +67,7 @@ class WholeBodyIK {
   Matrix6x J6_;  // one frame's Jacobian
   Eigen::MatrixXd JW_, H_;
   Eigen::LLT<Eigen::MatrixXd> llt_;
-  Eigen::VectorXd g_, dq_, lower_, upper_;
+  Eigen::VectorXd g_, dq_, q_next_, lower_, upper_;
 };
 
 }  // namespace dbfc
