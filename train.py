@@ -112,7 +112,7 @@ def train(args: argparse.Namespace, callbacks: tuple[BaseCallback, ...] = ()) ->
     rollout = getattr(model, "n_steps", 1) * n_envs
     timesteps = -(-timesteps // rollout) * rollout
     stop = _StopOnSignal()
-    start = time.time()
+    start, start_step = time.time(), model.num_timesteps
     try:
         with stop.installed():
             model.learn(
@@ -135,8 +135,9 @@ def train(args: argparse.Namespace, callbacks: tuple[BaseCallback, ...] = ()) ->
     save(run_dir / "final_model")
     _close(venv)
     elapsed = time.time() - start
-    rate = model.num_timesteps / max(elapsed, 1e-9)
-    print(f"trained {model.num_timesteps} steps in {elapsed:.0f} s ({rate:.0f} steps/s)")
+    trained = model.num_timesteps - start_step  # this run's steps: a resumed run counts from its checkpoint
+    resumed = f" ({start_step} -> {model.num_timesteps})" if start_step else ""
+    print(f"trained {trained} steps{resumed} in {elapsed:.0f} s ({trained / max(elapsed, 1e-9):.0f} steps/s)")
     report_final(run_dir, args, env_kwargs)
     return run_dir
 

@@ -51,7 +51,7 @@ def _args(config: Path, out: Path, *extra: str):
     )  # fmt: skip
 
 
-def test_train_save_reload_evaluate_resume(config: Path, tmp_path: Path) -> None:
+def test_train_save_reload_evaluate_resume(config: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     run = train.train(_args(config, tmp_path / "run"))
     final = run / "final_model.zip"
     assert final.exists() and vecnormalize_path(final).exists()
@@ -75,9 +75,12 @@ def test_train_save_reload_evaluate_resume(config: Path, tmp_path: Path) -> None
     assert checkpoint.exists() and vecnormalize_path(checkpoint).exists()
     # A checkpoint is evaluated in its run's env (run.json is one folder up from it).
     assert run_config(checkpoint) == run_config(final) == json.loads((run / "run.json").read_text())
+    capsys.readouterr()
     resumed = train.train(_args(config, tmp_path / "ignored", "--resume", str(checkpoint), "--timesteps", "768"))
     assert resumed == run
     assert TrainedPolicy.load(run / "final_model.zip").model.num_timesteps >= 768
+    # The rate counts this run's steps, not the checkpoint's too.
+    assert "trained 512 steps (256 -> 768)" in capsys.readouterr().out
 
 
 class _InterruptAt(BaseCallback):
