@@ -137,7 +137,9 @@ class RecoverEnv(BalanceEnv):
             target = self.capture_point() + values["step_target"]
             if not self.stepper.busy and values["step_trigger"][0] > 0.0:
                 duration = float(values["step_duration"][0])
-                self.stepper.request(t, self.robot, self._swing_side(target, duration), target, duration)
+                side = self._swing_side(target, duration)
+                load = float(self.plant.foot_normal_forces()[self._side_of[side]])
+                self.stepper.request(t, self.robot, side, target, duration, load)
             else:  # the step follows the target (capture-point placement during the swing)
                 self.stepper.retarget(t, self.robot, target)
         if self.stepper.busy:

@@ -15,12 +15,13 @@ from envs.recover import _shrunk
 PUSH_START, PUSH_DURATION = 0.5, 0.1
 
 
-def push_run(env_id: str, impulse: float, robot: str = "humanoid", control_frequency: float = 50.0):
+def push_run(env_id: str, impulse: float, robot: str = "humanoid", control_frequency: float = 50.0, **env_kwargs):
     """The scripted policy after a forward (+x) torso push of ``impulse`` [N·s] at 0.5 s, to 3 s:
     (survived, last info, τ per policy step, step phase per policy step)."""
     env = gym.make(
-        env_id, robot=robot, random_pushes=False, control_frequency=control_frequency, max_episode_steps=10**6
-    )
+        env_id, robot=robot, random_pushes=False, control_frequency=control_frequency, max_episode_steps=10**6,
+        **env_kwargs,
+    )  # fmt: skip
     policy = scripted_policy(env)
     obs, info = env.reset(seed=0)
     taus, phases = [], []
@@ -76,6 +77,24 @@ def test_torques_are_continuous_at_lift_off_and_touchdown(recovery) -> None:
     near = sorted({j for k in events for j in range(k - 1, k + 2) if 0 <= j < len(jumps)})
     stepping = [k for k in range(len(jumps)) if phases[k] != "standing" and k not in near]
     assert jumps[near].max() <= 3.0 * np.percentile(jumps[stepping], 95)
+
+
+def test_a_weight_shift_from_the_load_has_no_oscillation(recovery) -> None:
+    """``shift_from_load``: the swing foot's F_z bound ramps down from its load at the trigger, so it
+    binds at once. The default ramp from f_min + β m g binds only in the shift's last steps and
+    forces ~600 N off in a few of them: the foot bounces and the torques swing (on this push the
+    largest per-physics-step change of τ during the shift is 151 N·m, 4 N·m from the load)."""
+
+    def largest_shift_change(tau: np.ndarray, phases: list[str]) -> float:
+        jumps = np.abs(np.diff(tau, axis=0)).max(axis=1)
+        return max(jumps[k] for k in range(len(jumps)) if phases[k] == "shifting")
+
+    _, _, tau, phases = recovery
+    survived, info, tau_load, phases_load = push_run(
+        "dbfc_gym/Recover-v0", 35.0, control_frequency=500.0, stepping={"shift_from_load": True}
+    )
+    assert survived and info["steps_taken"] >= 1
+    assert largest_shift_change(tau_load, phases_load) < 0.2 * largest_shift_change(tau, phases)
 
 
 def test_step_fields_are_in_the_action_layout_with_units() -> None:
@@ -228,8 +247,8 @@ def test_the_foot_under_the_capture_point_stays_down() -> None:
     sides = []
     request = recover.stepper.request
 
-    def recording_request(t, robot, side, target, duration):
-        accepted = request(t, robot, side, target, duration)
+    def recording_request(t, robot, side, target, duration, load):
+        accepted = request(t, robot, side, target, duration, load)
         if accepted:
             sides.append(side)
         return accepted

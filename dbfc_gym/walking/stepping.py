@@ -5,7 +5,8 @@ It then runs through four phases, each a piece of the walker's machinery:
 
 - ``shifting``: both feet support; the swing foot's normal force is bounded by the gait's
   weight-transfer ramp, f_min + β m g (1 - s) over ``shift_duration`` (:func:`transfer_bound`),
-  so the desired contact wrenches and the torques change continuously up to lift-off;
+  so the desired contact wrenches and the torques change continuously up to lift-off; with
+  ``shift_from_load`` the ramp starts at the foot's measured load F₀ instead, f_min + (F₀ - f_min)(1 - s);
 - ``swinging``: single support (K F = u on the stance foot alone); the swing foot follows a
   minimum-jerk trajectory from its measured pose to the target (:class:`SwingTrajectory`, apex
   ``apex_height``) through eq (35) with the task-space PD of :func:`swing_foot_acceleration`;
@@ -80,6 +81,10 @@ class StepParameters:
             retarget would need a large foot acceleration over the little time left).
         swing_kp, swing_kd, swing_rot_kp, swing_rot_kd: the swing PD of eq (35) [1/s², 1/s].
         load_transfer: β of the weight-transfer bound [-].
+        shift_from_load: ramp the swing foot's bound before lift-off from its load at the trigger
+            (given to :meth:`RecoveryStepper.request`) instead of from f_min + β m g. From β m g the
+            bound binds only in the shift's last steps and forces the load off in a few of them
+            (the foot bounces, the torques swing at ~70 Hz); from the load it binds at once.
         touchdown_search, touchdown_speed: how long [s] and how fast [m/s] the swing foot keeps
             descending after the planned touchdown while the plant reports no contact.
     """
@@ -100,6 +105,7 @@ class StepParameters:
     swing_rot_kp: float = 400.0
     swing_rot_kd: float = 40.0
     load_transfer: float = 1.5
+    shift_from_load: bool = False
     touchdown_search: float = 0.1
     touchdown_speed: float = 0.3
 
@@ -143,7 +149,7 @@ class RecoveryStepper:
 
     Usage, once per physics step::
 
-        stepper.request(t, "left", target_xy, duration)   # when a step is wanted (ignored if busy)
+        stepper.request(t, robot, "left", target_xy, duration, load)  # when a step is wanted (ignored if busy)
         fields = stepper.command_fields(t, robot)          # contacts, swing P̈_des, F_z bounds
         ... simulate ...
         stepper.advance(t + dt, robot, foot_contact)       # lift-off, touchdown, phase changes
@@ -168,6 +174,7 @@ class RecoveryStepper:
         self.side: Side | None = None
         self.target: np.ndarray | None = None
         self._duration = 0.0
+        self._shift_load = 0.0
         self._swing: RetargetableSwing | None = None
         self.steps_taken = 0
         self.posture: np.ndarray | None = None
@@ -208,15 +215,21 @@ class RecoveryStepper:
                 local[0] = math.copysign(p.max_reach * math.sqrt(1.0 - (p.min_width / p.max_width) ** 2), local[0])
         return origin + R @ local
 
-    def request(self, t: float, robot: RobotModel, side: Side, target_xy: np.ndarray, duration: float) -> bool:
+    def request(
+        self, t: float, robot: RobotModel, side: Side, target_xy: np.ndarray, duration: float, load: float = 0.0
+    ) -> bool:
         """Start a step of the ``side`` foot to ``target_xy`` (world x, y [m]) lasting ``duration``
-        [s] (clamped to the allowed range); False if one is already in progress."""
+        [s] (clamped to the allowed range); ``load``: that foot's measured normal force now [N] (the
+        start of its weight transfer with ``shift_from_load``). False if one is already in progress."""
         if self.busy:
             return False
         target_xy = np.asarray(target_xy, dtype=float)
         if target_xy.shape != (2,) or not np.all(np.isfinite(target_xy)) or not math.isfinite(duration):
             raise InvalidCommandError(f"step target must be a finite (x, y) and duration finite, got {target_xy}")
+        if not math.isfinite(load):
+            raise InvalidCommandError(f"the swing foot's load must be finite, got {load}")
         p = self.params
+        self._shift_load = max(float(load), self.f_min)
         self.side = side
         self.target = self.reachable(robot, side, target_xy)
         self._duration = min(max(float(duration), p.min_duration), p.max_duration)
@@ -286,8 +299,11 @@ class RecoveryStepper:
                 "joint_targets": robot.joint_positions.copy(),  # damping only (module docstring)
             }
         s = self.transfer_progress(t)
-        share = 1.0 - s if self.phase is StepPhase.SHIFTING else s
-        bound = transfer_bound(share, self._mass, self._gravity, p.load_transfer, self.f_min)
+        if self.phase is StepPhase.SHIFTING and p.shift_from_load:
+            bound = self.f_min + (self._shift_load - self.f_min) * (1.0 - s)
+        else:
+            share = 1.0 - s if self.phase is StepPhase.SHIFTING else s
+            bound = transfer_bound(share, self._mass, self._gravity, p.load_transfer, self.f_min)
         return {"normal_force_limits": {self.side: bound}, **posture}
 
     def transfer_progress(self, t: float) -> float:
