@@ -84,8 +84,7 @@ class Footstep:
 
     def moved_to(self, position: Sequence[float]) -> Footstep:
         """The same footstep at another (x, y) [m]."""
-        # The constructor: dataclasses.replace reads every field back first (every adaptation).
-        return Footstep(float(position[0]), float(position[1]), self.yaw, self.side, self.time)
+        return replace(self, x=float(position[0]), y=float(position[1]))
 
 
 @dataclass(frozen=True)
@@ -117,11 +116,9 @@ class StepLimits:
         """``position`` (x, y) of a ``side`` footstep clamped into these limits around ``stance``."""
         R = yaw_rotation(stance.yaw)[:2, :2]
         offset = R.T @ (np.asarray(position, dtype=float) - stance.position)
-        # min/max on floats: np.clip's call costs more than the two numbers (every adaptation).
-        forward, lateral = offset.tolist()
-        offset[0] = min(max(forward, -self.max_backward), self.max_forward)
+        offset[0] = np.clip(offset[0], -self.max_backward, self.max_forward)
         sign = lateral_sign(side)
-        offset[1] = sign * min(max(sign * lateral, self.min_width), self.max_width)
+        offset[1] = sign * np.clip(sign * offset[1], self.min_width, self.max_width)
         return stance.position + R @ offset
 
 
@@ -191,8 +188,7 @@ class FootstepPlan:
 
     def shifted(self, offset: np.ndarray) -> FootstepPlan:
         """The plan with every footstep moved by ``offset`` (x, y) [m]."""
-        dx, dy = np.asarray(offset, dtype=float)[:2].tolist()
-        return replace(self, steps=tuple(s.moved_to((s.x + dx, s.y + dy)) for s in self.steps))
+        return replace(self, steps=tuple(s.moved_to(s.position + offset) for s in self.steps))
 
     def supports(self) -> list[Footstep]:
         """The supporting footsteps in order: the initial stance foot, then ``steps``."""
@@ -404,7 +400,7 @@ class FootstepPlanner:
         """
         xi_m = np.asarray(capture_point_measured, dtype=float)[:2]
         xi_p = np.asarray(capture_point_planned, dtype=float)[:2]
-        if xi_m.shape != (2,) or xi_p.shape != (2,) or not all(map(math.isfinite, (*xi_m.tolist(), *xi_p.tolist()))):
+        if xi_m.shape != (2,) or xi_p.shape != (2,) or not (np.isfinite(xi_m).all() and np.isfinite(xi_p).all()):
             raise InvalidCommandError("capture points must be finite (x, y) vectors")
         gain = _finite(gain, "gain")
         growth = 1.0
