@@ -97,6 +97,21 @@ def test_a_weight_shift_from_the_load_has_no_oscillation(recovery) -> None:
     assert largest_shift_change(tau_load, phases_load) < 0.2 * largest_shift_change(tau, phases)
 
 
+def test_a_shift_from_the_load_refuses_a_request_without_one() -> None:
+    from dbfc_gym.errors import InvalidCommandError
+    from dbfc_gym.model.robot import RobotModel
+    from dbfc_gym.walking.stepping import RecoveryStepper, StepParameters
+
+    robot = RobotModel("humanoid")
+    stepper = RecoveryStepper(robot, StepParameters(shift_from_load=True))
+    with pytest.raises(InvalidCommandError, match="measured load"):
+        stepper.request(0.0, robot, "left", np.array([0.1, 0.2]), 0.2)
+    with pytest.raises(InvalidCommandError, match="finite"):
+        stepper.request(0.0, robot, "left", np.array([0.1, 0.2]), 0.2, float("nan"))
+    assert not stepper.busy
+    assert stepper.request(0.0, robot, "left", np.array([0.1, 0.2]), 0.2, 400.0) and stepper.busy
+
+
 def test_step_fields_are_in_the_action_layout_with_units() -> None:
     env = gym.make("dbfc_gym/Recover-v0", action_mode="dbfc")
     layout = env.unwrapped.action_layout

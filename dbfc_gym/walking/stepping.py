@@ -216,20 +216,29 @@ class RecoveryStepper:
         return origin + R @ local
 
     def request(
-        self, t: float, robot: RobotModel, side: Side, target_xy: np.ndarray, duration: float, load: float = 0.0
+        self,
+        t: float,
+        robot: RobotModel,
+        side: Side,
+        target_xy: np.ndarray,
+        duration: float,
+        load: float | None = None,
     ) -> bool:
         """Start a step of the ``side`` foot to ``target_xy`` (world x, y [m]) lasting ``duration``
-        [s] (clamped to the allowed range); ``load``: that foot's measured normal force now [N] (the
-        start of its weight transfer with ``shift_from_load``). False if one is already in progress."""
+        [s] (clamped to the allowed range); ``load``: that foot's measured normal force now [N], the
+        start of its weight transfer, required with ``shift_from_load``. False if one is already in
+        progress."""
         if self.busy:
             return False
         target_xy = np.asarray(target_xy, dtype=float)
         if target_xy.shape != (2,) or not np.all(np.isfinite(target_xy)) or not math.isfinite(duration):
             raise InvalidCommandError(f"step target must be a finite (x, y) and duration finite, got {target_xy}")
-        if not math.isfinite(load):
-            raise InvalidCommandError(f"the swing foot's load must be finite, got {load}")
         p = self.params
-        self._shift_load = max(float(load), self.f_min)
+        if load is not None and not math.isfinite(load):
+            raise InvalidCommandError(f"the swing foot's load must be finite, got {load}")
+        if p.shift_from_load and load is None:
+            raise InvalidCommandError("shift_from_load needs the swing foot's measured load")
+        self._shift_load = self.f_min if load is None else max(float(load), self.f_min)
         self.side = side
         self.target = self.reachable(robot, side, target_xy)
         self._duration = min(max(float(duration), p.min_duration), p.max_duration)
