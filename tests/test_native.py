@@ -163,11 +163,12 @@ def test_native_joint_qp_solves_redundant_equalities_as_the_reference() -> None:
 
 @needs_native
 @pytest.mark.parametrize("kernels", ["generic", "avx2"])
-@pytest.mark.parametrize("shape", [(41, 29), (47, 35), (3, 7), (13, 1)])
+@pytest.mark.parametrize("shape", [(41, 29), (47, 35), (3, 7), (13, 1), (9, 4), (11, 5), (14, 10), (40, 31), (52, 36)])
 def test_eq_20_kernels_solve_the_regularized_least_squares_problem(kernels: str, shape: tuple[int, int]) -> None:
     """Each instruction-set variant of the eq (20) kernels against numpy's SVD least squares, with
     eq (20)'s structure: 6 base rows, the joint rows scaled by √γ = 1e-4, the contact rows, and
-    w_q = 1e-6. cond(XᵀX + w I) ~ 1e8 here, where the Cholesky solve alone is off by ~3e-9: the
+    w_q = 1e-6, at sizes n % 4 = 0-3 and below 4 (the kernels work in blocks of four columns).
+    cond(XᵀX + w I) ~ 1e8 here, where the Cholesky solve alone is off by ~3e-9: the
     tolerance holds only with the refinement step."""
     from dbfc_native import _core
 
@@ -179,6 +180,8 @@ def test_eq_20_kernels_solve_the_regularized_least_squares_problem(kernels: str,
     try:
         q = _core.regularized_least_squares(X, y, w, kernels)
     except ValueError as error:
+        if "lacks AVX2" not in str(error):
+            raise  # a factorisation that fails on this SPD problem is a bug, not a skip
         pytest.skip(str(error))
     stacked = np.vstack([X, np.sqrt(w) * np.eye(shape[1])])
     exact = np.linalg.lstsq(stacked, np.concatenate([y, np.zeros(shape[1])]), rcond=None)[0]

@@ -18,6 +18,12 @@ inline vec load(const double* p) {
   return v;
 }
 
+inline void store(double* p, vec v) { __builtin_memcpy(p, &v, sizeof v); }
+
+// Keeps loaded vectors in registers: compilers otherwise fold each use into its FMA as a memory
+// operand and load every column twice per tile (load-bound at the speed of one-column tiles).
+inline void in_register(vec& a, vec& b, vec& c, vec& d) { asm("" : "+x"(a), "+x"(b), "+x"(c), "+x"(d)); }
+
 inline double sum(vec v) {
   double s = 0.0;
   for (int l = 0; l < W; ++l) s += v[l];
@@ -54,24 +60,156 @@ inline double dot(const double* x, const double* c, int rows) {
 
 }  // namespace
 
+// Blocks of four columns j of A, two columns i at a time: a 2 x 4 tile of dot products shares
+// each load of X between four (or two) of them, vectorised along the rows of X. The tiles of a
+// block start at its first column, so its 4 x 4 diagonal block is written whole (the entries
+// above the diagonal too: cholesky updates them alongside, and nothing reads them).
 void gram(const double* X, int ldx, int rows, int n, double w, double* A) {
-  for (int j = 0; j < n; ++j) {
+  int j0 = 0;
+  for (; j0 + 4 <= n; j0 += 4) {
+    const double* c = X + j0 * ldx;
+    double* Aj = A + j0 * n;
+    int i = j0;
+    for (; i + 2 <= n; i += 2) {
+      const double* x0 = X + i * ldx;
+      const double* x1 = x0 + ldx;
+      vec a0 = {}, a1 = {}, a2 = {}, a3 = {}, b0 = {}, b1 = {}, b2 = {}, b3 = {};
+      for (int k = 0; k < rows; k += W) {
+        const vec u = load(x0 + k), v = load(x1 + k);
+        vec c0 = load(c + k), c1 = load(c + ldx + k), c2 = load(c + 2 * ldx + k), c3 = load(c + 3 * ldx + k);
+        in_register(c0, c1, c2, c3);
+        a0 += c0 * u;
+        a1 += c1 * u;
+        a2 += c2 * u;
+        a3 += c3 * u;
+        b0 += c0 * v;
+        b1 += c1 * v;
+        b2 += c2 * v;
+        b3 += c3 * v;
+      }
+      Aj[i] = sum(a0);
+      Aj[n + i] = sum(a1);
+      Aj[2 * n + i] = sum(a2);
+      Aj[3 * n + i] = sum(a3);
+      Aj[i + 1] = sum(b0);
+      Aj[n + i + 1] = sum(b1);
+      Aj[2 * n + i + 1] = sum(b2);
+      Aj[3 * n + i + 1] = sum(b3);
+    }
+    if (i < n) {
+      double out[4];
+      dot4(X + i * ldx, c, ldx, rows, out);
+      for (int m = 0; m < 4; ++m) Aj[m * n + i] = out[m];
+    }
+    for (int m = 0; m < 4; ++m) Aj[m * n + j0 + m] += w;
+  }
+  for (int j = j0; j < n; ++j) {  // the last n % 4 columns
     const double* xj = X + j * ldx;
     double* Aj = A + j * n;
-    int i = j;
-    for (; i + 4 <= n; i += 4) dot4(xj, X + i * ldx, ldx, rows, Aj + i);
-    for (; i < n; ++i) Aj[i] = dot(xj, X + i * ldx, rows);
+    for (int i = j; i < n; ++i) Aj[i] = dot(xj, X + i * ldx, rows);
     Aj[j] += w;
   }
 }
 
-// Left-looking (column) Cholesky: column j is updated by the finished columns, four at a time,
-// so it is loaded and stored once per four axpys. inv_diag[j] = 1 / L(j, j), for the solves.
+// Rows [i, i + R W) of the four columns a0..a3 (block columns j0..j0+3) updated by the finished
+// columns p < j0: a_c(i) -= L(i, p) L(j0 + c, p), the rows in registers across the loop over p.
+template <int R>
+inline void block_update(double* A, int n, int j0, int i) {
+  double* a = A + j0 * n + i;
+  vec t[4][R];
+  for (int c = 0; c < 4; ++c)
+    for (int r = 0; r < R; ++r) t[c][r] = load(a + c * n + r * W);
+  for (int p = 0; p < j0; ++p) {
+    const double* l = A + p * n;
+    vec x[R];
+    for (int r = 0; r < R; ++r) x[r] = load(l + i + r * W);
+    for (int c = 0; c < 4; ++c) {
+      const double s = l[j0 + c];
+      for (int r = 0; r < R; ++r) t[c][r] -= x[r] * s;
+    }
+  }
+  for (int c = 0; c < 4; ++c)
+    for (int r = 0; r < R; ++r) store(a + c * n + r * W, t[c][r]);
+}
+
+// The same for the last R < W rows, in scalars: 4 R independent sums across the loop over p.
+template <int R>
+inline void tail_update(double* A, int n, int j0, int i) {
+  double* a = A + j0 * n + i;
+  double t[4][R];
+  for (int c = 0; c < 4; ++c)
+    for (int r = 0; r < R; ++r) t[c][r] = a[c * n + r];
+  for (int p = 0; p < j0; ++p) {
+    const double* l = A + p * n;
+    for (int c = 0; c < 4; ++c) {
+      const double s = l[j0 + c];
+      for (int r = 0; r < R; ++r) t[c][r] -= l[i + r] * s;
+    }
+  }
+  for (int c = 0; c < 4; ++c)
+    for (int r = 0; r < R; ++r) a[c * n + r] = t[c][r];
+}
+
+// Columns j0..j0+3, updated by every column before j0, factored among themselves: the 4 x 4
+// diagonal block in scalars, then every row below it solved against that triangle, x_c =
+// (a_c - Σ_{c' < c} x_c' L(j0 + c, j0 + c')) / L(j0 + c, j0 + c), W rows at a time (one pass over
+// the block instead of one per column).
+inline bool factor_block(double* A, int n, int j0, double* inv_diag) {
+  double* a[4] = {A + j0 * n, A + (j0 + 1) * n, A + (j0 + 2) * n, A + (j0 + 3) * n};
+  double L[4][4];  // L[c][c'] = L(j0 + c, j0 + c'), c' <= c
+  double inv[4];
+  for (int c = 0; c < 4; ++c) {
+    for (int r = c; r < 4; ++r) {
+      double t = a[c][j0 + r];
+      for (int k = 0; k < c; ++k) t -= L[r][k] * L[c][k];
+      if (r == c) {
+        if (!(t > 0.0) || t == __builtin_inf()) return false;
+        inv[c] = 1.0 / __builtin_sqrt(t);
+        L[c][c] = t * inv[c];
+      } else {
+        L[r][c] = t * inv[c];
+      }
+      a[c][j0 + r] = L[r][c];
+    }
+    inv_diag[j0 + c] = inv[c];
+  }
+  int i = j0 + 4;
+  for (; i + W <= n; i += W) {
+    const vec x0 = load(a[0] + i) * inv[0];
+    const vec x1 = (load(a[1] + i) - x0 * L[1][0]) * inv[1];
+    const vec x2 = (load(a[2] + i) - x0 * L[2][0] - x1 * L[2][1]) * inv[2];
+    const vec x3 = (load(a[3] + i) - x0 * L[3][0] - x1 * L[3][1] - x2 * L[3][2]) * inv[3];
+    store(a[0] + i, x0);
+    store(a[1] + i, x1);
+    store(a[2] + i, x2);
+    store(a[3] + i, x3);
+  }
+  for (; i < n; ++i) {
+    const double x0 = a[0][i] * inv[0];
+    const double x1 = (a[1][i] - x0 * L[1][0]) * inv[1];
+    const double x2 = (a[2][i] - x0 * L[2][0] - x1 * L[2][1]) * inv[2];
+    const double x3 = (a[3][i] - x0 * L[3][0] - x1 * L[3][1] - x2 * L[3][2]) * inv[3];
+    a[0][i] = x0;
+    a[1][i] = x1;
+    a[2][i] = x2;
+    a[3][i] = x3;
+  }
+  return true;
+}
+
+// Blocked left-looking Cholesky, four columns at a time. A block's four columns are first updated
+// by every finished column p, with the rows in SIMD registers across the loop over p: each L(i, p)
+// is loaded once for the four columns, and the block is loaded and stored once (a column-by-column
+// update loads and stores it once per finished column). Then the block's columns are factored
+// among themselves. The update starts at the block's first row, so it also touches the entries
+// above the diagonal inside the block, which gram writes and nothing reads.
+// inv_diag[j] = 1 / L(j, j), for the solves.
 bool cholesky(double* A, int n, double* inv_diag) {
-  for (int j = 0; j < n; ++j) {
+  // Column j, already updated by the columns before `first`: the rest, four at a time, then scaled.
+  const auto factor_column = [&](int j, int first) {
     double* __restrict a = A + j * n + j;
     const int len = n - j;
-    int p = 0;
+    int p = first;
     for (; p + 4 <= j; p += 4) {
       const double* c0 = A + p * n + j;
       const double* c1 = c0 + n;
@@ -86,7 +224,25 @@ bool cholesky(double* A, int n, double* inv_diag) {
     const double s = 1.0 / __builtin_sqrt(d);
     for (int i = 0; i < len; ++i) a[i] *= s;
     inv_diag[j] = s;
+    return true;
+  };
+  int j0 = 0;
+  for (; j0 + 4 <= n; j0 += 4) {
+    if (j0 > 0) {
+      int i = j0;
+      for (; i + 2 * W <= n; i += 2 * W) block_update<2>(A, n, j0, i);
+      for (; i + W <= n; i += W) block_update<1>(A, n, j0, i);
+      switch (n - i) {  // the last rows, fewer than W
+        case 1: tail_update<1>(A, n, j0, i); break;
+        case 2: tail_update<2>(A, n, j0, i); break;
+        case 3: tail_update<3>(A, n, j0, i); break;
+        default: break;
+      }
+    }
+    if (!factor_block(A, n, j0, inv_diag)) return false;
   }
+  for (int j = j0; j < n; ++j)  // the last n % 4 columns, one by one
+    if (!factor_column(j, 0)) return false;
   return true;
 }
 
