@@ -75,6 +75,9 @@ class DBFCEnv(TaskHooks, gym.Env):
             ``"python"`` (the reference); see :mod:`dbfc_gym.model.native`.
         solver: contact-QP solver of the python backend (``"daqp"``, ``"clarabel"``).
         tilt_limit: torso tilt from upright that ends an episode [rad].
+        cop_margin: how far inside the soles' edges the contact QP (eq 9-10) and the scripted
+            laws keep the COP [m]; the robot description's by default (1 cm on the humanoid, 5 mm
+            on the G1), 0 for the whole soles.
         pd_gain: PD-mode stiffness as a multiple of each joint's torque limit [1/rad]; the
             damping is ``pd_damping`` times the stiffness [s] (both the robot's by default).
         render_mode: ``"rgb_array"`` (headless, MUJOCO_GL=egl) or ``"human"`` (needs a display).
@@ -104,6 +107,7 @@ class DBFCEnv(TaskHooks, gym.Env):
         backend: str | None = None,
         solver: str | None = None,
         tilt_limit: float = 1.0,
+        cop_margin: float | None = None,
         pd_gain: float | None = None,
         pd_damping: float | None = None,
         render_mode: str | None = None,
@@ -120,6 +124,10 @@ class DBFCEnv(TaskHooks, gym.Env):
             raise ConfigurationError("physics_frequency must be a positive multiple of control_frequency")
         # Gymnasium owns ``self.spec`` (the EnvSpec): the robot description is ``self.robot.spec``.
         spec = robot_spec(robot)
+        if cop_margin is not None:
+            if not (math.isfinite(cop_margin) and cop_margin >= 0.0):
+                raise ConfigurationError(f"cop_margin must be finite and >= 0, got {cop_margin}")
+            spec = replace(spec, cop_margin=float(cop_margin))
         self.keyframe = spec.hold_keyframe if self.holds_object else spec.stand_keyframe
         """MJCF keyframe of the initial state; its joint angles are q_des of eq (25) and the PD offset."""
         self.balance_gains = BalanceGains.of(spec)

@@ -9,7 +9,9 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 import dbfc_gym  # noqa: F401  (registers the ids)
-from dbfc_gym.errors import InvalidCommandError
+from dbfc_gym import Command
+from dbfc_gym.errors import ConfigurationError, InvalidCommandError
+from dbfc_gym.model.robots import ROBOTS
 from envs.base import ACTION_MODES
 
 IDS = ("dbfc_gym/Balance-v0", "dbfc_gym/Posture-v0", "dbfc_gym/Lift-v0", "dbfc_gym/Walk-v0", "dbfc_gym/Recover-v0")
@@ -209,3 +211,31 @@ def test_torso_observation_terms_match_the_torso_frame_motion(robot: str, backen
     skew = (R.T @ R_next - R_next.T @ R) / (2.0 * h)
     omega = np.array([skew[2, 1], skew[0, 2], skew[1, 0]])
     np.testing.assert_allclose(obs[layout["torso_angular_velocity"]], omega, rtol=1e-4, atol=1e-5)
+
+
+@pytest.mark.parametrize("robot", ["humanoid", "g1"])
+def test_cop_margin_sets_how_near_the_sole_edges_the_contact_qp_puts_the_cop(robot: str) -> None:
+    """``cop_margin`` reaches the contact QP's COP bounds (eq 9-10) and the scripted laws: asked
+    for a backward COM acceleration that needs the COP past the toes (C̈ = ω² (C - p)), the QP
+    puts each foot's COP at the margin, at the whole sole's edge with 0; a margin the soles
+    cannot hold is refused."""
+    reach = {}
+    for margin in (None, 0.0):
+        env = gym.make("dbfc_gym/Balance-v0", robot=robot, cop_margin=margin, random_pushes=False).unwrapped
+        env.reset(seed=0)
+        env.dbfc.update(*env.robot_state())
+        out = env.dbfc.solve(Command(com_acceleration=[-8.0, 0.0, 0.0], angular_momentum_rate=np.zeros(3)))
+        xs = []
+        for name, wrench in zip(out.contact_names, out.contact.wrenches, strict=True):
+            R = env.robot.frame_rotation(env.robot.frame_id(env.dbfc.contacts[name].frame))
+            force, moment = R.T @ wrench[:3], R.T @ wrench[3:]
+            xs.append(-moment[1] / force[2])  # eq (10): the COP along the sole [m]
+        reach[margin] = max(xs)
+        kept = ROBOTS[robot].cop_margin if margin is None else margin
+        assert env.robot.spec.cop_margin == kept  # what the scripted laws read
+        half = 0.5 * max(f.length for f in env.robot.spec.feet.values())
+        np.testing.assert_allclose(reach[margin], half - kept, atol=2e-4)
+    assert reach[0.0] > reach[None]
+    for bad in (-0.01, float("nan"), 0.2):
+        with pytest.raises(ConfigurationError):
+            gym.make("dbfc_gym/Balance-v0", robot=robot, cop_margin=bad)
