@@ -35,6 +35,7 @@ import numpy as np
 
 from dbfc_gym.dbfc.command import Command
 from dbfc_gym.dbfc.controller import ControlOutput, DBFCController
+from dbfc_gym.dbfc.inverse_dynamics import PostureReference
 from dbfc_gym.errors import ConfigurationError, InvalidCommandError, SimulationDivergedError
 from dbfc_gym.laws.balance import BalanceGains, balance_command, support_center
 from dbfc_gym.model.native import robot_model
@@ -75,9 +76,11 @@ class DBFCEnv(TaskHooks, gym.Env):
             ``"python"`` (the reference); see :mod:`dbfc_gym.model.native`.
         solver: contact-QP solver of the python backend (``"daqp"``, ``"clarabel"``).
         tilt_limit: torso tilt from upright that ends an episode [rad].
-        cop_margin: how far inside the soles' edges the contact QP (eq 9-10) and the scripted
-            laws keep the COP [m]; the robot description's by default (1 cm on the humanoid, 5 mm
-            on the G1), 0 for the whole soles.
+        cop_margin: how far inside the soles' edges the contact QP (eq 9-10) and the laws keep
+            the COP [m]: the robot description's by default, 0 for the whole soles.
+        posture: eq (20)'s posture reference (beyond the paper), a dict of the fields of
+            :class:`~dbfc_gym.dbfc.inverse_dynamics.PostureReference` (``joints``: the waist by
+            default), e.g. ``{"weight": 10, "kp": 100, "kd": 20}``; None: the paper's eq (20).
         pd_gain: PD-mode stiffness as a multiple of each joint's torque limit [1/rad]; the
             damping is ``pd_damping`` times the stiffness [s] (both the robot's by default).
         render_mode: ``"rgb_array"`` (headless, MUJOCO_GL=egl) or ``"human"`` (needs a display).
@@ -108,6 +111,7 @@ class DBFCEnv(TaskHooks, gym.Env):
         solver: str | None = None,
         tilt_limit: float = 1.0,
         cop_margin: float | None = None,
+        posture: dict[str, Any] | None = None,
         pd_gain: float | None = None,
         pd_damping: float | None = None,
         render_mode: str | None = None,
@@ -123,11 +127,7 @@ class DBFCEnv(TaskHooks, gym.Env):
         if control_frequency <= 0 or abs(substeps - round(substeps)) > 1e-9 or substeps < 1:
             raise ConfigurationError("physics_frequency must be a positive multiple of control_frequency")
         # Gymnasium owns ``self.spec`` (the EnvSpec): the robot description is ``self.robot.spec``.
-        spec = robot_spec(robot)
-        if cop_margin is not None:
-            if not (math.isfinite(cop_margin) and cop_margin >= 0.0):
-                raise ConfigurationError(f"cop_margin must be finite and >= 0, got {cop_margin}")
-            spec = replace(spec, cop_margin=float(cop_margin))
+        spec = robot_spec(robot, cop_margin)
         self.keyframe = spec.hold_keyframe if self.holds_object else spec.stand_keyframe
         """MJCF keyframe of the initial state; its joint angles are q_des of eq (25) and the PD offset."""
         self.balance_gains = BalanceGains.of(spec)
@@ -172,6 +172,7 @@ class DBFCEnv(TaskHooks, gym.Env):
             self.robot,
             solver=solver,
             default_posture=self.nominal_joint_positions,
+            posture=None if posture is None else PostureReference.of(posture, self.plant.waist_joints),
             backend=backend,
             **self._controller_options(),
         )

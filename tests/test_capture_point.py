@@ -309,3 +309,34 @@ def test_compiled_law_on_the_native_model_is_the_python_reference_bit_for_bit(ro
         assert (compiled.omega, compiled.hip) == (reference.omega, reference.hip)
         hips.add(reference.hip)
     assert hips == {True, False}
+
+
+def test_posture_reference_halves_the_waist_fold_of_a_torso_push() -> None:
+    """A torso push (0.7 x the ankle bound toward 225°, the capture-point controller on the whole
+    soles) folds the humanoid's waist: eq (25)'s feedback alone resists it, since eq (20) leaves
+    the waist free in the null space of its base and foot rows. The posture reference of eq (20)
+    holds the waist with the contact wrenches' own torques: the fold is under 0.65 of the paper's
+    (21.7° against 42.1° at 0.85 x, where the paper's eq (20) is 3° from the tilt limit)."""
+    angle = math.radians(225.0)
+    unit = np.array([math.cos(angle), math.sin(angle), 0.0])
+    folds = {}
+    for posture in (None, {"weight": 10.0, "kp": 100.0, "kd": 20.0}):
+        kwargs = {"random_pushes": False, "max_episode_steps": 10**6, "cop_margin": 0.0, "posture": posture}
+        env = gym.make("dbfc_gym/Balance-v0", **kwargs)
+        policy = scripted_policy(env, controller="capture_point")
+        obs = settle(env, policy, seed=0)
+        base, model, data = env.unwrapped, env.unwrapped.model, env.unwrapped.data
+        joints = ("waist_yaw", "waist_roll", "waist_pitch")
+        if posture is not None:  # by default the joints between the root and the torso
+            assert base.dbfc.posture.joints == joints
+        waist = [model.jnt_qposadr[model.joint(n).id] for n in joints]
+        start = data.qpos[waist].copy()
+        base.push(0.7 * capture_point_bound(env, angle) / 0.1 * unit, 0.1)
+        fold = 0.0
+        for _ in range(push_sweep.RECOVER_STEPS):
+            obs, _, terminated, _, _ = env.step(policy.predict(obs)[0])
+            fold = max(fold, float(np.linalg.norm(data.qpos[waist] - start)))
+            assert not terminated
+        folds[posture is not None] = fold
+        env.close()
+    assert folds[True] < 0.65 * folds[False], folds

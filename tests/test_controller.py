@@ -11,11 +11,13 @@ from hypothesis import strategies as st
 from dbfc_gym import Command, DBFCController, RobotModel, TaskWrench
 from dbfc_gym.dbfc.contact_qp import ContactPath
 from dbfc_gym.dbfc.controller import joint_feedback
-from dbfc_gym.dbfc.inverse_dynamics import DBFCInverseDynamics
+from dbfc_gym.dbfc.inverse_dynamics import DBFCInverseDynamics, PostureReference
 from dbfc_gym.errors import ConfigurationError, InvalidCommandError, UnknownFrameError
 from dbfc_gym.model.native import robot_model
 from dbfc_gym.model.robot import quat_wxyz_to_matrix, velocity_map
 from dbfc_gym.model.robots import HUMANOID
+
+from .conftest import AVAILABLE_BACKENDS
 
 
 def _standing_state(robot: RobotModel, rng: np.random.Generator, speed: float = 0.2):
@@ -43,6 +45,69 @@ def test_schur_solution_equals_printed_pseudo_inverse() -> None:
     np.testing.assert_allclose(fast.qdd, dense.qdd, rtol=1e-5, atol=1e-6)
     np.testing.assert_allclose(fast.tau, dense.tau, rtol=1e-5, atol=1e-6)
     assert fast.residual <= dense.residual * (1 + 1e-3) + 1e-9
+
+
+def test_posture_reference_solves_the_regularised_problem_of_eq_20_with_a_reference() -> None:
+    """With per-dof W_q and q̈_ref, the Schur path equals z = (GᵀG + W)⁻¹ (Gᵀf + W z_ref), and a
+    reference on dofs G leaves free is tracked there (a random G with more unknowns than rows)."""
+    rng = np.random.default_rng(2)
+    nv = 29
+    A = rng.normal(size=(nv, nv))
+    M = A @ A.T + np.eye(nv)
+    args = (M, rng.normal(size=nv), rng.normal(size=(12, nv)), rng.normal(size=12), np.zeros(12), rng.normal(size=nv))
+    weights = np.full(nv, 1e-6)
+    weights[6:9] *= 10.0
+    reference = np.zeros(nv)
+    reference[6:9] = rng.normal(scale=50.0, size=3)
+    solver = DBFCInverseDynamics(nv, weights)
+    fast, dense = solver.solve(*args, reference), solver.solve_dense(*args, reference)
+    np.testing.assert_allclose(fast.qdd, dense.qdd, rtol=1e-5, atol=1e-6)
+    np.testing.assert_allclose(fast.tau, dense.tau, rtol=1e-5, atol=1e-6)
+    plain = solver.solve(*args)
+    assert not np.allclose(fast.qdd, plain.qdd)  # the reference moves the solution
+    # ... and only through W: the paper's problem at the same weights is the reference at zero.
+    np.testing.assert_allclose(solver.solve(*args, np.zeros(nv)).qdd, plain.qdd, rtol=1e-9, atol=1e-9)
+
+
+@pytest.mark.parametrize("backend", AVAILABLE_BACKENDS)
+def test_posture_reference_holds_the_waist_where_eq_20_leaves_it_free(backend: str) -> None:
+    """Both feet planted, the waist's joints are in the null space of the base and foot rows: the
+    paper's eq (20) gives them a small q̈ whatever their velocity, the posture reference most of the
+    PD's q̈_ref (the rest is the base and leg accelerations it costs, weighted by W_q too), and
+    both realise the same contact wrenches (the reference moves no row of G z = f)."""
+    waist = ("waist_yaw", "waist_roll", "waist_pitch")
+    posture = PostureReference(waist, weight=10.0, kp=100.0, kd=20.0)
+    held = DBFCController(robot_model("humanoid", backend), posture=posture, backend=backend)
+    paper = DBFCController(robot_model("humanoid", backend), backend=backend)
+    qpos = held.robot.keyframes["stand"].copy()
+    dofs = [6 + held.robot.joint_names.index(j) for j in waist]
+    qpos[[d + 1 for d in dofs]] += [0.05, -0.1, 0.2]  # qpos: 7 + joint, dof: 6 + joint
+    qvel = np.zeros(held.robot.nv)
+    qvel[dofs] = [0.5, 1.0, -2.0]
+    command = Command(np.zeros(3), np.zeros(3))
+    a, b = held.compute(qpos, qvel, command), paper.compute(qpos, qvel, command)
+    reference = posture.kp * (-np.array([0.05, -0.1, 0.2])) - posture.kd * qvel[dofs]
+    tracked = a.dynamics.qdd[dofs]
+    assert tracked @ reference / (np.linalg.norm(tracked) * np.linalg.norm(reference)) > 0.99
+    assert 0.75 < np.linalg.norm(tracked) / np.linalg.norm(reference) < 1.0
+    assert np.linalg.norm(b.dynamics.qdd[dofs] - reference) > 0.8 * np.linalg.norm(reference)
+    np.testing.assert_allclose(a.contact.wrenches, b.contact.wrenches, atol=1e-9)
+    assert a.dynamics.residual < 1e-3  # ||G z - f|| [N·m, m/s²]: W's pull on the rows stays tiny
+
+
+def test_bad_posture_references_raise() -> None:
+    with pytest.raises(ConfigurationError):
+        PostureReference((), 10.0)
+    with pytest.raises(ConfigurationError):
+        PostureReference(("waist_yaw", "waist_yaw"))
+    for weight, kp, kd in ((0.0, 1.0, 1.0), (1.0, -1.0, 1.0), (1.0, 1.0, float("nan"))):
+        with pytest.raises(ConfigurationError):
+            PostureReference(("waist_yaw",), weight, kp, kd)
+    robot = robot_model("humanoid", "python")
+    with pytest.raises(UnknownFrameError, match="elbow_z"):
+        DBFCController(robot, posture=PostureReference(("elbow_z",)), backend="python")
+    with pytest.raises(ConfigurationError, match="two_stage"):
+        DBFCController(robot, method="full_qp", posture=PostureReference(("waist_yaw",)), backend="python")
 
 
 @pytest.mark.parametrize("seed", range(5))

@@ -239,3 +239,16 @@ def test_cop_margin_sets_how_near_the_sole_edges_the_contact_qp_puts_the_cop(rob
     for bad in (-0.01, float("nan"), 0.2):
         with pytest.raises(ConfigurationError):
             gym.make("dbfc_gym/Balance-v0", robot=robot, cop_margin=bad)
+
+
+def test_posture_kwarg_holds_the_waist_by_default_and_refuses_unknown_fields() -> None:
+    """``posture`` reaches the controller's eq (20) as a PostureReference on the joints between the
+    root and the torso of each robot; unknown fields and bad values are refused."""
+    for robot, waist in (("humanoid", "waist_yaw"), ("g1", "waist_yaw_joint")):
+        env = gym.make("dbfc_gym/Balance-v0", robot=robot, posture={"weight": 5.0}).unwrapped
+        posture = env.dbfc.posture
+        assert posture.joints[0] == waist and len(posture.joints) == 3 and posture.weight == 5.0
+        assert gym.make("dbfc_gym/Balance-v0", robot=robot).unwrapped.dbfc.posture is None
+    for bad in ({"wieght": 5.0}, {"kp": -1.0}):
+        with pytest.raises(ConfigurationError):
+            gym.make("dbfc_gym/Balance-v0", posture=bad)

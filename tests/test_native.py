@@ -15,6 +15,7 @@ from hypothesis import strategies as st
 from dbfc_gym import Command, DBFCController, TaskWrench
 from dbfc_gym.dbfc.contact import ContactSurface, foot_contacts
 from dbfc_gym.dbfc.contact_qp import ContactPath
+from dbfc_gym.dbfc.inverse_dynamics import PostureReference
 from dbfc_gym.errors import ConfigurationError, InvalidCommandError, UnknownFrameError
 from dbfc_gym.model import native
 from dbfc_gym.model.native import native_available, robot_model
@@ -33,10 +34,12 @@ def test_native_backend_is_installed() -> None:
     assert native_available(), native._load()[1]
 
 
-def _pair(robot: str, contacts: dict[str, ContactSurface] | None = None) -> tuple[DBFCController, DBFCController]:
+def _pair(
+    robot: str, contacts: dict[str, ContactSurface] | None = None, **options
+) -> tuple[DBFCController, DBFCController]:
     return (
-        DBFCController(robot_model(robot, "python"), contacts=contacts),
-        DBFCController(robot_model(robot, "native"), contacts=contacts),
+        DBFCController(robot_model(robot, "python"), contacts=contacts, **options),
+        DBFCController(robot_model(robot, "native"), contacts=contacts, **options),
     )
 
 
@@ -65,7 +68,7 @@ def _assert_agree(a, b) -> None:
 @settings(max_examples=int(os.environ.get("DBFC_NATIVE_EXAMPLES", 1000)), suppress_health_check=[HealthCheck.too_slow])
 @given(
     seed=st.integers(0, 2**32 - 1),
-    setup=st.sampled_from(["humanoid", "g1", "humanoid+hand"]),
+    setup=st.sampled_from(["humanoid", "g1", "humanoid+hand", "humanoid+posture", "g1+posture"]),
     support=st.sampled_from(["both", "left", "right"]),
     n_tasks=st.integers(0, 2),
     spread=st.sampled_from([0.02, 0.1, 0.3]),
@@ -73,8 +76,8 @@ def _assert_agree(a, b) -> None:
     limit=st.booleans(),
 )
 def test_native_step_equals_the_python_reference(seed, setup, support, n_tasks, spread, demand, limit) -> None:
-    """Random states and commands, every option of the step: τ and F̂ to 1e-9 (relative), same
-    contact path (direct, QP, least squares), same clipping."""
+    """Random states and commands, every option of the step (eq (20)'s posture reference too): τ
+    and F̂ to 1e-9 (relative), same contact path (direct, QP, least squares), same clipping."""
     py, nat = pairs_cache()[setup]
     rng = np.random.default_rng(seed)
     robot = py.robot
@@ -109,9 +112,13 @@ _PAIRS: dict[str, tuple[DBFCController, DBFCController]] = {}
 
 def pairs_cache() -> dict[str, tuple[DBFCController, DBFCController]]:
     """The controller pairs, built once (fixtures do not mix with @given): each robot on its feet,
-    and the humanoid with a hand as a third contact."""
+    with and without a posture reference on its waist, and the humanoid with a hand as a third
+    contact."""
     if not _PAIRS:
         _PAIRS.update({name: _pair(name) for name in ROBOTS})
+        for name in ROBOTS:
+            waist = tuple(j for j in robot_model(name, "python").joint_names if j.startswith("waist"))
+            _PAIRS[f"{name}+posture"] = _pair(name, posture=PostureReference(waist, 10.0, 100.0, 20.0))
         spec = ROBOTS["humanoid"]
         hand = ContactSurface.rectangle(spec.hands[0], 0.08, 0.08, mu=0.8, f_min=0.0)
         _PAIRS["humanoid+hand"] = _pair("humanoid", {**foot_contacts(spec), "hand": hand})

@@ -20,7 +20,7 @@ from dbfc_gym.dbfc.centroidal import centroidal_matrix, centroidal_target
 from dbfc_gym.dbfc.command import Command
 from dbfc_gym.dbfc.contact import ContactSurface, foot_contacts, rotate_rows
 from dbfc_gym.dbfc.contact_qp import ContactPath, ContactSolution, ContactWrenchQP
-from dbfc_gym.dbfc.inverse_dynamics import DBFCInverseDynamics, InverseDynamicsSolution
+from dbfc_gym.dbfc.inverse_dynamics import DBFCInverseDynamics, InverseDynamicsSolution, PostureReference
 from dbfc_gym.dbfc.native_step import NativeStep
 from dbfc_gym.dbfc.output import ControlOutput
 from dbfc_gym.dbfc.problem import DBFCProblem
@@ -76,6 +76,9 @@ class DBFCController:
         residual_weights: diagonal of Q in eq (14) on the [force; moment] rows of K F - u: how the
             least-squares fallback trades COM acceleration against angular momentum rate.
         qdd_weight, tau_weight: regularisation W of eq (20).
+        posture: joints whose q̈ eq (20) pulls toward a PD of the posture instead of zero
+            (:class:`~dbfc_gym.dbfc.inverse_dynamics.PostureReference`; beyond the paper); two-stage
+            method only. None: the paper's eq (20).
         backend: ``"native"`` (the compiled step, :mod:`dbfc_gym.model.native`) or ``"python"``
             (the reference); by default native when it loads (else python, with one warning),
             python for what only it does (``friction="cone"``, ``solver="clarabel"``) or when
@@ -96,10 +99,13 @@ class DBFCController:
         residual_weights: Sequence[float] = (1.0, 1.0, 1.0, 1.0, 1.0, 1.0),
         qdd_weight: float = 1e-6,
         tau_weight: float = 1e-8,
+        posture: PostureReference | None = None,
         backend: str | None = None,
     ) -> None:
         if method not in METHODS:
             raise ConfigurationError(f"unknown method {method!r}; choose one of {METHODS}")
+        if posture is not None and method != "two_stage":
+            raise ConfigurationError("the posture reference is a term of eq (20): method='two_stage' only")
         if friction not in FRICTION_MODELS:
             raise ConfigurationError(f"unknown friction model {friction!r}; choose one of {FRICTION_MODELS}")
         self.backend = _choose_backend(backend, robot, friction, solver)
@@ -116,7 +122,17 @@ class DBFCController:
         self.contact_qp = ContactWrenchQP(solver, contact_weights, residual_weights)
         if self.friction_cone and not self.contact_qp.solver.supports_cones:
             raise ConfigurationError(f"friction='cone' needs a conic solver, not {solver!r}: use 'clarabel'")
-        self.inverse_dynamics = DBFCInverseDynamics(self.robot.nv, qdd_weight, tau_weight)
+        self.posture = posture
+        self.posture_dofs: list[int] = []
+        """Velocity indices of the posture's joints (6 + the joint's index)."""
+        qdd_weights = np.full(self.robot.nv, float(qdd_weight))
+        if posture is not None:
+            names = self.robot.joint_names
+            if unknown := [j for j in posture.joints if j not in names]:
+                raise UnknownFrameError(f"posture joints {unknown} are not joints of {spec.name}")
+            self.posture_dofs = [6 + names.index(j) for j in posture.joints]
+            qdd_weights[self.posture_dofs] *= posture.weight
+        self.inverse_dynamics = DBFCInverseDynamics(self.robot.nv, qdd_weights, tau_weight)
         full_solver = solver if not (self.friction_cone and solver == "daqp") else "clarabel"
         self.whole_body_qp = WholeBodyQP(self.contact_qp, self.robot.torque_limit, full_solver, qdd_weight, tau_weight)
         na = self.robot.na
@@ -232,6 +248,11 @@ class DBFCController:
             task_points,
             task_wrenches,
         )
+        reference = None
+        if self.posture is not None:
+            q_des = self._joint_targets(command)[0]
+            q, qd = robot.joint_positions, robot.joint_velocities
+            reference = self.posture.acceleration(q, qd, q_des, self.posture_dofs)
         return DBFCProblem(
             names=names,
             K=centroidal_matrix(points, com),
@@ -244,6 +265,7 @@ class DBFCController:
             drift=np.concatenate(drifts),
             foot_acceleration=np.concatenate(foot_acc),
             task_force=task_force,
+            qdd_reference=reference,
         )
 
     def inverse_dynamics_for(self, problem: DBFCProblem, contact: ContactSolution) -> InverseDynamicsSolution:
@@ -251,7 +273,7 @@ class DBFCController:
         robot = self.robot
         external = problem.J_contact.T @ contact.wrenches.ravel() - problem.task_force
         return self.inverse_dynamics.solve(
-            robot.M, robot.N, problem.J, problem.drift, problem.foot_acceleration, external
+            robot.M, robot.N, problem.J, problem.drift, problem.foot_acceleration, external, problem.qdd_reference
         )
 
     def finish(

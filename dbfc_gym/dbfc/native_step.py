@@ -62,6 +62,8 @@ class NativeStep:
             robot.torque_limit,
             [int(i) for i in robot.actuator_dofs],
             controller.default_posture,
+            controller.posture_dofs,
+            *((posture.weight, posture.kp, posture.kd) if (posture := controller.posture) else (1.0, 0.0, 0.0)),
         )
         self.module = module
         self.full_qp = controller.method == "full_qp"

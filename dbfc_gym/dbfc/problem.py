@@ -18,6 +18,7 @@ class DBFCProblem(NamedTuple):
         J_contact: Jacobians of the supports (6n x nv), F̂'s generalised-force map J_cᵀ.
         J, drift, foot_acceleration: every constrained foot of eq (19)/(35): J, J̇q̇, P̈_des.
         task_force: Σ J_taskᵀ W_task (nv,).
+        qdd_reference: q̈_ref (nv,) of eq (20)'s posture term, or None (the paper's: zero).
     """
 
     names: tuple[str, ...]
@@ -31,3 +32,4 @@ class DBFCProblem(NamedTuple):
     drift: np.ndarray
     foot_acceleration: np.ndarray
     task_force: np.ndarray
+    qdd_reference: np.ndarray | None = None

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from types import MappingProxyType
 from typing import Any
@@ -179,11 +179,15 @@ ROBOTS: dict[str, RobotSpec] = {spec.name: spec for spec in (HUMANOID, G1)}
 """The registered robots by name."""
 
 
-def robot_spec(robot: str | RobotSpec) -> RobotSpec:
-    """The :class:`RobotSpec` named ``robot`` (or ``robot`` itself); ConfigurationError if unknown."""
-    if isinstance(robot, RobotSpec):
+def robot_spec(robot: str | RobotSpec, cop_margin: float | None = None) -> RobotSpec:
+    """The :class:`RobotSpec` named ``robot`` (or ``robot`` itself), with ``cop_margin`` [m] in place
+    of its own if given; ConfigurationError if unknown or the margin is negative."""
+    if not isinstance(robot, RobotSpec):
+        if robot not in ROBOTS:
+            raise ConfigurationError(f"unknown robot {robot!r}; choose one of {sorted(ROBOTS)}")
+        robot = ROBOTS[robot]
+    if cop_margin is None:
         return robot
-    try:
-        return ROBOTS[robot]
-    except KeyError:
-        raise ConfigurationError(f"unknown robot {robot!r}; choose one of {sorted(ROBOTS)}") from None
+    if not (math.isfinite(cop_margin) and cop_margin >= 0.0):
+        raise ConfigurationError(f"cop_margin must be finite and >= 0, got {cop_margin}")
+    return replace(robot, cop_margin=float(cop_margin))

@@ -72,6 +72,17 @@ class Plant:
         self._warning_counts = self.data.warning.number  # a view into MjData: always current
         self._divergence = [int(w) for w in DIVERGENCE_WARNINGS]
 
+    @property
+    def waist_joints(self) -> tuple[str, ...]:
+        """The joints between the root body and the torso body (the waist), root side first."""
+        m, joints = self.model, []
+        body = m.body(self.spec.torso_body).id
+        while body != self.root_body:
+            adr = m.body_jntadr[body]
+            joints[:0] = [m.joint(j).name for j in range(adr, adr + m.body_jntnum[body])]
+            body = m.body_parentid[body]
+        return tuple(joints)
+
     def reset(self, keyframe: str | None = None) -> None:
         """Reset to a named keyframe (the robot's standing one by default), clear applied forces and
         warnings, and run mj_forward."""

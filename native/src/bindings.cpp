@@ -309,8 +309,9 @@ NB_MODULE(_core, m) {
         yp.head(y.size()) = y;
         Eigen::MatrixXd A(n, n);
         Eigen::VectorXd q(n), r(rows), s(n), d(n);
-        if (!dense::regularized_least_squares(k, Xp.data(), rows, rows, n, yp.data(), w, q.data(), A.data(), r.data(),
-                                              s.data(), d.data()))
+        const Eigen::VectorXd weights = Eigen::VectorXd::Constant(n, w);
+        if (!dense::regularized_least_squares(k, Xp.data(), rows, rows, n, yp.data(), weights.data(), nullptr, q.data(),
+                                              A.data(), r.data(), s.data(), d.data()))
           throw std::invalid_argument("XᵀX + w I is not positive definite");
         return q;
       },
@@ -682,7 +683,8 @@ NB_MODULE(_core, m) {
              std::vector<std::pair<Eigen::MatrixXd, Eigen::VectorXd>> local_rows, const Vector6& contact_weights,
              const Vector6& residual_weights, double tolerance, double qdd_weight, double tau_weight,
              const Eigen::VectorXd& joint_kp, const Eigen::VectorXd& joint_kd, const Eigen::VectorXd& torque_limit,
-             std::vector<int> actuator_dofs, const Eigen::VectorXd& default_posture) {
+             std::vector<int> actuator_dofs, const Eigen::VectorXd& default_posture, std::vector<int> posture_dofs,
+             double posture_weight, double posture_kp, double posture_kd) {
             ControllerConfig cfg;
             cfg.contact_frames = std::move(contact_frames);
             for (auto& rows : local_rows) cfg.local_rows.push_back(ContactRows{std::move(rows.first), std::move(rows.second)});
@@ -696,13 +698,19 @@ NB_MODULE(_core, m) {
             cfg.torque_limit = torque_limit;
             cfg.actuator_dofs = std::move(actuator_dofs);
             cfg.default_posture = default_posture;
+            cfg.posture_dofs = std::move(posture_dofs);
+            cfg.posture_weight = posture_weight;
+            cfg.posture_kp = posture_kp;
+            cfg.posture_kd = posture_kd;
             new (self) Controller(std::move(robot), std::move(cfg));
           },
           "robot"_a, "contact_frames"_a, "local_rows"_a, "contact_weights"_a, "residual_weights"_a, "tolerance"_a,
           "qdd_weight"_a, "tau_weight"_a, "joint_kp"_a, "joint_kd"_a, "torque_limit"_a, "actuator_dofs"_a,
-          "default_posture"_a,
+          "default_posture"_a, "posture_dofs"_a = std::vector<int>(), "posture_weight"_a = 1.0, "posture_kp"_a = 0.0,
+          "posture_kd"_a = 0.0,
           "contact_frames: Pinocchio frame ids of the contact surfaces; local_rows: per contact the rows\n"
-          "(B_local (k x 6), c_local (k,)) of B f <= c on its local wrench (ContactSurface.local_inequalities).")
+          "(B_local (k x 6), c_local (k,)) of B f <= c on its local wrench (ContactSurface.local_inequalities);\n"
+          "posture_dofs, posture_weight, posture_kp, posture_kd: eq (20)'s posture reference (PostureReference).")
       .def_prop_ro("robot", &Controller::robot)
       .def_prop_ro("contact_frames", [](const Controller& c) { return c.config().contact_frames; });
   def_solve<&Controller::solve>(

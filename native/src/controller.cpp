@@ -113,6 +113,18 @@ Controller::Controller(std::shared_ptr<RobotModel> robot, ControllerConfig confi
     throw std::invalid_argument("joint_kp, joint_kd and default_posture must be finite");
   if (cfg.torque_limit.hasNaN() || !(cfg.torque_limit.array() >= 0.0).all())
     throw std::invalid_argument("torque_limit must be >= 0 (inf = unlimited)");
+  qdd_weights_ = VectorXd::Constant(nv_, cfg.qdd_weight);
+  for (size_t i = 0; i < cfg.posture_dofs.size(); ++i) {
+    const int dof = cfg.posture_dofs[i];
+    if (dof < 6 || dof >= nv_ || std::count(cfg.posture_dofs.begin(), cfg.posture_dofs.begin() + i, dof) > 0)
+      throw std::invalid_argument("posture dofs must be distinct joint dofs in [6, nv)");
+    qdd_weights_[dof] *= cfg.posture_weight;
+  }
+  if (!cfg.posture_dofs.empty() &&
+      !(finite(cfg.posture_weight) && finite(cfg.posture_kp) && finite(cfg.posture_kd) && cfg.posture_weight > 0.0 &&
+        cfg.posture_kp >= 0.0 && cfg.posture_kd >= 0.0))
+    throw std::invalid_argument("posture weight must be > 0 and kp, kd >= 0 (finite)");
+  qdd_reference_ = VectorXd::Zero(nv_);
 
   const int n_max = 6 * nc_max_;
   const int k_max = 2 * n_max;  // every contact frame in support and in swing
@@ -265,6 +277,14 @@ void Controller::formulate(const StepCommand& cmd) {
     u_.head<3>() += wrench.head<3>();
     u_.tail<3>() += (point - com).cross(wrench.head<3>()) + wrench.tail<3>();
   }
+
+  // q̈_ref of the posture reference: kp (q_des - q) - kd q̇ on its joints, q_des of eq (25).
+  const ControllerConfig& cfg = config_;
+  const double* q_des = cmd.joint_targets != nullptr ? cmd.joint_targets : cfg.default_posture.data();
+  for (int dof : cfg.posture_dofs) {
+    const int j = dof - 6;
+    qdd_reference_[dof] = cfg.posture_kp * (q_des[j] - robot.q()[7 + j]) - cfg.posture_kd * robot.v()[dof];
+  }
 }
 
 // ContactSolution: F̂ with its residual ||K F̂ - u|| and violation max(B F̂ - c, 0).
@@ -388,7 +408,8 @@ void Controller::solve_inverse_dynamics() {
   X_.middleRows(m, rows - m).setZero();
   y_.segment(m, rows - m).setZero();
   const int ldx = static_cast<int>(X_.rows());
-  if (!dense::regularized_least_squares(dense_, X_.data(), ldx, rows, nv_, y_.data(), config_.qdd_weight,
+  const double* reference = config_.posture_dofs.empty() ? nullptr : qdd_reference_.data();
+  if (!dense::regularized_least_squares(dense_, X_.data(), ldx, rows, nv_, y_.data(), qdd_weights_.data(), reference,
                                         qdd_.data(), A_.data(), r_.data(), delta_.data(), inv_diag_.data()))
     throw std::runtime_error("eq (20) system is not positive definite: non-finite model terms?");
 
@@ -553,6 +574,8 @@ EiquadprogFast_status Controller::solve_in_null_space(int me, int kind, bool lea
 // on the 17 free variables for two feet, 2x faster again). Joints with an infinite torque limit get
 // no limit rows (the reference passes +inf bounds: the same problem).
 void Controller::solve_full_qp(const StepCommand& command, StepResult& result) {
+  if (!config_.posture_dofs.empty())
+    throw std::invalid_argument("the posture reference is a term of eq (20): the two-stage step only");
   formulate(command);
   const RobotModel& robot = *robot_;
   const MatrixXd& M = robot.M();

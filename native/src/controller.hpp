@@ -55,6 +55,11 @@ struct ControllerConfig {
   double tau_weight = 1e-8;  // W of eq (20) on τ
   VectorXd joint_kp, joint_kd, torque_limit, default_posture;  // na each
   std::vector<int> actuator_dofs;                             // nu
+  // Posture reference of eq (20) (dbfc_gym.inverse_dynamics.PostureReference): velocity indices of
+  // the joints held, their W as a multiple of qdd_weight, q̈_ref = kp (q_des - q) - kd q̇. None held:
+  // the paper's eq (20).
+  std::vector<int> posture_dofs;
+  double posture_weight = 1.0, posture_kp = 0.0, posture_kd = 0.0;
 };
 
 // The command of one step, as raw views (validated by the caller: sizes are checked again here).
@@ -152,6 +157,7 @@ class Controller {
   const dense::Kernels& dense_;
   MatrixXd X_, A_;
   VectorXd y_, qdd_, delta_, inv_diag_, tau_ff_, joint_rows_, f_joint_, tau_raw_, r_, external_;
+  VectorXd qdd_weights_, qdd_reference_;  // W_q (nv) and, with a posture reference, q̈_ref (nv)
 
   // Eq (18): τ = P [q̈; F] + p0 (the joint rows of eq 16); its equalities CE z + ce0 = 0, their QR,
   // null space Z (with 2W Z, P Z, K Z), least-norm point z_p, τ there, and the solution z

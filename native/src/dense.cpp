@@ -11,7 +11,7 @@ namespace dense {
 
 #define DBFC_DENSE_DECLARE(NS)                                                                        \
   namespace NS {                                                                                      \
-  void gram(const double*, int, int, int, double, double*);                                           \
+  void gram(const double*, int, int, int, const double*, double*);                                    \
   bool cholesky(double*, int, double*);                                                               \
   void cholesky_solve(const double*, const double*, int, double*);                                    \
   void gemv_transposed(const double*, int, int, int, const double*, double*);                         \
@@ -57,14 +57,17 @@ const Kernels& kernels(const char* name) {
 }
 
 bool regularized_least_squares(const Kernels& k, const double* X, int ldx, int rows, int n, const double* y,
-                               double w, double* q, double* A, double* r, double* s, double* d) {
+                               const double* w, const double* q_ref, double* q, double* A, double* r, double* s,
+                               double* d) {
   k.gram(X, ldx, rows, n, w, A);
   k.gemv_transposed(X, ldx, rows, n, y, q);
+  if (q_ref != nullptr)
+    for (int i = 0; i < n; ++i) q[i] += w[i] * q_ref[i];
   if (!k.cholesky(A, n, d)) return false;
   k.cholesky_solve(A, d, n, q);
   k.residual(X, ldx, rows, n, q, y, r);
   k.gemv_transposed(X, ldx, rows, n, r, s);
-  for (int i = 0; i < n; ++i) s[i] -= w * q[i];
+  for (int i = 0; i < n; ++i) s[i] -= w[i] * (q_ref != nullptr ? q[i] - q_ref[i] : q[i]);
   k.cholesky_solve(A, d, n, s);
   for (int i = 0; i < n; ++i) q[i] += s[i];
   return true;

@@ -21,8 +21,8 @@ constexpr int kRowBlock = 4;
 constexpr int padded_rows(int rows) { return (rows + kRowBlock - 1) / kRowBlock * kRowBlock; }
 
 struct Kernels {
-  // Lower triangle of A = XᵀX + w I (A: n x n, leading dimension n).
-  void (*gram)(const double* X, int ldx, int rows, int n, double w, double* A);
+  // Lower triangle of A = XᵀX + diag(w) (A: n x n, leading dimension n; w: n).
+  void (*gram)(const double* X, int ldx, int rows, int n, const double* w, double* A);
   // In-place lower Cholesky factor of A (n x n, lower triangle read and written) and the inverse
   // of its diagonal (inv_diag, n); false if A is not numerically positive definite.
   bool (*cholesky)(double* A, int n, double* inv_diag);
@@ -35,15 +35,17 @@ struct Kernels {
   const char* name;
 };
 
-// q = argmin ||X q - y||² + w ||q||² = (XᵀX + w I)⁻¹ Xᵀ y through the Cholesky factor of the
-// normal matrix, then one step of iterative refinement on the unformed problem,
-// q += (XᵀX + w I)⁻¹ (Xᵀ(y - X q) - w q). The normal matrix of eq (20) has cond ~1e10 (its
-// weights are tiny), so the factor alone leaves relative errors ~1e-7 in q (and any two
-// implementations differ by as much); the refinement brings q to ~1e-12 of the exact solution for
-// two mat-vecs and two triangular solves. Workspace: A (n x n, left holding the factor), r (rows),
-// s and d (n each). False when XᵀX + w I is not numerically positive definite (non-finite X).
+// q = argmin ||X q - y||² + ||q - q_ref||²_W = (XᵀX + W)⁻¹ (Xᵀ y + W q_ref), W = diag(w) (w: n
+// entries; q_ref: n, or null for zero) through the Cholesky factor of the normal matrix, then one
+// step of iterative refinement on the unformed problem, q += (XᵀX + W)⁻¹ (Xᵀ(y - X q) - W (q -
+// q_ref)). The normal matrix of eq (20) has cond ~1e10 (its weights are tiny), so the factor alone
+// leaves relative errors ~1e-7 in q (and any two implementations differ by as much); the refinement
+// brings q to ~1e-12 of the exact solution for two mat-vecs and two triangular solves. Workspace: A
+// (n x n, left holding the factor), r (rows), s and d (n each). False when XᵀX + W is not
+// numerically positive definite (non-finite X).
 bool regularized_least_squares(const Kernels& k, const double* X, int ldx, int rows, int n, const double* y,
-                               double w, double* q, double* A, double* r, double* s, double* d);
+                               const double* w, const double* q_ref, double* q, double* A, double* r, double* s,
+                               double* d);
 
 // The variant this CPU runs: "avx2" (AVX2 and FMA) or "generic". DBFC_NATIVE_KERNELS=generic in the
 // environment forces the baseline (to test both on one machine).

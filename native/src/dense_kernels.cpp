@@ -64,7 +64,7 @@ inline double dot(const double* x, const double* c, int rows) {
 // each load of X between four (or two) of them, vectorised along the rows of X. The tiles of a
 // block start at its first column, so its 4 x 4 diagonal block is written whole (the entries
 // above the diagonal too: cholesky updates them alongside, and nothing reads them).
-void gram(const double* X, int ldx, int rows, int n, double w, double* A) {
+void gram(const double* X, int ldx, int rows, int n, const double* w, double* A) {
   int j0 = 0;
   for (; j0 + 4 <= n; j0 += 4) {
     const double* c = X + j0 * ldx;
@@ -101,13 +101,13 @@ void gram(const double* X, int ldx, int rows, int n, double w, double* A) {
       dot4(X + i * ldx, c, ldx, rows, out);
       for (int m = 0; m < 4; ++m) Aj[m * n + i] = out[m];
     }
-    for (int m = 0; m < 4; ++m) Aj[m * n + j0 + m] += w;
+    for (int m = 0; m < 4; ++m) Aj[m * n + j0 + m] += w[j0 + m];
   }
   for (int j = j0; j < n; ++j) {  // the last n % 4 columns
     const double* xj = X + j * ldx;
     double* Aj = A + j * n;
     for (int i = j; i < n; ++i) Aj[i] = dot(xj, X + i * ldx, rows);
-    Aj[j] += w;
+    Aj[j] += w[j];
   }
 }
 
