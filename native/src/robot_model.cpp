@@ -19,64 +19,67 @@ using pin::Model;
 
 namespace {
 
-// One forward and one backward sweep that compute exactly what the DBFC step reads: joint
-// placements, spatial velocities, q̈ = 0 accelerations (the J̇q̇ drifts of eq 17), world joint
-// Jacobians, M (eq 16), nle, COM, Ċ and the centroidal momentum.
+// One forward and one backward sweep that compute what the DBFC step reads: joint placements,
+// world joint Jacobians, M (eq 16), nle, the COM, Ċ and the centroidal momentum, and each body's
+// spatial velocity and q̈ = 0 acceleration (the J̇q̇ drifts of eq 17).
 //
 // The Python reference calls computeAllTerms then forwardKinematics(q, v, 0). These two structs
-// are Pinocchio 4.1's CATForwardStep / CATBackwardStep (compute-all-terms.hxx) with the terms
-// nobody reads removed (dJ, doYcrb, dAg, per-joint COM, energy, Jcom, g) and gravity's part of
-// a_gf taken by rotation (below): the numbers equal the reference's to round-off while one joint
-// sweep (jmodel.calc once) replaces the 4 of the public sequence forwardKinematics + crba +
-// nonLinearEffects + computeCentroidalMomentum.
-// forwardKinematics(q, v, 0) computes a[i] = (S·0 + c) + v × v_J + liMi⁻¹ a[parent], the same
-// value as the sweep below.
-struct LeanForwardStep
-    : public pin::fusion::JointUnaryVisitorBase<LeanForwardStep> {
-  typedef boost::fusion::vector<const Model&, Data&, const Eigen::VectorXd&, const Eigen::VectorXd&>
+// take Pinocchio 4.1's CATForwardStep / CATBackwardStep (compute-all-terms.hxx) with the terms
+// nobody reads removed (dJ, doYcrb, dAg, per-joint COM, energy, Jcom, g) and with the velocities,
+// accelerations and forces in world axes at the world origin instead of each joint's frame:
+//
+//     v_i = v_λ + X_i v_J,    a_i = a_λ + X_i c_J + v_i × X_i v_J,    (X_i = oMi, λ the parent)
+//     f_i = oI_i (a_i - g) + v_i ×* oI_i v_i,   f_λ += f_i,   nle_i = (X_i S_i)ᵀ f_i
+//
+// (the local recursions mapped by X_i, which preserves the cross products), so the backward
+// sweep adds forces instead of transforming each to its parent's frame, and the forward one
+// adds velocities instead of transforming the parent's: four spatial transforms a joint fewer,
+// the numbers equal to round-off. CRBA is Pinocchio's world-frame form (M[i, subtree(i)] =
+// (X_i S_i)ᵀ oYcrb_i X_j S_j); the total momentum is Σ oI_i v_i.
+struct WorldSweep {
+  pin::container::aligned_vector<pin::Motion> v, a;  // world axes, at the world origin
+  pin::container::aligned_vector<pin::Force> f;
+  pin::Force h;  // Σ oI_i v_i
+};
+
+struct WorldForwardStep : public pin::fusion::JointUnaryVisitorBase<WorldForwardStep> {
+  typedef boost::fusion::vector<const Model&, Data&, WorldSweep&, const Eigen::VectorXd&, const Eigen::VectorXd&>
       ArgsType;
 
   template <typename JointModel>
   static void algo(const pin::JointModelBase<JointModel>& jmodel,
                    pin::JointDataBase<typename JointModel::JointDataDerived>& jdata, const Model& model,
-                   Data& data, const Eigen::VectorXd& q, const Eigen::VectorXd& v) {
+                   Data& data, WorldSweep& world, const Eigen::VectorXd& q, const Eigen::VectorXd& v) {
     typedef typename pin::SizeDepType<JointModel::NV>::template ColsReturn<Data::Matrix6x>::Type ColsBlock;
     const JointIndex i = jmodel.id();
     const JointIndex parent = model.parents[i];
 
     jmodel.calc(jdata.derived(), q, v);
     data.liMi[i] = model.jointPlacements[i] * jdata.M();
-    data.v[i] = jdata.v();
-    if (parent > 0) {
-      data.oMi[i] = data.oMi[parent] * data.liMi[i];
-      data.v[i] += data.liMi[i].actInv(data.v[parent]);
-    } else {
-      data.oMi[i] = data.liMi[i];
-    }
-    data.oYcrb[i] = data.oMi[i].act(model.inertias[i]);
+    data.oMi[i] = parent > 0 ? data.oMi[parent] * data.liMi[i] : data.liMi[i];
+    const pin::SE3& X = data.oMi[i];
 
     ColsBlock J_cols = jmodel.jointCols(data.J);
-    J_cols = data.oMi[i].act(jdata.S());
+    J_cols = X.act(jdata.S());
+    const pin::Motion vJ = X.act(jdata.v());
+    world.v[i] = world.v[parent] + vJ;
+    world.a[i] = world.a[parent] + world.v[i].cross(vJ);
+    world.a[i] += X.act(jdata.c());
 
-    data.a[i] = jdata.c() + (data.v[i] ^ jdata.v());
-    if (parent > 0) data.a[i] += data.liMi[i].actInv(data.a[parent]);
-    // a_gf = a - oMi⁻¹ g: gravity, a pure linear acceleration, is carried by the rotation alone
-    // (a third of the motion transforms of Pinocchio's a_gf[parent] recursion; equal to round-off).
-    data.a_gf[i] = data.a[i];
-    data.a_gf[i].linear().noalias() -= data.oMi[i].rotation().transpose() * model.gravity.linear();
-
-    data.h[i] = model.inertias[i] * data.v[i];
-    data.f[i] = model.inertias[i] * data.a_gf[i] + data.v[i].cross(data.h[i]);
+    data.oYcrb[i] = X.act(model.inertias[i]);
+    const pin::Force h = data.oYcrb[i] * world.v[i];
+    world.h += h;
+    world.f[i] = data.oYcrb[i] * (world.a[i] - model.gravity) + world.v[i].cross(h);
   }
 };
 
-struct LeanBackwardStep : public pin::fusion::JointUnaryVisitorBase<LeanBackwardStep> {
-  typedef boost::fusion::vector<const Model&, Data&> ArgsType;
+struct WorldBackwardStep : public pin::fusion::JointUnaryVisitorBase<WorldBackwardStep> {
+  typedef boost::fusion::vector<const Model&, Data&, WorldSweep&> ArgsType;
 
   template <typename JointModel>
   static void algo(const pin::JointModelBase<JointModel>& jmodel,
-                   pin::JointDataBase<typename JointModel::JointDataDerived>& jdata, const Model& model,
-                   Data& data) {
+                   pin::JointDataBase<typename JointModel::JointDataDerived>&, const Model& model, Data& data,
+                   WorldSweep& world) {
     typedef typename pin::SizeDepType<JointModel::NV>::template ColsReturn<Data::Matrix6x>::Type ColsBlock;
     const JointIndex i = jmodel.id();
     const JointIndex parent = model.parents[i];
@@ -84,14 +87,13 @@ struct LeanBackwardStep : public pin::fusion::JointUnaryVisitorBase<LeanBackward
     ColsBlock J_cols = jmodel.jointCols(data.J);
     ColsBlock Ag_cols = jmodel.jointCols(data.Ag);
     pin::motionSet::inertiaAction(data.oYcrb[i], J_cols, Ag_cols);
-    // Upper triangle only, as in Pinocchio: M[i, subtree(i)] = Sᵢᵀ F[subtree(i)].
+    // Upper triangle only, as in Pinocchio: M[i, subtree(i)] = (X_i S_i)ᵀ F[subtree(i)].
     data.M.block(jmodel.idx_v(), jmodel.idx_v(), jmodel.nv(), data.nvSubtree[i]).noalias() =
         J_cols.transpose() * data.Ag.middleCols(jmodel.idx_v(), data.nvSubtree[i]);
-    jmodel.jointVelocitySelector(data.nle) = jdata.S().transpose() * data.f[i];
+    jmodel.jointVelocitySelector(data.nle).noalias() = J_cols.transpose() * world.f[i].toVector();
 
     data.oYcrb[parent] += data.oYcrb[i];
-    data.h[parent] += data.liMi[i].act(data.h[i]);
-    data.f[parent] += data.liMi[i].act(data.f[i]);
+    world.f[parent] += world.f[i];
   }
 };
 
@@ -100,6 +102,7 @@ struct LeanBackwardStep : public pin::fusion::JointUnaryVisitorBase<LeanBackward
 struct RobotModel::Impl {
   Model model;
   Data data;
+  WorldSweep world;
   Eigen::VectorXd q, v;  // Pinocchio state, contiguous for the joint visitors
 };
 
@@ -112,6 +115,9 @@ RobotModel::RobotModel(const std::string& xml_path) : impl_(new Impl), xml_path_
   if (!model.mimicking_joints.empty())
     throw std::invalid_argument("mimic joints are not supported: " + xml_path);
   impl_->data = Data(model);
+  impl_->world.v.assign(model.njoints, pin::Motion::Zero());
+  impl_->world.a.assign(model.njoints, pin::Motion::Zero());
+  impl_->world.f.assign(model.njoints, pin::Force::Zero());
   nq_ = model.nq;
   nv_ = model.nv;
   mass_ = pin::computeTotalMass(model);
@@ -175,20 +181,19 @@ void RobotModel::update(const double* q_in, const double* v_in) {
   if (q_in != q.data()) std::copy(q_in, q_in + nq_, q.data());
   if (v_in != v.data()) std::copy(v_in, v_in + nv_, v.data());
 
-  data.v[0].setZero();
-  data.a[0].setZero();
-  data.h[0].setZero();
-  data.a_gf[0] = -model.gravity;
+  WorldSweep& world = impl_->world;
+  world.h.setZero();
+  world.f[0].setZero();
   data.oYcrb[0].setZero();
   for (JointIndex i = 1; i < static_cast<JointIndex>(model.njoints); ++i)
-    LeanForwardStep::run(model.joints[i], data.joints[i], LeanForwardStep::ArgsType(model, data, q, v));
+    WorldForwardStep::run(model.joints[i], data.joints[i], WorldForwardStep::ArgsType(model, data, world, q, v));
   for (JointIndex i = static_cast<JointIndex>(model.njoints - 1); i > 0; --i)
-    LeanBackwardStep::run(model.joints[i], data.joints[i], LeanBackwardStep::ArgsType(model, data));
+    WorldBackwardStep::run(model.joints[i], data.joints[i], WorldBackwardStep::ArgsType(model, data, world));
 
   data.mass[0] = data.oYcrb[0].mass();
   data.com[0] = data.oYcrb[0].lever();
-  data.vcom[0] = data.h[0].linear() / data.mass[0];
-  data.hg = data.h[0];
+  data.vcom[0] = world.h.linear() / data.mass[0];
+  data.hg = world.h;
   data.hg.angular() += data.hg.linear().cross(data.com[0]);
   data.M.diagonal() += model.armature;
   // The reference's M is symmetric (the Python binding mirrors the upper triangle).
@@ -231,16 +236,26 @@ void RobotModel::frame_jacobian(int fid, Matrix6xRef J) const {
                         pin::LOCAL_WORLD_ALIGNED, J);
 }
 
+// The body's world velocity (v_O, ω) and q̈ = 0 acceleration (a_O, α) at the world origin, at the
+// frame's origin p: v_p = v_O + ω × p, and the classical acceleration a_O + α × p + ω × v_p.
 Vector6 RobotModel::frame_bias_acceleration(int fid) const {
-  return pin::getFrameClassicalAcceleration(impl_->model, impl_->data, static_cast<pin::FrameIndex>(fid),
-                                            pin::LOCAL_WORLD_ALIGNED)
-      .toVector();
+  const pin::Frame& frame = impl_->model.frames[static_cast<size_t>(fid)];
+  const pin::Motion& v = impl_->world.v[frame.parentJoint];
+  const pin::Motion& a = impl_->world.a[frame.parentJoint];
+  const Vector3 p = impl_->data.oMi[frame.parentJoint].act(frame.placement.translation());
+  const Vector3 v_p = v.linear() + v.angular().cross(p);
+  Vector6 out;
+  out << a.linear() + a.angular().cross(p) + v.angular().cross(v_p), a.angular();
+  return out;
 }
 
 Vector6 RobotModel::frame_velocity(int fid) const {
-  return pin::getFrameVelocity(impl_->model, impl_->data, static_cast<pin::FrameIndex>(fid),
-                               pin::LOCAL_WORLD_ALIGNED)
-      .toVector();
+  const pin::Frame& frame = impl_->model.frames[static_cast<size_t>(fid)];
+  const pin::Motion& v = impl_->world.v[frame.parentJoint];
+  const Vector3 p = impl_->data.oMi[frame.parentJoint].act(frame.placement.translation());
+  Vector6 out;
+  out << v.linear() + v.angular().cross(p), v.angular();
+  return out;
 }
 
 void RobotModel::point_jacobian(int fid, const Vector3& point, Matrix6xRef J) const {
