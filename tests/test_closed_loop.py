@@ -53,6 +53,7 @@ def _rollout(mode: str, robot: str, closed: bool, steps: int = 40, **kwargs) -> 
         ("dbfc", "humanoid", {}),
         ("dbfc_residual", "humanoid", {}),
         ("dbfc_residual", "humanoid", {"dbfc_frequency": 250.0}),
+        ("dbfc_residual", "humanoid", {"posture": {"weight": 10.0}, "cop_margin": 0.0}),
         ("dbfc", "g1", {}),
         ("dbfc_residual", "g1", {}),
     ],
