@@ -61,7 +61,7 @@ struct WorldForwardStep : public pin::fusion::JointUnaryVisitorBase<WorldForward
 
     ColsBlock J_cols = jmodel.jointCols(data.J);
     J_cols = X.act(jdata.S());
-    const pin::Motion vJ = X.act(jdata.v());
+    const pin::Motion vJ(J_cols * jmodel.jointVelocitySelector(v));  // X v_J = (X S) q̇
     world.v[i] = world.v[parent] + vJ;
     world.a[i] = world.a[parent] + world.v[i].cross(vJ);
     world.a[i] += X.act(jdata.c());
