@@ -1,7 +1,6 @@
 // See ik.hpp. Every expression follows dbfc_gym.walking.ik.WholeBodyIK.solve in order.
 #include "ik.hpp"
 
-#include <Eigen/Cholesky>
 #include <pinocchio/algorithm/center-of-mass.hpp>
 #include <pinocchio/algorithm/frames.hpp>
 #include <pinocchio/algorithm/jacobian.hpp>
@@ -22,7 +21,8 @@ struct WholeBodyIK::Impl {
   pin::Data data;
 };
 
-WholeBodyIK::WholeBodyIK(const std::string& xml_path, IKConfig config) : impl_(new Impl), config_(std::move(config)) {
+WholeBodyIK::WholeBodyIK(const std::string& xml_path, IKConfig config)
+    : impl_(new Impl), config_(std::move(config)), dense_(dense::kernels()) {
   pin::mjcf::buildModel(xml_path, impl_->model);
   const pin::Model& model = impl_->model;
   impl_->data = pin::Data(model);
@@ -33,14 +33,17 @@ WholeBodyIK::WholeBodyIK(const std::string& xml_path, IKConfig config) : impl_(n
     if (fid < 0 || fid >= nframes) throw std::invalid_argument("IK frame id out of range");
   if (config_.regulariser.size() != nv_ || config_.nominal.size() != nq_)
     throw std::invalid_argument("IK regulariser must have nv entries and nominal nq");
+  if (!(config_.row_weights.array() >= 0.0).all())
+    throw std::invalid_argument("IK row weights must be >= 0");
   if (!(config_.tolerance > 0.0) || config_.max_iterations < 1 || !(config_.max_step > 0.0))
     throw std::invalid_argument("IK tolerance and max_step must be > 0, max_iterations >= 1");
   J_.setZero(18, nv_);
   J6_.setZero(6, nv_);
-  llt_ = Eigen::LLT<Eigen::MatrixXd>(nv_);
-  JW_.setZero(nv_, 18);
+  X_.setZero(dense::padded_rows(18), nv_);
+  y_.setZero(X_.rows());
   H_.setZero(nv_, nv_);
-  g_.setZero(nv_);
+  inv_diag_.setZero(nv_);
+  sqrt_weights_ = config_.row_weights.cwiseSqrt();
   dq_.setZero(nv_);
   q_next_.setZero(nq_);
   lower_ = model.lowerPositionLimit.tail(nv_ - 6);
@@ -90,6 +93,22 @@ double WholeBodyIK::objective(const Eigen::VectorXd& q, const Vector18& e) const
   return e.dot(config_.row_weights.cwiseProduct(e)) + config_.posture * (config_.nominal.tail(na) - q.tail(na)).squaredNorm();
 }
 
+// H = XᵀX + diag(λ²) with X = diag(√w) J at the last kinematics, factored in place.
+void WholeBodyIK::factor() {
+  X_.topRows<18>() = sqrt_weights_.asDiagonal() * J_;
+  dense_.gram(X_.data(), static_cast<int>(X_.rows()), static_cast<int>(X_.rows()), nv_, config_.regulariser.data(),
+              H_.data());
+  if (!dense_.cholesky(H_.data(), nv_, inv_diag_.data()))
+    throw std::runtime_error("IK normal matrix is not positive definite");
+}
+
+// out = Jᵀ diag(w) x (nv) = Xᵀ (√w ∘ x), the right-hand side of a step or of v_des.
+void WholeBodyIK::solve_weighted(const Vector18& x, Eigen::VectorXd& out) {
+  y_.head<18>() = sqrt_weights_.cwiseProduct(x);
+  dense_.gemv_transposed(X_.data(), static_cast<int>(X_.rows()), static_cast<int>(X_.rows()), nv_, y_.data(),
+                         out.data());
+}
+
 void WholeBodyIK::solve(const IKTargetValues& targets, const Eigen::VectorXd& q_init, IKResult& out) {
   if (q_init.size() != nq_) throw std::invalid_argument("q_init must have nq entries");
   const pin::Model& model = impl_->model;
@@ -99,20 +118,15 @@ void WholeBodyIK::solve(const IKTargetValues& targets, const Eigen::VectorXd& q_
   Vector18 e_next;
   int iterations = 0, halvings = 0;
   bool new_step = true;  // dq_ is the step from q, halved while it does not lower Φ
-  Eigen::LLT<Eigen::MatrixXd>& llt = llt_;
   kinematics(q);
   errors(targets, e);
   double cost = objective(q, e);
   while (e.cwiseAbs().maxCoeff() >= config_.tolerance && iterations < config_.max_iterations) {
     if (new_step) {
-      JW_.noalias() = J_.transpose() * config_.row_weights.asDiagonal();
-      H_.noalias() = JW_ * J_;
-      H_.diagonal() += config_.regulariser;
-      g_.noalias() = JW_ * e;
-      g_.tail(na) += config_.posture * (config_.nominal.tail(na) - q.tail(na));
-      llt.compute(H_);
-      if (llt.info() != Eigen::Success) throw std::runtime_error("IK normal matrix is not positive definite");
-      dq_ = llt.solve(g_);
+      factor();
+      solve_weighted(e, dq_);
+      dq_.tail(na) += config_.posture * (config_.nominal.tail(na) - q.tail(na));
+      dense_.cholesky_solve(H_.data(), inv_diag_.data(), nv_, dq_.data());
       const double norm = dq_.norm();
       if (norm > config_.max_step) dq_ *= config_.max_step / norm;
     }
@@ -138,11 +152,10 @@ void WholeBodyIK::solve(const IKTargetValues& targets, const Eigen::VectorXd& q_
   }
   if (!new_step) kinematics(q);  // J_ back at q from the rejected trial, for v_des
   // WholeBodyIK._velocities at q_des, with the Jacobian of the last evaluation.
-  JW_.noalias() = J_.transpose() * config_.row_weights.asDiagonal();
-  H_.noalias() = JW_ * J_;
-  H_.diagonal() += config_.regulariser;
-  llt.compute(H_);
-  out.v = llt.solve(JW_ * targets.velocity);
+  factor();
+  out.v.resize(nv_);
+  solve_weighted(targets.velocity, out.v);
+  dense_.cholesky_solve(H_.data(), inv_diag_.data(), nv_, out.v.data());
   out.q = q;
   out.iterations = iterations;
 }

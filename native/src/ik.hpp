@@ -5,9 +5,8 @@
 // stays out of this header, as in robot_model.hpp.
 #pragma once
 
+#include "dense.hpp"
 #include "robot_model.hpp"
-
-#include <Eigen/Cholesky>
 
 #include <memory>
 #include <string>
@@ -58,6 +57,8 @@ class WholeBodyIK {
   void kinematics(const Eigen::VectorXd& q);
   void errors(const IKTargetValues& targets, Vector18& e) const;
   double objective(const Eigen::VectorXd& q, const Vector18& e) const;
+  void factor();
+  void solve_weighted(const Vector18& x, Eigen::VectorXd& out);
 
   struct Impl;
   std::unique_ptr<Impl> impl_;
@@ -65,9 +66,12 @@ class WholeBodyIK {
   int nq_ = 0, nv_ = 0;
   Eigen::Matrix<double, 18, Eigen::Dynamic> J_;
   Matrix6x J6_;  // one frame's Jacobian
-  Eigen::MatrixXd JW_, H_;
-  Eigen::LLT<Eigen::MatrixXd> llt_;
-  Eigen::VectorXd g_, dq_, q_next_, lower_, upper_;
+  // The normal matrix H = Jᵀ diag(w) J + diag(λ²) through dense.hpp's kernels: X = diag(√w) J
+  // padded to dense::padded_rows rows (the extra rows zero), H's lower Cholesky factor in H_.
+  const dense::Kernels& dense_;
+  Eigen::MatrixXd X_, H_;
+  Vector18 sqrt_weights_;
+  Eigen::VectorXd y_, inv_diag_, dq_, q_next_, lower_, upper_;
 };
 
 }  // namespace dbfc
