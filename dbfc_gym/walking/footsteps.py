@@ -84,7 +84,7 @@ class Footstep:
 
     def moved_to(self, position: Sequence[float]) -> Footstep:
         """The same footstep at another (x, y) [m]."""
-        return replace(self, x=float(position[0]), y=float(position[1]))
+        return Footstep(float(position[0]), float(position[1]), self.yaw, self.side, self.time)
 
 
 @dataclass(frozen=True)
@@ -114,12 +114,14 @@ class StepLimits:
 
     def clamp(self, position: np.ndarray, stance: Footstep, side: Side) -> np.ndarray:
         """``position`` (x, y) of a ``side`` footstep clamped into these limits around ``stance``."""
-        R = yaw_rotation(stance.yaw)[:2, :2]
-        offset = R.T @ (np.asarray(position, dtype=float) - stance.position)
-        offset[0] = np.clip(offset[0], -self.max_backward, self.max_forward)
+        # The offset in floats (numpy's calls on 2-vectors cost more than the arithmetic, every
+        # adaptation); the rotation back by numpy's matmul, whose sums round as they always have.
+        c, s = math.cos(stance.yaw), math.sin(stance.yaw)  # yaw_rotation's
+        dx, dy = float(position[0]) - stance.x, float(position[1]) - stance.y
+        forward = min(max(c * dx + s * dy, -self.max_backward), self.max_forward)
         sign = lateral_sign(side)
-        offset[1] = sign * np.clip(sign * offset[1], self.min_width, self.max_width)
-        return stance.position + R @ offset
+        lateral = sign * min(max(sign * (c * dy - s * dx), self.min_width), self.max_width)
+        return stance.position + yaw_rotation(stance.yaw)[:2, :2] @ np.array([forward, lateral])
 
 
 class SwingPhase(NamedTuple):
@@ -188,7 +190,8 @@ class FootstepPlan:
 
     def shifted(self, offset: np.ndarray) -> FootstepPlan:
         """The plan with every footstep moved by ``offset`` (x, y) [m]."""
-        return replace(self, steps=tuple(s.moved_to(s.position + offset) for s in self.steps))
+        dx, dy = float(offset[0]), float(offset[1])
+        return replace(self, steps=tuple(s.moved_to((s.x + dx, s.y + dy)) for s in self.steps))
 
     def supports(self) -> list[Footstep]:
         """The supporting footsteps in order: the initial stance foot, then ``steps``."""
@@ -398,20 +401,23 @@ class FootstepPlanner:
         displacement, so their step lengths and widths are kept (the walker builds it only when the
         swing retargets).
         """
-        xi_m = np.asarray(capture_point_measured, dtype=float)[:2]
-        xi_p = np.asarray(capture_point_planned, dtype=float)[:2]
-        if xi_m.shape != (2,) or xi_p.shape != (2,) or not (np.isfinite(xi_m).all() and np.isfinite(xi_p).all()):
+        points = [list(map(float, p[:2])) for p in (capture_point_measured, capture_point_planned)]
+        if any(len(p) != 2 or not all(map(math.isfinite, p)) for p in points):
             raise InvalidCommandError("capture points must be finite (x, y) vectors")
+        (mx, my), (px, py) = points
         gain = _finite(gain, "gain")
         growth = 1.0
         if time_to_touchdown:
             if omega is None:
                 raise InvalidCommandError("placement_shift(time_to_touchdown > 0) needs the LIPM omega")
             growth = math.exp(positive(omega, "omega") * max(_finite(time_to_touchdown, "time_to_touchdown"), 0.0))
-        correction = gain * growth * (xi_m - xi_p)
+        # In floats, as StepLimits.clamp (every adaptation); the same operations as on 2-vectors.
+        scale = gain * growth
         first = plan.steps[0]
-        moved = self.limits.clamp(first.position + correction, plan.foot(plan.stance), first.side)
-        return moved - first.position
+        moved = self.limits.clamp(
+            (first.x + scale * (mx - px), first.y + scale * (my - py)), plan.foot(plan.stance), first.side
+        )
+        return np.array([moved[0] - first.x, moved[1] - first.y])
 
 
 def _check_side(side: object) -> None:

@@ -304,7 +304,8 @@ class Gait:
             plan, capture_point, planned_capture_point, omega, time_left, self.params.adapt_gain
         )
         target = plan.steps[0].position + shift
-        if np.linalg.norm(target - swing.target[:2]) > 2e-3:
+        dx, dy = (target - swing.target[:2]).tolist()
+        if math.sqrt(dx * dx + dy * dy) > 2e-3:
             swing.retarget(t, target)
             self._plan = plan.shifted(shift)
 
