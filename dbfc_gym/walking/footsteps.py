@@ -114,8 +114,7 @@ class StepLimits:
 
     def clamp(self, position: np.ndarray, stance: Footstep, side: Side) -> np.ndarray:
         """``position`` (x, y) of a ``side`` footstep clamped into these limits around ``stance``."""
-        # The offset in floats (numpy's calls on 2-vectors cost more than the arithmetic, every
-        # adaptation); the rotation back by numpy's matmul, whose sums round as they always have.
+        # The offset in floats (cheaper than numpy on 2-vectors); the rotation back by numpy's matmul.
         c, s = math.cos(stance.yaw), math.sin(stance.yaw)  # yaw_rotation's
         dx, dy = float(position[0]) - stance.x, float(position[1]) - stance.y
         forward = min(max(c * dx + s * dy, -self.max_backward), self.max_forward)
@@ -411,8 +410,7 @@ class FootstepPlanner:
             if omega is None:
                 raise InvalidCommandError("placement_shift(time_to_touchdown > 0) needs the LIPM omega")
             growth = math.exp(positive(omega, "omega") * max(_finite(time_to_touchdown, "time_to_touchdown"), 0.0))
-        # In floats, as StepLimits.clamp (every adaptation); the same operations as on 2-vectors.
-        scale = gain * growth
+        scale = gain * growth  # in floats, as StepLimits.clamp: the same operations as on 2-vectors
         first = plan.steps[0]
         moved = self.limits.clamp(
             (first.x + scale * (mx - px), first.y + scale * (my - py)), plan.foot(plan.stance), first.side
