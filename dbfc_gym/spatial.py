@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pinocchio as pin
 
 GRAVITY = 9.81
 """Standard gravity |g| [m/s²]: MJCF's and Pinocchio's default, for models that take a scalar g."""
@@ -18,6 +19,16 @@ def skew(r: np.ndarray) -> np.ndarray:
 def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """a × b of two 3-vectors; np.cross costs ~10x more on single vectors (axis handling)."""
     return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
+
+
+def rotation_error(target: np.ndarray, rotation: np.ndarray) -> np.ndarray:
+    """log(R_des Rᵀ) (3,) [rad]: the rotation vector that turns ``rotation`` R into ``target`` R_des
+    (world axes). R_des Rᵀ in floats, each entry summed in index order: the compiled laws (Eigen's
+    3 x 3 product, no fused multiply-adds) round it the same, bit for bit, where numpy's matmul
+    may fuse them (OpenBLAS), which makes its last bits depend on the machine."""
+    a, b = np.asarray(target, dtype=float).tolist(), np.asarray(rotation, dtype=float).tolist()
+    product = [[a[i][0] * b[j][0] + a[i][1] * b[j][1] + a[i][2] * b[j][2] for j in range(3)] for i in range(3)]
+    return pin.log3(np.array(product))
 
 
 def yaw_rotation(yaw: float) -> np.ndarray:

@@ -27,7 +27,7 @@ from dbfc_gym.dbfc.command import Command
 from dbfc_gym.dbfc.controller import ControlOutput
 from dbfc_gym.dbfc.native_step import ClosedLoop
 from dbfc_gym.errors import ConfigurationError
-from dbfc_gym.sim.plant import DIVERGENCE_WARNINGS, mj_step_address
+from dbfc_gym.sim.plant import DIVERGENCE_WARNINGS, mujoco_function_address
 
 if TYPE_CHECKING:
     from envs.base import DBFCEnv
@@ -91,9 +91,10 @@ class ActionMode:
         changes between them (the env then runs up to the next push event at once)."""
         return self.holds_control
 
-    def advance(self, values: dict[str, np.ndarray], substep: int, n: int, applied: np.ndarray) -> None:
+    def advance(self, values: dict[str, np.ndarray], substep: int, n: int, applied: np.ndarray) -> int:
         """Run physics steps ``substep`` ... ``substep + n - 1`` of the policy step under the action's
-        ``values``, each one's ctrl into ``applied[:n]``.
+        ``values``, each one's ctrl into ``applied[:n]``; returns how many ran (fewer than ``n``
+        where the task asked to take over, e.g. a step triggered in the closed loop).
 
         Raises:
             SimulationDivergedError: MuJoCo flagged a divergence.
@@ -101,6 +102,7 @@ class ActionMode:
         ctrl = self.control(values, substep)
         applied[:n] = ctrl
         self.env.plant.step(ctrl, n)
+        return n
 
     def scripted_action(self) -> np.ndarray:
         """The task's scripted controller expressed as an action of this mode (unclipped)."""
@@ -146,12 +148,13 @@ class DBFCMode(ActionMode):
         self._values_in: dict[str, np.ndarray] | None = None
         self._last_command: Command | None = None
         self.closed_loop: ClosedLoop | None = None
-        address = mj_step_address()
+        address = mujoco_function_address()
         if env.dbfc.backend == "native" and address is not None:
             plant = env.plant
             self.closed_loop = ClosedLoop(
-                env.dbfc, plant.model, plant.data, *env.robot_state(), address, DIVERGENCE_WARNINGS
-            )
+                env.dbfc, plant.model, plant.data, *env.robot_state(), address, DIVERGENCE_WARNINGS,
+                mujoco_function_address("mj_rnePostConstraint") or 0,
+            )  # fmt: skip
 
     def _layout(self) -> dict[str, ActionField]:
         fields = self.env.command_fields()
@@ -199,29 +202,39 @@ class DBFCMode(ActionMode):
     def spans_physics(self) -> bool:
         env = self.env
         return self.closed_loop is not None and (
-            env.tracks_in_closed_loop or not (self._residual or env.command_reads_state)
+            env.tracks_in_closed_loop or env._compiles_command() or not (self._residual or env.command_reads_state)
         )
 
-    def advance(self, values: dict[str, np.ndarray], substep: int, n: int, applied: np.ndarray) -> None:
+    def advance(self, values: dict[str, np.ndarray], substep: int, n: int, applied: np.ndarray) -> int:
         if not self.spans_physics:
-            super().advance(values, substep, n, applied)
-            return
+            return super().advance(values, substep, n, applied)
         env, loop = self.env, self.closed_loop
+        nominal = tracking = recover = None
         if env.tracks_in_closed_loop:
             rows = loop.solve_steps(n, env.dbfc_every, substep, self.last_output)
             command, tracking = env.tracking_command(values, rows, self._residual, loop)
-            nominal = None
+        elif env._compiles_command():
+            command, recover = self._command(values), env._closed_loop_nominal(loop, self._residual, values)
         else:
-            command, nominal, tracking = self._command(values), self._loop_nominal(), None
-        run = loop.run(command, n, env.dbfc_every, substep, self.last_output, applied, nominal, tracking)
+            command, nominal = self._command(values), self._loop_nominal()
+        run = loop.run(command, n, env.dbfc_every, substep, self.last_output, applied, nominal, tracking, recover)
         self.last_output = run.output
-        if self._residual or tracking is not None:
+        if recover is not None and self._residual:
+            self.last_values = {
+                "com_acceleration": recover.com_acceleration,
+                "angular_momentum_rate": recover.angular_momentum_rate,
+                "step_trigger": np.array([recover.step_trigger]),
+                "step_target": recover.step_target,
+                "step_duration": np.array([recover.step_duration]),
+            }
+        elif self._residual or tracking is not None:
             self.last_values = {
                 "com_acceleration": run.com_acceleration,
                 "angular_momentum_rate": run.angular_momentum_rate,
             }
         if run.diverged:
             env.plant.check_divergence()
+        return run.steps
 
     def _loop_nominal(self) -> object | None:
         """What the closed loop adds the command to (None: nothing, the command is absolute)."""
@@ -250,6 +263,8 @@ class DBFCResidualMode(DBFCMode):
     name = "dbfc_residual"
     _description_suffix = " (added to the scripted nominal)"
     _residual = True
+    _residual_command: tuple[dict[str, np.ndarray], Command] | None = None
+    """The closed loop's command of the residual alone, and the action values it was built from."""
 
     def _command_values(self, values: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
         nominal = self.env.nominal_values()
@@ -260,16 +275,23 @@ class DBFCResidualMode(DBFCMode):
         # The closed loop evaluates the standing law or the task's tracking law in C++; any other
         # nominal is evaluated in Python every physics step.
         env = self.env
-        return self.closed_loop is not None and (env.nominal_is_standing_law or env.tracks_in_closed_loop)
+        return self.closed_loop is not None and (
+            env.nominal_is_standing_law or env.tracks_in_closed_loop or env._compiles_command()
+        )
 
     def _command(self, values: dict[str, np.ndarray]) -> Command:
         if not self.spans_physics:
             return super()._command(values)
-        # The residual alone: the closed loop adds the nominal at every DBFC step.
-        if values is not self._values_in:
-            self._values_in = values
-            self._last_command = self.env.command_from_values(values)
-        return self._last_command
+        # The residual alone: the closed loop adds the nominal at every DBFC step. Its own cache:
+        # within a policy step the Python path (a Recover-v0 step) may have built the whole command.
+        held = self._residual_command
+        if held is None or held[0] is not values:
+            held = self._residual_command = (values, self.env.command_from_values(values))
+        return held[1]
+
+    def reset(self) -> None:
+        super().reset()
+        self._residual_command = None
 
     def _loop_nominal(self) -> object:
         env = self.env

@@ -355,13 +355,13 @@ class DBFCEnv(TaskHooks, gym.Env):
         # Only what must happen every physics step is in this loop (it dominates a torque step).
         # Where Python computes nothing between physics steps (torque mode, the dbfc modes' closed
         # loop), they run in one call over _steady_steps; the fall is checked after the last.
-        substep, steady = 0, self.actions.spans_physics
+        substep = 0
         self._model_current = False  # the state may have been set since the last step
         while substep < self.n_substeps:
             push_force = self.pushes.apply(self.data)
-            n = self._steady_steps(self.n_substeps - substep) if steady else 1
+            n = self._steady_steps(self.n_substeps - substep) if self.actions.spans_physics else 1
             try:
-                self.actions.advance(values, substep, n, applied[substep : substep + n])
+                n = self.actions.advance(values, substep, n, applied[substep : substep + n])
             except SimulationDivergedError:
                 diverged = True
                 break

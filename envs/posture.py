@@ -27,6 +27,7 @@ import pinocchio as pin
 from dbfc_gym.dbfc.command import TaskWrench
 from dbfc_gym.laws.feedback import torso_posture_pd
 from dbfc_gym.model.robots import robot_spec
+from dbfc_gym.spatial import rotation_error
 from envs.base import CommandField, DBFCEnv
 
 
@@ -57,7 +58,7 @@ class PostureEnv(DBFCEnv):
     def orientation_error(self) -> np.ndarray:
         """θ_des - θ as log(R_des Rᵀ) [rad], world axes."""
         R, _ = self._torso_state()
-        return pin.log3(self._rotation_target @ R.T)
+        return rotation_error(self._rotation_target, R)
 
     def _nominal_task_values(self) -> dict[str, np.ndarray]:
         R, omega = self._torso_state()

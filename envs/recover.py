@@ -49,11 +49,13 @@ Kwargs: those of :class:`envs.base.DBFCEnv` (random pushes on, as Balance-v0), p
 from __future__ import annotations
 
 import math
+from dataclasses import astuple
 from typing import Any, ClassVar
 
 import numpy as np
 
 from dbfc_gym.dbfc.command import Command, TaskWrench
+from dbfc_gym.dbfc.native_step import ClosedLoop
 from dbfc_gym.laws.balance import balance_command
 from dbfc_gym.laws.capture_point import (
     CapturePointCommand,
@@ -64,6 +66,7 @@ from dbfc_gym.laws.capture_point import (
     inside,
     lipm_frequency,
     robot_support_polygon,
+    sole_half_extents,
     support_polygon,
 )
 from dbfc_gym.laws.feedback import torso_posture_pd
@@ -108,6 +111,7 @@ class RecoverEnv(BalanceEnv):
         self.trigger_margin = float(trigger_margin)
         self.min_progress = float(min_progress)
         self._xi: tuple[int, np.ndarray] | None = None  # ξ at a model update (capture_point)
+        self._loop_config: tuple | None = None  # the closed loop's nominal, but for the step fields
         super().__init__(**kwargs)
 
     # --------------------------------------------------------------------------------- the task
@@ -151,8 +155,39 @@ class RecoverEnv(BalanceEnv):
 
     def _advances_every_physics_step(self) -> bool:
         # Only the dbfc modes drive the stepper (a step requested, retargeted and advanced every
-        # physics step); in the torque and pd modes the physics runs up to the next push change.
-        return self.actions.commands
+        # physics step); in the torque and pd modes the physics runs up to the next push change,
+        # and so it does in the dbfc modes' closed loop while the stepper stands (it stops itself
+        # when a step is triggered).
+        return self.actions.commands and self.stepper.busy
+
+    def _compiles_command(self) -> bool:
+        # Standing, the command is the law, the trigger and the torso task: native/src/recover.cpp.
+        return not self.stepper.busy
+
+    def _closed_loop_nominal(self, loop: ClosedLoop, residual: bool, values: dict[str, np.ndarray]) -> object:
+        """:meth:`nominal_values` (standing), :meth:`_nominal_task_values` and :meth:`_torso_task`
+        in C++ (``dbfc_native.RecoverNominal``): the same numbers, bit for bit."""
+        spec = self.robot.spec
+        if self._loop_config is None:
+            law = {
+                "soles": list(self.sole_frames),
+                "half_extents": sole_half_extents(self._feet, spec.cop_margin).tolist(),
+                "com_height": self.com_height,
+                "gravity": self.robot.gravity_magnitude,
+                "gains": astuple(self.balance_law_gains),
+            }
+            trigger = {
+                "foot_bodies": list(self.plant.foot_bodies),
+                "horizon": self.step_params.shift_duration + self.step_time,
+                "trigger_margin": self.trigger_margin,
+                "step_margin": self.step_margin,
+                "step_time": self.step_time,
+                "contact_force": CONTACT_FORCE,
+                "lifted": LIFTED,
+            }
+            torso = (self.dbfc.task_frame(spec.torso_frame), spec.posture_kp, spec.posture_kd)
+            self._loop_config = (law, trigger, torso)
+        return loop.recover_nominal(residual, *self._loop_config, values)
 
     def _swing_side(self, target: np.ndarray, duration: float) -> str:
         """Which foot steps to ``target`` (clamped to its reach around the other foot), among those

@@ -7,7 +7,8 @@ each with its neutral default (a task without any of them is Balance-v0).
 - :meth:`~TaskHooks._edit_scene` (plant-only objects), :meth:`~TaskHooks._bind_task` (their ids,
   task state), :meth:`~TaskHooks._reset_task`, :meth:`~TaskHooks._after_physics_step`;
 - :meth:`~TaskHooks._nominal_task_values` (the scripted VMC law), :meth:`~TaskHooks._task_wrenches`
-  (command fields -> TaskWrenches);
+  (command fields -> TaskWrenches); :meth:`~TaskHooks._compiles_command` with
+  :meth:`~TaskHooks._closed_loop_nominal` (the command in C++, see Recover-v0);
 - :meth:`~TaskHooks._task_observation`, :meth:`~TaskHooks._task_reward`,
   :meth:`~TaskHooks._task_info`, :meth:`~TaskHooks._controller_options`.
 """
@@ -20,6 +21,7 @@ import mujoco
 import numpy as np
 
 from dbfc_gym.dbfc.command import TaskWrench
+from dbfc_gym.dbfc.native_step import ClosedLoop
 from dbfc_gym.model.robots import RobotSpec
 from envs.actions import CommandField
 
@@ -53,6 +55,15 @@ class TaskHooks:
 
     def _reset_task(self) -> None:
         """Task state at reset (after the robot is placed)."""
+
+    def _compiles_command(self) -> bool:
+        """Whether :meth:`_closed_loop_nominal` can run the command in C++ now (see Recover-v0)."""
+        return False
+
+    def _closed_loop_nominal(self, loop: ClosedLoop, residual: bool, values: dict[str, np.ndarray]) -> object:
+        """The dbfc modes' closed loop's nominal for a command that reads the state (where
+        :meth:`_compiles_command`): ``values`` are the action's fields, a residual or the command."""
+        raise NotImplementedError
 
     def _task_wrenches(self, values: dict[str, np.ndarray]) -> tuple[TaskWrench, ...]:
         """VMC TaskWrenches for the task fields' physical ``values``."""

@@ -10,9 +10,10 @@ import numpy as np
 import pytest
 
 import dbfc_gym  # noqa: F401
+from dbfc_gym.dbfc.native_step import ClosedLoop
 from dbfc_gym.errors import InvalidCommandError
 from dbfc_gym.model.native import native_available, native_module
-from dbfc_gym.sim.plant import DIVERGENCE_WARNINGS, mj_step_address
+from dbfc_gym.sim.plant import DIVERGENCE_WARNINGS, mujoco_function_address
 
 pytestmark = pytest.mark.skipif(not native_available(), reason="dbfc_native is not built")
 
@@ -77,7 +78,8 @@ def test_closed_loop_is_the_python_loop_bit_for_bit(mode: str, robot: str, kwarg
         ("dbfc_gym/Lift-v0", "dbfc", False),  # the task advances every physics step
         ("dbfc_gym/Walk-v0", "dbfc", True),  # the walker's tracking laws, evaluated in C++
         ("dbfc_gym/Walk-v0", "dbfc_residual", True),
-        ("dbfc_gym/Recover-v0", "dbfc", False),  # the stepper reads the state every physics step
+        ("dbfc_gym/Recover-v0", "dbfc", True),  # standing: the law, trigger and torso task in C++
+        ("dbfc_gym/Recover-v0", "dbfc_residual", True),
     ],
 )
 def test_where_the_closed_loop_runs(env_id: str, mode: str, spans: bool) -> None:
@@ -113,7 +115,7 @@ def test_divergence_and_bad_state_are_reported_alike(closed: bool) -> None:
 
 def test_link_refuses_copies_and_mismatched_arrays() -> None:
     env = _env("dbfc")
-    module, address = native_module(), mj_step_address()
+    module, address = native_module(), mujoco_function_address()
     model, data = env.model, env.data
     with pytest.raises(TypeError):  # a strided view: the loop would read a copy
         module.MujocoLink(address, model, data, data.qpos[::2], data.qvel, list(DIVERGENCE_WARNINGS))
@@ -139,8 +141,8 @@ def test_timed_link_counts_the_physics() -> None:
 
 
 @pytest.mark.skipif(not Path("/proc/self/maps").exists(), reason="reads Linux's /proc/self/maps")
-def test_mj_step_address_is_in_the_libmujoco_the_package_loaded() -> None:
-    address = mj_step_address()
+def test_mujoco_function_address_is_in_the_libmujoco_the_package_loaded() -> None:
+    address = mujoco_function_address()
     maps = [line.split() for line in Path("/proc/self/maps").read_text().splitlines() if "libmujoco" in line]
     assert len({m[-1] for m in maps}) == 1  # no second copy of MuJoCo was loaded for the address
     ranges = [tuple(int(x, 16) for x in m[0].split("-")) for m in maps]
@@ -180,11 +182,11 @@ def _count_dbfc_steps(env) -> list[int]:
         ("dbfc_residual", "g1", {}),
     ],
 )
-def test_walking_closed_loop_tracks_the_python_loop(mode: str, robot: str, kwargs: dict) -> None:
+def test_walking_closed_loop_is_the_python_loop_bit_for_bit(mode: str, robot: str, kwargs: dict) -> None:
     """Walk-v0 through a lift-off, a swing, a push and a touchdown: the closed loop (the walker's references
     sampled per stretch, its feedback laws in C++) against the walker's command built in Python at
-    every physics step. Not bit for bit (numpy's 3 x 3 products and Eigen's round differently in
-    log(R_des Rᵀ)), so to round-off grown over 1.6 s of walking; the same DBFC steps and footsteps."""
+    every physics step, bit for bit (log(R_des Rᵀ) of :func:`~dbfc_gym.spatial.rotation_error`
+    rounds as Eigen's product does); the same DBFC steps and footsteps."""
     runs = []
     for closed in (True, False):
         env = _env(mode, robot, closed, env_id="dbfc_gym/Walk-v0", **kwargs)
@@ -205,7 +207,43 @@ def test_walking_closed_loop_tracks_the_python_loop(mode: str, robot: str, kwarg
     (closed_q, closed_solves, closed_steps), (python_q, python_solves, python_steps) = runs
     assert closed_steps == python_steps and sum(closed_steps.values()) >= 1
     assert closed_solves == python_solves == 80 * env.n_substeps // env.dbfc_every
-    np.testing.assert_allclose(closed_q, python_q, atol=1e-7, rtol=0)
+    np.testing.assert_array_equal(closed_q, python_q)
+
+
+@pytest.mark.parametrize(
+    ("mode", "robot"), [("dbfc", "humanoid"), ("dbfc_residual", "humanoid"), ("dbfc_residual", "g1")]
+)
+def test_recover_closed_loop_is_the_python_loop_bit_for_bit(mode: str, robot: str) -> None:
+    """Recover-v0 with pushes that make the robot step: standing, the closed loop runs the capture-
+    point law, the stepping trigger and the torso task in C++ and stops after the physics step that
+    triggers a step (the stepper's phases then run in Python until it stands again); against the
+    Python loop at every physics step, bit for bit, with the same steps taken."""
+    runs = []
+    for closed in (True, False):
+        env = _env(mode, robot, closed, env_id="dbfc_gym/Recover-v0", random_pushes=False)
+        env.reset(seed=5)
+        dbfc_steps = _count_dbfc_steps(env)
+        rng = np.random.default_rng(0)
+        record, spans = [], []
+        for i in range(130):
+            if i in (10, 70):
+                env.push(np.array([1.0, 0.4 - 0.8 * (i == 70), 0.0]) * 4.0 * env.robot.mass, 0.1)
+            spans.append(env.actions.spans_physics)
+            action = env.actions.scripted_action() + 0.05 * rng.standard_normal(env.action_space.shape)
+            obs, reward, terminated, _, info = env.step(np.clip(action, -1, 1).astype(np.float32))
+            assert not terminated
+            values = env.last_command_values
+            record.append((obs, reward, env.data.qpos.copy(), env.data.ctrl.copy(), info["desired_wrenches"],
+                           *(np.array(v) for v in values.values())))  # fmt: skip
+        runs.append((record, dbfc_steps[0], env.stepper.steps_taken, spans))
+        env.close()
+    (closed, closed_solves, closed_steps, closed_spans), (python, python_solves, python_steps, _) = runs
+    assert closed_steps == python_steps >= 1
+    assert closed_solves == python_solves == 130 * env.n_substeps
+    assert any(closed_spans) and not all(closed_spans)  # in C++ standing, in Python stepping
+    for a, b in zip(closed, python, strict=True):
+        for x, y in zip(a, b, strict=True):
+            np.testing.assert_array_equal(x, y)
 
 
 def test_walker_stretch_starts_the_preview_samples_inside_it() -> None:
@@ -224,3 +262,29 @@ def test_walker_stretch_starts_the_preview_samples_inside_it() -> None:
     for k, s in enumerate(times):  # the walker advanced step by step, as the Python loop does
         twin.walker.advance(float(s), twin.robot)
         np.testing.assert_allclose(stretch.com[k], twin.walker.reference_com(float(s))[0], rtol=0, atol=1e-15)
+
+
+def test_recover_nominal_refuses_bad_configurations() -> None:
+    """A RecoverNominal needs two soles and a torso frame in range, and, for the residual law, a link
+    that reads the feet's loads (mj_rnePostConstraint): refused with a clear error, nothing run."""
+    env = _env("dbfc_residual", env_id="dbfc_gym/Recover-v0", random_pushes=False)
+    env.reset(seed=0)
+    loop, values = env.actions.closed_loop, env.values_from_action(np.zeros(env.action_space.shape))
+    command = env.actions._command(values)
+    env._closed_loop_nominal(loop, True, values)  # builds the env's configuration of it
+    law, trigger, torso = env._loop_config
+    time = env.data.time
+    bad = [
+        loop.recover_nominal(True, {**law, "soles": law["soles"][:1]}, trigger, torso, values),
+        loop.recover_nominal(True, law, trigger, (10_000, 1.0, 1.0), values),
+        loop.recover_nominal(True, law, {**trigger, "foot_bodies": [0, 10_000]}, torso, values),
+    ]
+    for nominal in bad:
+        with pytest.raises(InvalidCommandError):
+            loop.run(command, 2, 1, 0, None, np.zeros((2, env.model.nu)), recover=nominal)
+    bare = ClosedLoop(env.dbfc, env.model, env.data, *env.robot_state(), mujoco_function_address(), [])
+    with pytest.raises(InvalidCommandError, match="mj_rnePostConstraint"):
+        bare.run(
+            command, 2, 1, 0, None, np.zeros((2, env.model.nu)), recover=env._closed_loop_nominal(bare, True, values)
+        )
+    assert env.data.time == time

@@ -126,8 +126,10 @@ class ClosedLoop:
         model, data: the simulation (``MjModel``, ``MjData``) of the controller's robot.
         qpos, qvel: views of the robot's state in ``data`` (a scene may hold more than the robot).
         mj_step_address: the address of MuJoCo's C function ``mj_step`` in the ``libmujoco`` the
-            ``mujoco`` package loaded (:func:`dbfc_gym.sim.plant.mj_step_address`).
+            ``mujoco`` package loaded (:func:`dbfc_gym.sim.plant.mujoco_function_address`).
         divergence: the ``MjData.warning`` indices after which MuJoCo has reset the state itself.
+        rne_post_address: that of ``mj_rnePostConstraint`` (0: none), for a :meth:`recover_nominal`
+            to read the feet's loads (``cfrc_ext``) in C++.
 
     Attributes:
         link: the ``dbfc_native.MujocoLink`` (``link.timed = True`` adds the seconds inside mj_step
@@ -143,12 +145,15 @@ class ClosedLoop:
         qvel: np.ndarray,
         mj_step_address: int,
         divergence: Sequence[int],
+        rne_post_address: int = 0,
     ) -> None:
         step = controller.native_step
         if step is None:
             raise ConfigurationError("the closed loop runs the compiled step: DBFCController(..., backend='native')")
         self.controller, self._step = controller, step
-        self.link = step.module.MujocoLink(mj_step_address, model, data, qpos, qvel, [int(w) for w in divergence])
+        self.link = step.module.MujocoLink(
+            mj_step_address, model, data, qpos, qvel, [int(w) for w in divergence], rne_post_address
+        )
         self._held: tuple[Command, tuple[str, ...], object] | None = None
 
     def balance_nominal(
@@ -201,6 +206,26 @@ class ClosedLoop:
             joint_targets, joint_velocity_targets, force_limits,
         )  # fmt: skip
 
+    def recover_nominal(
+        self, residual: bool, law: dict, trigger: dict, torso: tuple[int, float, float], step: dict
+    ) -> object:
+        """Recover-v0's command with its stepper standing, for :meth:`run` (``dbfc_native.RecoverNominal``):
+        at each DBFC step the torso posture torque of eq (26) (``torso`` = (frame, K_p, K_d)), upright
+        at the soles' mean heading; with ``residual``, C̈_des and L̇_des of the capture-point law on
+        both soles (``law``: soles, half_extents, com_height [m], gravity [m/s²], gains in
+        :class:`~dbfc_gym.laws.capture_point.CapturePointGains`' order) and the stepping trigger
+        and target (``trigger``: foot_bodies, horizon [s], trigger_margin, step_margin [m],
+        step_time [s], contact_force [N], lifted [m]) plus the command's ``step`` fields
+        (step_trigger, step_target, step_duration), else the command's alone. The loop stops after
+        the physics step that follows a DBFC step whose step_trigger is > 0."""
+        frame, kp, kd = torso
+        return self._step.module.RecoverNominal(
+            residual, law["soles"], law["half_extents"], trigger["foot_bodies"], law["com_height"], law["gravity"],
+            law["gains"], trigger["horizon"], trigger["trigger_margin"], trigger["step_margin"], trigger["step_time"],
+            trigger["contact_force"], trigger["lifted"], int(frame), float(kp), float(kd),
+            float(step["step_trigger"][0]), step["step_target"], float(step["step_duration"][0]),
+        )  # fmt: skip
+
     @staticmethod
     def solve_steps(n: int, every: int, phase: int, previous: ControlOutput | None) -> list[int]:
         """The steps i < n of a :meth:`run` that take a DBFC step (the rows of its tracking)."""
@@ -217,6 +242,7 @@ class ClosedLoop:
         applied: np.ndarray,
         nominal: object | None = None,
         tracking: object | None = None,
+        recover: object | None = None,
     ) -> LoopRun:
         """``n`` physics steps under ``command``; a DBFC step at the loop's steps ``phase + i`` that
         are multiples of ``every`` (and at the first without ``previous``), ``previous``'s ctrl
@@ -228,6 +254,8 @@ class ClosedLoop:
                 on (re-evaluated at every DBFC step), or None (the command is absolute).
             tracking: a :meth:`tracking_nominal` with a row per step of :meth:`solve_steps`: the
                 rest of the command (only ``command``'s contacts and C̈_des, L̇_des are read).
+            recover: a :meth:`recover_nominal` (C̈_des, L̇_des and the torso task from it; it holds
+                the last DBFC step's values after the run). At most one of the three.
         """
         held = self._held
         if held is None or held[0] is not command:  # validated and converted once per Command
@@ -237,16 +265,17 @@ class ClosedLoop:
         _, names, native_command = held
         previous_out = previous._out if isinstance(previous, NativeControlOutput) else None
         try:
-            steps, diverged, solves, out = self._step.engine.run(
-                native_command, self.link, n, every, phase, previous_out, self._step.full_qp, nominal, tracking, applied
-            )
+            steps, diverged, solves, out, triggered = self._step.engine.run(
+                native_command, self.link, n, every, phase, previous_out, self._step.full_qp, nominal, tracking,
+                recover, applied,
+            )  # fmt: skip
         except RuntimeError as error:
             raise DBFCError(f"{error}: please report this state") from error
         except ValueError as error:
             raise InvalidCommandError(str(error)) from error
         self.controller.robot.updates += solves
         output = previous if solves == 0 else NativeControlOutput(out, names, self._step._paths)
-        return LoopRun(steps, diverged, output, out.com_acceleration, out.angular_momentum_rate)
+        return LoopRun(steps, diverged, output, out.com_acceleration, out.angular_momentum_rate, triggered)
 
 
 class LoopRun(NamedTuple):
@@ -262,6 +291,8 @@ class LoopRun(NamedTuple):
     """C̈_des [m/s²] the last DBFC step executed (residual and nominal)."""
     angular_momentum_rate: np.ndarray
     """L̇_des [N·m] the last DBFC step executed."""
+    triggered: bool = False
+    """A recover nominal's step_trigger stopped the loop after its last step."""
 
 
 class NativeControlOutput(ControlOutput):

@@ -142,7 +142,7 @@ def support_polygon(
     unloads a foot entirely would lift it (the contact QP keeps f_min on it anyway).
     """
     soles = []
-    for p, R, (hx, hy) in zip(positions, rotations, _half_extents(feet, margin).tolist(), strict=True):
+    for p, R, (hx, hy) in zip(positions, rotations, sole_half_extents(feet, margin).tolist(), strict=True):
         (x, y), ((r00, r01), (r10, r11)) = np.asarray(p)[:2].tolist(), np.asarray(R)[:2, :2].tolist()
         corners = ((-hx, -hy), (hx, -hy), (hx, hy), (-hx, hy))
         soles.append(np.array([[x + (lx * r00 + ly * r01), y + (lx * r10 + ly * r11)] for lx, ly in corners]))
@@ -163,12 +163,12 @@ def robot_support_polygon(
     """:func:`support_polygon` of the sole frames ``frames`` of ``robot`` at its last update."""
     engine = getattr(robot, "engine", None)  # the native model: one compiled call
     if engine is not None:
-        return compiled_core().robot_support_polygon(engine, list(frames), _half_extents(feet, margin), min_share)
+        return compiled_core().robot_support_polygon(engine, list(frames), sole_half_extents(feet, margin), min_share)
     positions = [robot.frame_position(f) for f in frames]
     return support_polygon(positions, [robot.frame_rotation(f) for f in frames], feet, margin, min_share)
 
 
-def _half_extents(feet: Sequence[FootSpec], margin: float) -> np.ndarray:
+def sole_half_extents(feet: Sequence[FootSpec], margin: float) -> np.ndarray:
     """(n, 2) half length and half width [m] of the soles ``feet``, each shrunk by ``margin``."""
     return _half_extents_of(tuple(feet), float(margin))
 
@@ -373,7 +373,7 @@ def capture_point_command(
              gains.angular_momentum_limit, gains.min_share)  # fmt: skip
         target = np.asarray(com_target, dtype=float)
         out = compiled_core().capture_point_command(
-            engine, list(frames), _half_extents(feet, margin), target, robot.gravity_magnitude, g
+            engine, list(frames), sole_half_extents(feet, margin), target, robot.gravity_magnitude, g
         )
         return CapturePointCommand(*out)
     polygon = robot_support_polygon(robot, frames, feet, margin, gains.min_share)

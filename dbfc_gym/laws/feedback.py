@@ -11,7 +11,8 @@ The joint feedback of eq (25) is part of the DBFC step itself
 from __future__ import annotations
 
 import numpy as np
-import pinocchio as pin
+
+from dbfc_gym.spatial import rotation_error
 
 
 def com_pd(
@@ -63,5 +64,4 @@ def torso_posture_pd(
     size, equal to the angle difference for a single axis); θ̇ is the torso's angular velocity
     [rad/s]. K_p [N·m/rad], K_d [N·m·s/rad] (the paper used 150 and 150).
     """
-    error = pin.log3(np.asarray(rotation_target) @ np.asarray(rotation).T)
-    return kp * error - kd * np.asarray(angular_velocity)
+    return kp * rotation_error(rotation_target, rotation) - kd * np.asarray(angular_velocity)

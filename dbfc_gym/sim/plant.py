@@ -29,15 +29,15 @@ _IDENTITY = np.eye(3).ravel()
 
 
 @functools.cache
-def mj_step_address() -> int | None:
-    """The address of MuJoCo's C function ``mj_step`` in the ``libmujoco`` the ``mujoco`` package
-    loaded (compiled code can then step an ``MjData`` without a Python call), or None where that
-    library is not found next to the package."""
+def mujoco_function_address(name: str = "mj_step") -> int | None:
+    """The address of MuJoCo's C function ``name`` (``mj_step``, ``mj_rnePostConstraint``) in the
+    ``libmujoco`` the ``mujoco`` package loaded (compiled code can then step an ``MjData`` without
+    a Python call), or None where that library is not found next to the package."""
     folder = Path(mujoco.__file__).parent
     for pattern in ("libmujoco.so*", "libmujoco*.dylib", "mujoco.dll"):
         for path in sorted(folder.glob(pattern)):
             # The path the package's extensions loaded it from: dlopen returns that same copy.
-            return ctypes.cast(ctypes.CDLL(str(path)).mj_step, ctypes.c_void_p).value
+            return ctypes.cast(getattr(ctypes.CDLL(str(path)), name), ctypes.c_void_p).value
     return None
 
 

@@ -40,7 +40,7 @@ import pinocchio as pin
 from dbfc_gym.errors import ConfigurationError, InvalidCommandError
 from dbfc_gym.model.native import native_module, resolve_backend
 from dbfc_gym.model.robot import RobotModel, mujoco_to_pinocchio
-from dbfc_gym.spatial import yaw_rotation
+from dbfc_gym.spatial import rotation_error, yaw_rotation
 from dbfc_gym.validation import finite_vector, positive
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
@@ -246,9 +246,9 @@ class WholeBodyIK:
         ):
             frame = oMf[self.frames[side]]
             e[6 * k : 6 * k + 3] = pos - frame.translation
-            e[6 * k + 3 : 6 * k + 6] = pin.log3(rot @ frame.rotation.T)
+            e[6 * k + 3 : 6 * k + 6] = rotation_error(rot, frame.rotation)
         e[12:15] = targets.com - self.data.com[0]
-        e[15:18] = pin.log3(targets.torso_rotation @ oMf[self.torso_frame].rotation.T)
+        e[15:18] = rotation_error(targets.torso_rotation, oMf[self.torso_frame].rotation)
         return e
 
     def task_jacobian(self, q: np.ndarray) -> np.ndarray:

@@ -23,12 +23,11 @@ import math
 from typing import NamedTuple
 
 import numpy as np
-import pinocchio as pin
 
 from dbfc_gym.errors import ConfigurationError, InvalidCommandError
 from dbfc_gym.model.native import compiled_core
 from dbfc_gym.model.robot import RobotModel
-from dbfc_gym.spatial import yaw_rotation
+from dbfc_gym.spatial import rotation_error, yaw_rotation
 from dbfc_gym.validation import positive
 from dbfc_gym.walking.footsteps import SwingPhase
 
@@ -231,7 +230,7 @@ def swing_foot_acceleration(
     linear = (
         state.acceleration + kp * (state.position - robot.frame_position(frame)) + kd * (state.velocity - twist[0:3])
     )
-    rot_error = pin.log3(yaw_rotation(state.yaw) @ robot.frame_rotation(frame).T)
+    rot_error = rotation_error(yaw_rotation(state.yaw), robot.frame_rotation(frame))
     omega_des = np.array([0.0, 0.0, state.yaw_rate])
     angular = np.array([0.0, 0.0, state.yaw_acceleration]) + rot_kp * rot_error + rot_kd * (omega_des - twist[3:6])
     return np.concatenate([linear, angular])

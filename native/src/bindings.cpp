@@ -12,6 +12,7 @@
 #include "geometry.hpp"
 #include "ik.hpp"
 #include "preview.hpp"
+#include "recover.hpp"
 #include "robot_model.hpp"
 #include "sensors.hpp"
 #include "swing.hpp"
@@ -181,14 +182,16 @@ struct CommandArgs {
 // The MjModel, MjData and array views of one simulation for run_closed_loop, kept alive with it.
 struct PyMujocoLink {
   using Doubles = nb::ndarray<double, nb::ndim<1>, nb::c_contig, nb::device::cpu>;
+  using BodyRows = nb::ndarray<const double, nb::shape<-1, 6>, nb::c_contig, nb::device::cpu>;
   using Counts = nb::ndarray<const int32_t, nb::ndim<1>, nb::device::cpu>;
   MujocoLink link;
   nb::object model, data;
   Doubles qpos, qvel, ctrl;
+  BodyRows cfrc_ext, xfrc_applied;
   Counts warnings;
 
   PyMujocoLink(uintptr_t step_address, nb::object model_, nb::object data_, Doubles qpos_, Doubles qvel_,
-               std::vector<int> divergence)
+               std::vector<int> divergence, uintptr_t rne_post_address)
       : model(std::move(model_)), data(std::move(data_)), qpos(std::move(qpos_)), qvel(std::move(qvel_)) {
     if (step_address == 0) throw std::invalid_argument("mj_step's address must not be 0");
     // No conversion: a copy of MjData's arrays would be written to and read from, silently.
@@ -206,6 +209,14 @@ struct PyMujocoLink {
     link.warning_count = warnings.data();
     link.warning_stride = warnings.stride(0);
     link.divergence = std::move(divergence);
+    if (rne_post_address != 0) {
+      cfrc_ext = nb::cast<BodyRows>(data.attr("cfrc_ext"), false);
+      xfrc_applied = nb::cast<BodyRows>(data.attr("xfrc_applied"), false);
+      link.rne_post = reinterpret_cast<MujocoLink::StepFn>(rne_post_address);
+      link.cfrc_ext = cfrc_ext.data();
+      link.xfrc_applied = xfrc_applied.data();
+      link.nbody = static_cast<int>(cfrc_ext.shape(0));
+    }
   }
 };
 
@@ -737,8 +748,11 @@ NB_MODULE(_core, m) {
                            "robot's qpos and qvel in MjData (a scene may hold more), the MjData.warning indices that\n"
                            "mean a divergence.")
       .def(nb::init<uintptr_t, nb::object, nb::object, PyMujocoLink::Doubles, PyMujocoLink::Doubles,
-                    std::vector<int>>(),
-           "mj_step_address"_a, "model"_a, "data"_a, "qpos"_a.noconvert(), "qvel"_a.noconvert(), "divergence"_a)
+                    std::vector<int>, uintptr_t>(),
+           "mj_step_address"_a, "model"_a, "data"_a, "qpos"_a.noconvert(), "qvel"_a.noconvert(), "divergence"_a,
+           "rne_post_address"_a = 0,
+           "rne_post_address: mj_rnePostConstraint's (0: none), for a RecoverNominal to read the feet's loads\n"
+           "from MjData.cfrc_ext and xfrc_applied.")
       .def_prop_rw(
           "timed", [](const PyMujocoLink& l) { return l.link.timed; }, [](PyMujocoLink& l, bool on) { l.link.timed = on; },
           "time every mj_step of Controller.run into physics_seconds")
@@ -750,7 +764,7 @@ NB_MODULE(_core, m) {
       "run",
       [](Controller& ctl, const CommandArgs& command, PyMujocoLink& sim, int n, int every, int phase,
          const StepResult* previous, bool full_qp, const BalanceNominal* nominal, const TrackingNominal* tracking,
-         nb::ndarray<double, nb::ndim<2>, nb::c_contig, nb::device::cpu> applied) {
+         RecoverNominal* recover, nb::ndarray<double, nb::ndim<2>, nb::c_contig, nb::device::cpu> applied) {
         const RobotModel& robot = *ctl.robot();
         const size_t nu = ctl.config().actuator_dofs.size();
         if (sim.qpos.shape(0) != static_cast<size_t>(robot.nq()) || sim.qvel.shape(0) != static_cast<size_t>(robot.nv()) ||
@@ -765,19 +779,21 @@ NB_MODULE(_core, m) {
         auto result = std::make_unique<StepResult>();
         if (previous != nullptr) *result = *previous;  // its ctrl is held until the next solve
         const LoopResult done =
-            run_closed_loop(ctl, command.cmd, sim.link, n, every, phase, previous != nullptr, full_qp, nominal, tracking, rows,
-                            *result);
-        return std::make_tuple(done.steps, done.diverged, done.solves, std::move(result));
+            run_closed_loop(ctl, command.cmd, sim.link, n, every, phase, previous != nullptr, full_qp, nominal, tracking,
+                            recover, rows, *result);
+        return std::make_tuple(done.steps, done.diverged, done.solves, std::move(result), done.triggered);
       },
       "command"_a, "link"_a, "n"_a, "every"_a = 1, "phase"_a = 0, "previous"_a.none() = nb::none(),
       "full_qp"_a = false, "nominal"_a.none() = nb::none(), "tracking"_a.none() = nb::none(),
-      "applied"_a.noconvert().none() = nb::none(),
+      "recover"_a.none() = nb::none(), "applied"_a.noconvert().none() = nb::none(),
       "n physics steps of (model update from MjData, solve, write MjData.ctrl, mj_step) in C++, with\n"
       "one command; a solve at the steps s = phase, phase + 1, ... with s % every == 0 (and at the first\n"
       "when previous is None), previous's ctrl held in between. Returns (steps, diverged, solves, the\n"
-      "last SolveResult); stops after a step that raised a divergence warning. nominal: a\n"
+      "last SolveResult, triggered); stops after a step that raised a divergence warning. nominal: a\n"
       "BalanceNominal the command's C̈_des and L̇_des are residuals on. tracking: a TrackingNominal, the\n"
-      "walker's command (a row per DBFC step). applied: (>= n, nu) gets each step's ctrl.");
+      "walker's command (a row per DBFC step). recover: a RecoverNominal, Recover-v0's command with its\n"
+      "stepper standing; the loop stops after the step that follows a solve whose step_trigger is > 0\n"
+      "(returned last: triggered). applied: (>= n, nu) gets each step's ctrl.");
 
   using Rows = nb::ndarray<const double, nb::c_contig, nb::device::cpu>;
   const auto flat = [](const Rows& a) { return std::vector<double>(a.data(), a.data() + a.size()); };
@@ -838,6 +854,50 @@ NB_MODULE(_core, m) {
           [](BalanceNominal* self, double com_kp, double com_kd, double angular_gain, double com_height,
              std::vector<int> frames) { new (self) BalanceNominal{com_kp, com_kd, angular_gain, com_height, std::move(frames)}; },
           "com_kp"_a, "com_kd"_a, "angular_gain"_a, "com_height"_a, "frames"_a);
+
+  nb::class_<RecoverNominal>(m, "RecoverNominal",
+                             "Recover-v0's command with its stepper standing (envs.recover.RecoverEnv): the\n"
+                             "capture-point law and stepping trigger (residual) and the torso posture torque,\n"
+                             "evaluated in C++ at each DBFC step of Controller.run; values: the last step's.")
+      .def(
+          "__init__",
+          [](RecoverNominal* self, bool residual, std::vector<int> soles, std::vector<std::array<double, 2>> half_extents,
+             std::vector<int> foot_bodies, double com_height, double gravity, const std::array<double, 7>& gains,
+             double horizon, double trigger_margin, double step_margin, double step_time, double contact_force,
+             double lifted, int64_t torso_frame, double torso_kp, double torso_kd, double step_trigger,
+             const std::array<double, 2>& step_target, double step_duration) {
+            auto* r = new (self) RecoverNominal();
+            r->residual = residual;
+            r->soles = std::move(soles);
+            r->half_extents = std::move(half_extents);
+            r->foot_bodies = std::move(foot_bodies);
+            r->com_height = com_height;
+            r->gravity = gravity;
+            r->gains = {gains[0], gains[1], gains[2], gains[3], gains[4], gains[5], gains[6]};
+            r->horizon = horizon;
+            r->trigger_margin = trigger_margin;
+            r->step_margin = step_margin;
+            r->step_time = step_time;
+            r->contact_force = contact_force;
+            r->lifted = lifted;
+            r->torso_frame = torso_frame;
+            r->torso_kp = torso_kp;
+            r->torso_kd = torso_kd;
+            r->step_trigger = step_trigger;
+            r->step_target[0] = step_target[0];
+            r->step_target[1] = step_target[1];
+            r->step_duration = step_duration;
+          },
+          "residual"_a, "soles"_a, "half_extents"_a, "foot_bodies"_a, "com_height"_a, "gravity"_a, "gains"_a,
+          "horizon"_a, "trigger_margin"_a, "step_margin"_a, "step_time"_a, "contact_force"_a, "lifted"_a,
+          "torso_frame"_a, "torso_kp"_a, "torso_kd"_a, "step_trigger"_a, "step_target"_a, "step_duration"_a)
+      .def_prop_ro("com_acceleration", [](const RecoverNominal& r) { return Eigen::Vector3d(r.values.com_acceleration); })
+      .def_prop_ro("angular_momentum_rate",
+                   [](const RecoverNominal& r) { return Eigen::Vector3d(r.values.angular_momentum_rate); })
+      .def_prop_ro("step_trigger", [](const RecoverNominal& r) { return r.values.step_trigger; })
+      .def_prop_ro("step_target",
+                   [](const RecoverNominal& r) { return Eigen::Vector2d(r.values.step_target[0], r.values.step_target[1]); })
+      .def_prop_ro("step_duration", [](const RecoverNominal& r) { return r.values.step_duration; });
 
   nb::class_<PySensors>(m, "Sensors",
                         "The plant's foot wrenches and COPs and the shared observation terms (envs.observation),\n"

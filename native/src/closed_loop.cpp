@@ -1,6 +1,8 @@
 // See closed_loop.hpp.
 #include "closed_loop.hpp"
 
+#include "recover.hpp"
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -26,7 +28,8 @@ bool diverged(const MujocoLink& link) {
 
 LoopResult run_closed_loop(Controller& controller, const StepCommand& command, MujocoLink& link, int n, int every,
                            int phase, bool have_result, bool full_qp, const BalanceNominal* nominal,
-                           const TrackingNominal* tracking, double* applied, StepResult& result) {
+                           const TrackingNominal* tracking, RecoverNominal* recover, double* applied,
+                           StepResult& result) {
   if (n < 0 || every < 1 || phase < 0) throw std::invalid_argument("need n >= 0, every >= 1, phase >= 0");
   RobotModel& robot = *controller.robot();
   const int nq = robot.nq(), nv = robot.nv();
@@ -42,9 +45,13 @@ LoopResult run_closed_loop(Controller& controller, const StepCommand& command, M
     cmd.angular_momentum_rate = rate.data();
   }
   TrackingNominal::Buffers buffers;
-  if (tracking != nullptr) {
-    if (nominal != nullptr) throw std::invalid_argument("a loop takes a balance nominal or a tracking one, not both");
-    tracking->validate(controller, command.n_contacts);
+  if ((nominal != nullptr) + (tracking != nullptr) + (recover != nullptr) > 1)
+    throw std::invalid_argument("a loop takes one nominal: a balance, a tracking or a recover one");
+  if (tracking != nullptr) tracking->validate(controller, command.n_contacts);
+  Vector6 torso_wrench;
+  if (recover != nullptr) {
+    recover->validate(controller, link);
+    recover->values.step_trigger = -1.0;  // held steps before this loop's first solve: no step was asked for
   }
   for (int i = 0; i < n; ++i) {
     if (!have_result || (phase + i) % every == 0) {
@@ -65,6 +72,8 @@ LoopResult run_closed_loop(Controller& controller, const StepCommand& command, M
         if (out.solves >= tracking->rows) throw std::invalid_argument("the tracking nominal has a row per DBFC step: too few");
         tracking->apply(out.solves, robot, command.com_acceleration, command.angular_momentum_rate, cmd, buffers);
       }
+      if (recover != nullptr)
+        recover->apply(robot, link, command.com_acceleration, command.angular_momentum_rate, cmd, torso_wrench);
       if (full_qp)
         controller.solve_full_qp(cmd, result);
       else
@@ -84,6 +93,10 @@ LoopResult run_closed_loop(Controller& controller, const StepCommand& command, M
     ++out.steps;
     if (diverged(link)) {
       out.diverged = true;
+      break;
+    }
+    if (recover != nullptr && recover->values.step_trigger > 0.0) {
+      out.triggered = true;
       break;
     }
   }

@@ -23,6 +23,12 @@ struct MujocoLink {
   const int32_t* warning_count = nullptr;  // MjData.warning[w].number at warning_count[w * stride]
   int64_t warning_stride = 1;
   std::vector<int> divergence;  // the warnings after which MuJoCo has reset the state itself
+  // mj_rnePostConstraint(const mjModel*, mjData*) and MjData's cfrc_ext, xfrc_applied (nbody x 6),
+  // where a nominal reads the feet's loads (RecoverNominal); null where none is linked.
+  StepFn rne_post = nullptr;
+  const double* cfrc_ext = nullptr;
+  const double* xfrc_applied = nullptr;
+  int nbody = 0;
   bool timed = false;            // add the wall-clock seconds inside mj_step to physics_seconds
   double physics_seconds = 0.0;  // (benchmarks: an env step as a multiple of its own physics)
 };
@@ -43,7 +49,10 @@ struct LoopResult {
   int steps = 0;          // physics steps taken
   bool diverged = false;  // stopped after a step that raised a divergence warning
   int solves = 0;         // controller steps taken (model update + solve)
+  bool triggered = false;  // stopped after the step a recover nominal's step_trigger asked for
 };
+
+struct RecoverNominal;
 
 // n physics steps of (update from MuJoCo's state, solve, write ctrl, mj_step) with one command.
 // A controller step runs at the loop's substeps s = phase, phase + 1, ... where s % every == 0 or
@@ -52,9 +61,13 @@ struct LoopResult {
 // row-major) when applied is not null. full_qp: the joint QP of eq (18) instead of the two-stage
 // step. nominal: the command's C̈_des and L̇_des are residuals on it (null: absolute). tracking:
 // the walker's command, row k at the k-th DBFC step of the loop (it needs a row per DBFC step; null:
-// none; not with nominal). Stops early after a divergence warning.
+// none; not with nominal). recover: Recover-v0's command with its stepper standing (recover.hpp;
+// not with the others): the loop stops after the physics step that follows a DBFC step whose
+// step_trigger is > 0, and its values hold what the last DBFC step executed. Stops early after a
+// divergence warning.
 LoopResult run_closed_loop(Controller& controller, const StepCommand& command, MujocoLink& link, int n, int every,
                            int phase, bool have_result, bool full_qp, const BalanceNominal* nominal,
-                           const TrackingNominal* tracking, double* applied, StepResult& result);
+                           const TrackingNominal* tracking, RecoverNominal* recover, double* applied,
+                           StepResult& result);
 
 }  // namespace dbfc

@@ -11,10 +11,10 @@
 
 namespace dbfc {
 
-namespace {
+const double kFrameOrigin[3] = {std::numeric_limits<double>::quiet_NaN(), std::numeric_limits<double>::quiet_NaN(),
+                                std::numeric_limits<double>::quiet_NaN()};
 
-const double kNaN = std::numeric_limits<double>::quiet_NaN();
-const double kOrigin[3] = {kNaN, kNaN, kNaN};  // a task point of NaN: the frame's origin
+namespace {
 
 void check_rows(const std::vector<double>& v, size_t rows, size_t width, const char* name) {
   if (v.size() != rows * width)
@@ -23,6 +23,12 @@ void check_rows(const std::vector<double>& v, size_t rows, size_t width, const c
 }
 
 }  // namespace
+
+Vector3 torso_posture_torque(const RobotModel& robot, int frame, const Matrix3& target, double kp, double kd) {
+  const Vector6 twist = robot.frame_velocity(frame);
+  const Vector3 error = pinocchio::log3(Matrix3(target * robot.frame_rotation(frame).transpose()));
+  return kp * error - kd * twist.tail<3>();
+}
 
 void TrackingNominal::validate(const Controller& controller, int n_contacts) const {
   const RobotModel& robot = *controller.robot();
@@ -65,12 +71,10 @@ void TrackingNominal::apply(int row, const RobotModel& robot, const double* acce
   cmd.angular_momentum_rate = b.rate.data();
 
   if (torso_frame >= 0) {
-    const Vector6 twist = robot.frame_velocity(static_cast<int>(torso_frame));
-    const Vector3 error = pinocchio::log3(Matrix3(torso_target * robot.frame_rotation(static_cast<int>(torso_frame)).transpose()));
     b.torso_wrench.head<3>().setZero();
-    b.torso_wrench.tail<3>() = torso_kp * error - torso_kd * twist.tail<3>();
+    b.torso_wrench.tail<3>() = torso_posture_torque(robot, static_cast<int>(torso_frame), torso_target, torso_kp, torso_kd);
     cmd.task_frames = &torso_frame;
-    cmd.task_points = kOrigin;
+    cmd.task_points = kFrameOrigin;
     cmd.task_wrenches = b.torso_wrench.data();
     cmd.n_tasks = 1;
   } else {

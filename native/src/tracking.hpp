@@ -12,6 +12,13 @@
 
 namespace dbfc {
 
+// A task point of NaN: the compiled step applies the task wrench at the frame's origin.
+extern const double kFrameOrigin[3];
+
+// M_torso of eq (26) on `frame` toward the rotation `target`, dbfc_gym.laws.feedback.torso_posture_pd:
+// K_p log(R_des Rᵀ) - K_d ω [N·m], world axes (kp [N·m/rad], kd [N·m·s/rad]).
+Vector3 torso_posture_torque(const RobotModel& robot, int frame, const Matrix3& target, double kp, double kd);
+
 struct TrackingNominal {
   // Rows: one per DBFC step of the stretch, in order.
   int rows = 0;
