@@ -209,28 +209,20 @@ class DBFCMode(ActionMode):
         if not self.spans_physics:
             return super().advance(values, substep, n, applied)
         env, loop = self.env, self.closed_loop
-        nominal = tracking = recover = None
         if env.tracks_in_closed_loop:
             rows = loop.solve_steps(n, env.dbfc_every, substep, self.last_output)
-            command, tracking = env.tracking_command(values, rows, self._residual, loop)
+            command, nominal = env.tracking_command(values, rows, self._residual, loop)
         elif env._compiles_command():
-            command, recover = self._command(values), env._closed_loop_nominal(loop, self._residual, values)
+            command, nominal = self._command(values), env._closed_loop_nominal(loop, self._residual, values)
         else:
             command, nominal = self._command(values), self._loop_nominal()
-        run = loop.run(command, n, env.dbfc_every, substep, self.last_output, applied, nominal, tracking, recover)
+        run = loop.run(command, n, env.dbfc_every, substep, self.last_output, applied, nominal)
         self.last_output = run.output
-        if recover is not None and self._residual:
-            self.last_values = {
-                "com_acceleration": recover.com_acceleration,
-                "angular_momentum_rate": recover.angular_momentum_rate,
-                "step_trigger": np.array([recover.step_trigger]),
-                "step_target": recover.step_target,
-                "step_duration": np.array([recover.step_duration]),
-            }
-        elif self._residual or tracking is not None:
+        if self._residual or (env.tracks_in_closed_loop and nominal is not None):  # what the loop executed last
             self.last_values = {
                 "com_acceleration": run.com_acceleration,
                 "angular_momentum_rate": run.angular_momentum_rate,
+                **env._closed_loop_task_values(nominal),
             }
         if run.diverged:
             env.plant.check_divergence()
@@ -293,11 +285,11 @@ class DBFCResidualMode(DBFCMode):
         super().reset()
         self._residual_command = None
 
-    def _loop_nominal(self) -> object:
+    def _loop_nominal(self, torso: tuple | None = None) -> object:
         env = self.env
         gains = env.balance_gains
         return self.closed_loop.balance_nominal(
-            gains.com_kp, gains.com_kd, gains.angular_gain, env.com_height, env.sole_frames
+            gains.com_kp, gains.com_kd, gains.angular_gain, env.com_height, env.sole_frames, torso
         )
 
     def scripted_action(self) -> np.ndarray:

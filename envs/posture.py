@@ -25,6 +25,7 @@ import numpy as np
 import pinocchio as pin
 
 from dbfc_gym.dbfc.command import TaskWrench
+from dbfc_gym.dbfc.native_step import ClosedLoop
 from dbfc_gym.laws.feedback import torso_posture_pd
 from dbfc_gym.model.robots import robot_spec
 from dbfc_gym.spatial import rotation_error
@@ -63,6 +64,21 @@ class PostureEnv(DBFCEnv):
     def _nominal_task_values(self) -> dict[str, np.ndarray]:
         R, omega = self._torso_state()
         return {"torso_torque": torso_posture_pd(R, omega, self._rotation_target, self.posture_kp, self.posture_kd)}
+
+    def _compiles_command(self) -> bool:
+        # The residual's nominal, the standing law and eq (26) on MuJoCo's torso state, runs in C++.
+        return True
+
+    def _closed_loop_nominal(self, loop: ClosedLoop, residual: bool, values: dict[str, np.ndarray]) -> object | None:
+        if not residual:
+            return None  # the absolute command holds over the policy step
+        frame = self.dbfc.task_frame(self.robot.spec.torso_frame)
+        return self.actions._loop_nominal(
+            (self.torso_body, frame, self._rotation_target, self.posture_kp, self.posture_kd)
+        )
+
+    def _closed_loop_task_values(self, nominal: object | None) -> dict[str, np.ndarray]:
+        return {"torso_torque": nominal.torso_torque}
 
     def _task_wrenches(self, values: dict[str, np.ndarray]) -> tuple[TaskWrench, ...]:
         return (TaskWrench(self.robot.spec.torso_frame, torque=values["torso_torque"]),)

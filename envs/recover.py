@@ -111,7 +111,6 @@ class RecoverEnv(BalanceEnv):
         self.trigger_margin = float(trigger_margin)
         self.min_progress = float(min_progress)
         self._xi: tuple[int, np.ndarray] | None = None  # ξ at a model update (capture_point)
-        self._loop_config: tuple | None = None  # the closed loop's nominal, but for the step fields
         super().__init__(**kwargs)
 
     # --------------------------------------------------------------------------------- the task
@@ -129,6 +128,25 @@ class RecoverEnv(BalanceEnv):
         """Gains of the capture-point law that balances before, during and after the steps."""
         self._feet = list(self.robot.spec.feet.values())
         self._side_of = dict(zip(self.robot.spec.feet, range(len(self._feet)), strict=True))
+        spec = self.robot.spec
+        law = {
+            "soles": list(self.sole_frames),
+            "half_extents": sole_half_extents(self._feet, spec.cop_margin).tolist(),
+            "com_height": self.com_height,
+            "gravity": self.robot.gravity_magnitude,
+            "gains": astuple(self.balance_law_gains),
+        }
+        trigger = {
+            "foot_bodies": list(self.plant.foot_bodies),
+            "horizon": self.step_params.shift_duration + self.step_time,
+            "trigger_margin": self.trigger_margin,
+            "step_margin": self.step_margin,
+            "step_time": self.step_time,
+            "contact_force": CONTACT_FORCE,
+            "lifted": LIFTED,
+        }
+        self._loop_config = (law, trigger, (self.dbfc.task_frame(spec.torso_frame), spec.posture_kp, spec.posture_kd))
+        """The closed loop's nominal (:meth:`_closed_loop_nominal`) but for the action's step fields."""
 
     def _reset_task(self) -> None:
         self.stepper.reset(float(self.data.time))
@@ -155,9 +173,8 @@ class RecoverEnv(BalanceEnv):
 
     def _advances_every_physics_step(self) -> bool:
         # Only the dbfc modes drive the stepper (a step requested, retargeted and advanced every
-        # physics step); in the torque and pd modes the physics runs up to the next push change,
-        # and so it does in the dbfc modes' closed loop while the stepper stands (it stops itself
-        # when a step is triggered).
+        # physics step); in the torque and pd modes, and in the dbfc modes' closed loop while the
+        # stepper stands (it stops when a step triggers), the physics runs to the next push change.
         return self.actions.commands and self.stepper.busy
 
     def _compiles_command(self) -> bool:
@@ -165,29 +182,12 @@ class RecoverEnv(BalanceEnv):
         return not self.stepper.busy
 
     def _closed_loop_nominal(self, loop: ClosedLoop, residual: bool, values: dict[str, np.ndarray]) -> object:
-        """:meth:`nominal_values` (standing), :meth:`_nominal_task_values` and :meth:`_torso_task`
-        in C++ (``dbfc_native.RecoverNominal``): the same numbers, bit for bit."""
-        spec = self.robot.spec
-        if self._loop_config is None:
-            law = {
-                "soles": list(self.sole_frames),
-                "half_extents": sole_half_extents(self._feet, spec.cop_margin).tolist(),
-                "com_height": self.com_height,
-                "gravity": self.robot.gravity_magnitude,
-                "gains": astuple(self.balance_law_gains),
-            }
-            trigger = {
-                "foot_bodies": list(self.plant.foot_bodies),
-                "horizon": self.step_params.shift_duration + self.step_time,
-                "trigger_margin": self.trigger_margin,
-                "step_margin": self.step_margin,
-                "step_time": self.step_time,
-                "contact_force": CONTACT_FORCE,
-                "lifted": LIFTED,
-            }
-            torso = (self.dbfc.task_frame(spec.torso_frame), spec.posture_kp, spec.posture_kd)
-            self._loop_config = (law, trigger, torso)
+        """:meth:`nominal_values`, :meth:`_nominal_task_values`, :meth:`_torso_task` in C++, standing."""
         return loop.recover_nominal(residual, *self._loop_config, values)
+
+    def _closed_loop_task_values(self, nominal: object | None) -> dict[str, np.ndarray]:
+        target, duration = nominal.step_target, np.array([nominal.step_duration])
+        return {"step_trigger": np.array([nominal.step_trigger]), "step_target": target, "step_duration": duration}
 
     def _swing_side(self, target: np.ndarray, duration: float) -> str:
         """Which foot steps to ``target`` (clamped to its reach around the other foot), among those

@@ -60,10 +60,14 @@ class TaskHooks:
         """Whether :meth:`_closed_loop_nominal` can run the command in C++ now (see Recover-v0)."""
         return False
 
-    def _closed_loop_nominal(self, loop: ClosedLoop, residual: bool, values: dict[str, np.ndarray]) -> object:
+    def _closed_loop_nominal(self, loop: ClosedLoop, residual: bool, values: dict[str, np.ndarray]) -> object | None:
         """The dbfc modes' closed loop's nominal for a command that reads the state (where
         :meth:`_compiles_command`): ``values`` are the action's fields, a residual or the command."""
         raise NotImplementedError
+
+    def _closed_loop_task_values(self, nominal: object | None) -> dict[str, np.ndarray]:
+        """The task fields the closed loop's residual command executed last (from its nominal)."""
+        return {}
 
     def _task_wrenches(self, values: dict[str, np.ndarray]) -> tuple[TaskWrench, ...]:
         """VMC TaskWrenches for the task fields' physical ``values``."""

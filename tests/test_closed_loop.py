@@ -57,6 +57,9 @@ def _rollout(mode: str, robot: str, closed: bool, steps: int = 40, **kwargs) -> 
         ("dbfc_residual", "humanoid", {"posture": {"weight": 10.0}, "cop_margin": 0.0}),
         ("dbfc", "g1", {}),
         ("dbfc_residual", "g1", {}),
+        ("dbfc_residual", "humanoid", {"env_id": "dbfc_gym/Posture-v0"}),  # eq (26) on MuJoCo's torso state
+        ("dbfc_residual", "g1", {"env_id": "dbfc_gym/Posture-v0", "dbfc_frequency": 250.0}),
+        ("dbfc", "humanoid", {"env_id": "dbfc_gym/Posture-v0"}),
     ],
 )
 def test_closed_loop_is_the_python_loop_bit_for_bit(mode: str, robot: str, kwargs: dict) -> None:
@@ -74,7 +77,7 @@ def test_closed_loop_is_the_python_loop_bit_for_bit(mode: str, robot: str, kwarg
         ("dbfc_gym/Balance-v0", "dbfc", True),
         ("dbfc_gym/Balance-v0", "dbfc_residual", True),  # the standing law, evaluated in C++
         ("dbfc_gym/Posture-v0", "dbfc", True),
-        ("dbfc_gym/Posture-v0", "dbfc_residual", False),  # its torso nominal reads the state
+        ("dbfc_gym/Posture-v0", "dbfc_residual", True),  # the standing law and eq (26) in C++
         ("dbfc_gym/Lift-v0", "dbfc", False),  # the task advances every physics step
         ("dbfc_gym/Walk-v0", "dbfc", True),  # the walker's tracking laws, evaluated in C++
         ("dbfc_gym/Walk-v0", "dbfc_residual", True),
@@ -271,7 +274,6 @@ def test_recover_nominal_refuses_bad_configurations() -> None:
     env.reset(seed=0)
     loop, values = env.actions.closed_loop, env.values_from_action(np.zeros(env.action_space.shape))
     command = env.actions._command(values)
-    env._closed_loop_nominal(loop, True, values)  # builds the env's configuration of it
     law, trigger, torso = env._loop_config
     time = env.data.time
     bad = [
@@ -281,10 +283,8 @@ def test_recover_nominal_refuses_bad_configurations() -> None:
     ]
     for nominal in bad:
         with pytest.raises(InvalidCommandError):
-            loop.run(command, 2, 1, 0, None, np.zeros((2, env.model.nu)), recover=nominal)
+            loop.run(command, 2, 1, 0, None, np.zeros((2, env.model.nu)), nominal)
     bare = ClosedLoop(env.dbfc, env.model, env.data, *env.robot_state(), mujoco_function_address(), [])
     with pytest.raises(InvalidCommandError, match="mj_rnePostConstraint"):
-        bare.run(
-            command, 2, 1, 0, None, np.zeros((2, env.model.nu)), recover=env._closed_loop_nominal(bare, True, values)
-        )
+        bare.run(command, 2, 1, 0, None, np.zeros((2, env.model.nu)), env._closed_loop_nominal(bare, True, values))
     assert env.data.time == time

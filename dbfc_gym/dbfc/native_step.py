@@ -157,15 +157,26 @@ class ClosedLoop:
         self._held: tuple[Command, tuple[str, ...], object] | None = None
 
     def balance_nominal(
-        self, com_kp: float, com_kd: float, angular_gain: float, com_height: float, frames: Sequence[int]
+        self,
+        com_kp: float,
+        com_kd: float,
+        angular_gain: float,
+        com_height: float,
+        frames: Sequence[int],
+        torso: tuple[int, int, np.ndarray, float, float] | None = None,
     ) -> object:
         """The standing law of :func:`~dbfc_gym.laws.balance.balance_command` with the gains of
         :class:`~dbfc_gym.laws.balance.BalanceGains` (K_p [1/s²], K_d [1/s], K_L [1/s]) and C_des
         above the centre of the sole ``frames`` at ``com_height`` [m], for :meth:`run` to add a
-        residual command to, in C++ (``dbfc_native.BalanceNominal``)."""
+        residual command to, in C++ (``dbfc_native.BalanceNominal``). ``torso`` = (MjModel body,
+        controller frame, R_des, K_p, K_d): Posture-v0's torso torque of eq (26) from MuJoCo's state
+        of that body, added to the command's one task wrench (its ``torso_torque`` attribute holds
+        the last DBFC step's sum)."""
+        body, frame, target, kp, kd = (-1, -1, np.eye(3), 0.0, 0.0) if torso is None else torso
         return self._step.module.BalanceNominal(
-            float(com_kp), float(com_kd), float(angular_gain), float(com_height), list(frames)
-        )
+            float(com_kp), float(com_kd), float(angular_gain), float(com_height), list(frames), int(body), int(frame),
+            np.asarray(target, dtype=float), float(kp), float(kd),
+        )  # fmt: skip
 
     def tracking_nominal(
         self,
@@ -241,8 +252,6 @@ class ClosedLoop:
         previous: ControlOutput | None,
         applied: np.ndarray,
         nominal: object | None = None,
-        tracking: object | None = None,
-        recover: object | None = None,
     ) -> LoopRun:
         """``n`` physics steps under ``command``; a DBFC step at the loop's steps ``phase + i`` that
         are multiples of ``every`` (and at the first without ``previous``), ``previous``'s ctrl
@@ -250,12 +259,12 @@ class ClosedLoop:
 
         Args:
             applied: (>= n, nu), gets each physics step's ctrl.
-            nominal: a :meth:`balance_nominal` that ``command``'s C̈_des and L̇_des are residuals
-                on (re-evaluated at every DBFC step), or None (the command is absolute).
-            tracking: a :meth:`tracking_nominal` with a row per step of :meth:`solve_steps`: the
-                rest of the command (only ``command``'s contacts and C̈_des, L̇_des are read).
-            recover: a :meth:`recover_nominal` (C̈_des, L̇_des and the torso task from it; it holds
-                the last DBFC step's values after the run). At most one of the three.
+            nominal: what the command's C̈_des and L̇_des (and task) are evaluated with at every
+                DBFC step, or None (the command is absolute): a :meth:`balance_nominal` (residuals
+                on the standing law); a :meth:`tracking_nominal` with a row per step of
+                :meth:`solve_steps` (the rest of the command: only ``command``'s contacts and
+                C̈_des, L̇_des are read); a :meth:`recover_nominal` (it holds the last DBFC step's
+                values after the run).
         """
         held = self._held
         if held is None or held[0] is not command:  # validated and converted once per Command
@@ -264,11 +273,13 @@ class ClosedLoop:
             held = self._held = (command, names, step.module.StepCommand(step.engine, *step.arguments(command, names)))
         _, names, native_command = held
         previous_out = previous._out if isinstance(previous, NativeControlOutput) else None
+        module = self._step.module
+        kind = {module.BalanceNominal: "nominal", module.TrackingNominal: "tracking", module.RecoverNominal: "recover"}
+        kwargs = {} if nominal is None else {kind[type(nominal)]: nominal}
         try:
             steps, diverged, solves, out, triggered = self._step.engine.run(
-                native_command, self.link, n, every, phase, previous_out, self._step.full_qp, nominal, tracking,
-                recover, applied,
-            )  # fmt: skip
+                native_command, self.link, n, every, phase, previous_out, self._step.full_qp, applied=applied, **kwargs
+            )
         except RuntimeError as error:
             raise DBFCError(f"{error}: please report this state") from error
         except ValueError as error:

@@ -187,7 +187,8 @@ struct PyMujocoLink {
   MujocoLink link;
   nb::object model, data;
   Doubles qpos, qvel, ctrl;
-  BodyRows cfrc_ext, xfrc_applied;
+  BodyRows cfrc_ext, xfrc_applied, cvel;
+  nb::ndarray<const double, nb::shape<-1, 9>, nb::c_contig, nb::device::cpu> xmat;
   Counts warnings;
 
   PyMujocoLink(uintptr_t step_address, nb::object model_, nb::object data_, Doubles qpos_, Doubles qvel_,
@@ -209,13 +210,17 @@ struct PyMujocoLink {
     link.warning_count = warnings.data();
     link.warning_stride = warnings.stride(0);
     link.divergence = std::move(divergence);
+    xmat = nb::cast<decltype(xmat)>(data.attr("xmat"), false);
+    cvel = nb::cast<BodyRows>(data.attr("cvel"), false);
+    link.xmat = xmat.data();
+    link.cvel = cvel.data();
+    link.nbody = static_cast<int>(cvel.shape(0));
     if (rne_post_address != 0) {
       cfrc_ext = nb::cast<BodyRows>(data.attr("cfrc_ext"), false);
       xfrc_applied = nb::cast<BodyRows>(data.attr("xfrc_applied"), false);
       link.rne_post = reinterpret_cast<MujocoLink::StepFn>(rne_post_address);
       link.cfrc_ext = cfrc_ext.data();
       link.xfrc_applied = xfrc_applied.data();
-      link.nbody = static_cast<int>(cfrc_ext.shape(0));
     }
   }
 };
@@ -763,7 +768,7 @@ NB_MODULE(_core, m) {
   controller.def(
       "run",
       [](Controller& ctl, const CommandArgs& command, PyMujocoLink& sim, int n, int every, int phase,
-         const StepResult* previous, bool full_qp, const BalanceNominal* nominal, const TrackingNominal* tracking,
+         const StepResult* previous, bool full_qp, BalanceNominal* nominal, const TrackingNominal* tracking,
          RecoverNominal* recover, nb::ndarray<double, nb::ndim<2>, nb::c_contig, nb::device::cpu> applied) {
         const RobotModel& robot = *ctl.robot();
         const size_t nu = ctl.config().actuator_dofs.size();
@@ -852,8 +857,17 @@ NB_MODULE(_core, m) {
       .def(
           "__init__",
           [](BalanceNominal* self, double com_kp, double com_kd, double angular_gain, double com_height,
-             std::vector<int> frames) { new (self) BalanceNominal{com_kp, com_kd, angular_gain, com_height, std::move(frames)}; },
-          "com_kp"_a, "com_kd"_a, "angular_gain"_a, "com_height"_a, "frames"_a);
+             std::vector<int> frames, int torso_body, int64_t torso_frame, const Matrix3& torso_target, double torso_kp,
+             double torso_kd) {
+            new (self) BalanceNominal{com_kp,     com_kd,      angular_gain, com_height, std::move(frames),
+                                      torso_body, torso_frame, torso_target, torso_kp,   torso_kd};
+          },
+          "com_kp"_a, "com_kd"_a, "angular_gain"_a, "com_height"_a, "frames"_a, "torso_body"_a = -1,
+          "torso_frame"_a = -1, "torso_target"_a = Matrix3::Identity().eval(), "torso_kp"_a = 0.0, "torso_kd"_a = 0.0,
+          "torso_body >= 0: Posture-v0's torso torque of eq (26) from MjData's state of that body toward\n"
+          "torso_target (the command's one task wrench, on torso_frame, its residual).")
+      .def_prop_ro("torso_torque", [](const BalanceNominal& b) { return Eigen::Vector3d(b.torso_torque); },
+                   "the last DBFC step's torso torque, nominal + residual [N·m]");
 
   nb::class_<RecoverNominal>(m, "RecoverNominal",
                              "Recover-v0's command with its stepper standing (envs.recover.RecoverEnv): the\n"

@@ -27,7 +27,7 @@ bool diverged(const MujocoLink& link) {
 }  // namespace
 
 LoopResult run_closed_loop(Controller& controller, const StepCommand& command, MujocoLink& link, int n, int every,
-                           int phase, bool have_result, bool full_qp, const BalanceNominal* nominal,
+                           int phase, bool have_result, bool full_qp, BalanceNominal* nominal,
                            const TrackingNominal* tracking, RecoverNominal* recover, double* applied,
                            StepResult& result) {
   if (n < 0 || every < 1 || phase < 0) throw std::invalid_argument("need n >= 0, every >= 1, phase >= 0");
@@ -37,10 +37,17 @@ LoopResult run_closed_loop(Controller& controller, const StepCommand& command, M
   LoopResult out;
   StepCommand cmd = command;
   Vector3 acceleration, rate;
+  Vector6 task_wrench;
   if (nominal != nullptr) {
     if (nominal->frames.empty()) throw std::invalid_argument("the balance nominal needs at least one sole frame");
     for (int frame : nominal->frames)
       if (frame < 0 || frame >= robot.nframes()) throw std::invalid_argument("sole frame out of range");
+    if (nominal->torso_body >= 0) {
+      if (nominal->torso_body >= link.nbody || link.xmat == nullptr || link.cvel == nullptr)
+        throw std::invalid_argument("torso body out of range");
+      if (command.n_tasks != 1 || command.task_frames[0] != nominal->torso_frame)
+        throw std::invalid_argument("the posture nominal needs the command's one task wrench on its torso frame");
+    }
     cmd.com_acceleration = acceleration.data();
     cmd.angular_momentum_rate = rate.data();
   }
@@ -67,6 +74,15 @@ LoopResult run_closed_loop(Controller& controller, const StepCommand& command, M
         const Vector3 pd = nominal->com_kp * (target - robot.com()) - nominal->com_kd * robot.com_velocity();
         acceleration = pd + Eigen::Map<const Vector3>(command.com_acceleration);
         rate = -nominal->angular_gain * robot.angular_momentum() + Eigen::Map<const Vector3>(command.angular_momentum_rate);
+        if (nominal->torso_body >= 0) {
+          const Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>> R(link.xmat + 9 * nominal->torso_body);
+          const Eigen::Map<const Vector3> omega(link.cvel + 6 * nominal->torso_body);
+          const Vector3 torque = torso_posture_pd(R, omega, nominal->torso_target, nominal->torso_kp, nominal->torso_kd);
+          task_wrench = Eigen::Map<const Vector6>(command.task_wrenches);
+          task_wrench.tail<3>() = torque + task_wrench.tail<3>();
+          nominal->torso_torque = task_wrench.tail<3>();
+          cmd.task_wrenches = task_wrench.data();
+        }
       }
       if (tracking != nullptr) {
         if (out.solves >= tracking->rows) throw std::invalid_argument("the tracking nominal has a row per DBFC step: too few");

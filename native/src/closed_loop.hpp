@@ -29,6 +29,8 @@ struct MujocoLink {
   const double* cfrc_ext = nullptr;
   const double* xfrc_applied = nullptr;
   int nbody = 0;
+  const double* xmat = nullptr;  // MjData.xmat (nbody x 9) and cvel (nbody x 6)
+  const double* cvel = nullptr;
   bool timed = false;            // add the wall-clock seconds inside mj_step to physics_seconds
   double physics_seconds = 0.0;  // (benchmarks: an env step as a multiple of its own physics)
 };
@@ -37,12 +39,20 @@ struct MujocoLink {
 // added to, evaluated at each solve's model update: C̈_des = residual + K_p (C_des - C) - K_d Ċ,
 // eq (24), and L̇_des = residual - K_L L, with C_des above the centre of the sole frames at
 // com_height (DBFCEnv.com_target). The same operations in the same order as the Python law.
+// With a torso body (>= 0, Posture-v0's nominal): the torso torque of eq (26) from MuJoCo's state
+// of that body (MjData.xmat, the angular part of cvel: envs.posture.PostureEnv._torso_state) toward
+// torso_target, added to the command's one task wrench (the residual, on torso_frame).
 struct BalanceNominal {
   double com_kp = 0.0;        // K_p [1/s²]
   double com_kd = 0.0;        // K_d [1/s]
   double angular_gain = 0.0;  // K_L [1/s]
   double com_height = 0.0;    // C_des z [m]
   std::vector<int> frames;    // sole frames (controller model)
+  int torso_body = -1;        // MjModel body (< 0: no posture task)
+  int64_t torso_frame = -1;   // the task's controller frame
+  Matrix3 torso_target = Matrix3::Identity();
+  double torso_kp = 0.0, torso_kd = 0.0;  // [N·m/rad], [N·m·s/rad]
+  Vector3 torso_torque = Vector3::Zero();  // out: the last DBFC step's task torque (law + residual) [N·m]
 };
 
 struct LoopResult {
@@ -66,7 +76,7 @@ struct RecoverNominal;
 // step_trigger is > 0, and its values hold what the last DBFC step executed. Stops early after a
 // divergence warning.
 LoopResult run_closed_loop(Controller& controller, const StepCommand& command, MujocoLink& link, int n, int every,
-                           int phase, bool have_result, bool full_qp, const BalanceNominal* nominal,
+                           int phase, bool have_result, bool full_qp, BalanceNominal* nominal,
                            const TrackingNominal* tracking, RecoverNominal* recover, double* applied,
                            StepResult& result);
 

@@ -24,10 +24,15 @@ void check_rows(const std::vector<double>& v, size_t rows, size_t width, const c
 
 }  // namespace
 
+Vector3 torso_posture_pd(const Matrix3& rotation, const Vector3& angular_velocity, const Matrix3& target, double kp,
+                         double kd) {
+  const Vector3 error = pinocchio::log3(Matrix3(target * rotation.transpose()));
+  return kp * error - kd * angular_velocity;
+}
+
 Vector3 torso_posture_torque(const RobotModel& robot, int frame, const Matrix3& target, double kp, double kd) {
   const Vector6 twist = robot.frame_velocity(frame);
-  const Vector3 error = pinocchio::log3(Matrix3(target * robot.frame_rotation(frame).transpose()));
-  return kp * error - kd * twist.tail<3>();
+  return torso_posture_pd(robot.frame_rotation(frame), twist.tail<3>(), target, kp, kd);
 }
 
 void TrackingNominal::validate(const Controller& controller, int n_contacts) const {

@@ -15,8 +15,11 @@ namespace dbfc {
 // A task point of NaN: the compiled step applies the task wrench at the frame's origin.
 extern const double kFrameOrigin[3];
 
-// M_torso of eq (26) on `frame` toward the rotation `target`, dbfc_gym.laws.feedback.torso_posture_pd:
-// K_p log(R_des Rᵀ) - K_d ω [N·m], world axes (kp [N·m/rad], kd [N·m·s/rad]).
+// M_torso of eq (26), dbfc_gym.laws.feedback.torso_posture_pd: K_p log(R_des Rᵀ) - K_d ω [N·m] for
+// the torso's world rotation R and angular velocity ω [rad/s] (kp [N·m/rad], kd [N·m·s/rad]).
+Vector3 torso_posture_pd(const Matrix3& rotation, const Vector3& angular_velocity, const Matrix3& target, double kp,
+                         double kd);
+// The same for the robot model's `frame`.
 Vector3 torso_posture_torque(const RobotModel& robot, int frame, const Matrix3& target, double kp, double kd);
 
 struct TrackingNominal {
