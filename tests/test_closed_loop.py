@@ -288,3 +288,18 @@ def test_recover_nominal_refuses_bad_configurations() -> None:
     with pytest.raises(InvalidCommandError, match="mj_rnePostConstraint"):
         bare.run(command, 2, 1, 0, None, np.zeros((2, env.model.nu)), env._closed_loop_nominal(bare, True, values))
     assert env.data.time == time
+
+
+def test_posture_nominal_refuses_a_torso_it_cannot_read() -> None:
+    """Posture-v0's nominal reads MuJoCo's torso body and adds to the command's one torso task: a
+    body out of range, or a command without that task, is refused before any physics step."""
+    env = _env("dbfc_residual", env_id="dbfc_gym/Posture-v0", random_pushes=False)
+    env.reset(seed=0)
+    loop, values = env.actions.closed_loop, env.values_from_action(np.zeros(env.action_space.shape))
+    command, time = env.actions._command(values), env.data.time
+    frame = env.dbfc.task_frame(env.robot.spec.torso_frame)
+    for body, task_frame in ((10_000, frame), (env.torso_body, frame + 1)):
+        nominal = env.actions._loop_nominal((body, task_frame, np.eye(3), 1.0, 1.0))
+        with pytest.raises(InvalidCommandError):
+            loop.run(command, 2, 1, 0, None, np.zeros((2, env.model.nu)), nominal)
+    assert env.data.time == time
