@@ -14,6 +14,7 @@ from dbfc_gym.dbfc.native_step import ClosedLoop
 from dbfc_gym.errors import InvalidCommandError
 from dbfc_gym.model.native import native_available, native_module
 from dbfc_gym.sim.plant import DIVERGENCE_WARNINGS, mujoco_function_address
+from dbfc_gym.walking.stretch import NO_ROWS, fill_stretch, stretch_frame
 
 pytestmark = pytest.mark.skipif(not native_available(), reason="dbfc_native is not built")
 
@@ -265,6 +266,46 @@ def test_walker_stretch_starts_the_preview_samples_inside_it() -> None:
     for k, s in enumerate(times):  # the walker advanced step by step, as the Python loop does
         twin.walker.advance(float(s), twin.robot)
         np.testing.assert_allclose(stretch.com[k], twin.walker.reference_com(float(s))[0], rtol=0, atol=1e-15)
+
+
+@pytest.mark.parametrize("robot", ["humanoid", "g1"])
+def test_compiled_stretch_leaves_the_walker_where_the_python_stretch_does(robot: str) -> None:
+    """dbfc_gym.walking.stretch.fill_stretch (the rows in C++) against WalkingController.stretch on
+    twin walkers, in single support through a preview sample and an IK solve: the same preview
+    state, IK solution and IK time, bit for bit (the rows themselves: the loop test above)."""
+    envs = []
+    for _ in range(2):
+        env = _env("dbfc_residual", robot, env_id="dbfc_gym/Walk-v0", random_pushes=False)
+        env.reset(seed=1)
+        for _ in range(100):  # into the first swing
+            env.step(env.actions.scripted_action())
+            if env.walker.gait.swing is not None and env.data.time > env.walker.gait.swing.trajectory.start_time + 0.1:
+                break
+        envs.append(env)
+    (python, compiled), dt = envs, envs[0]._timestep
+    assert python.walker.gait.swing is not None
+    t = float(python.data.time)
+    times = t + dt * np.arange(10)  # one policy step: a preview sample and an IK solve start inside
+    sample, solved = python.walker.preview._t, python.walker._ik_time
+    stretch = python.walker.stretch(times)
+    assert python.walker.preview._t > sample and python.walker._ik_time > solved  # both advanced inside it
+    frame = stretch_frame(compiled.walker, times)
+    assert frame.contacts == stretch.contacts and frame.swing == stretch.swing
+    np.testing.assert_array_equal(frame.normal_force_limits, stretch.normal_force_limits)
+    nominal = compiled.actions.closed_loop.tracking_nominal(
+        True, *NO_ROWS[:3], compiled.walker.com_kp, compiled.walker.com_kd, 1.0, None,
+        (frame.swing, compiled.walker.sole_frame(frame.swing), NO_ROWS[3:9], (1.0, 1.0, 1.0, 1.0)), *NO_ROWS[9:],
+        frame.normal_force_limits,
+    )  # fmt: skip
+    fill_stretch(compiled.walker, times, nominal)
+    assert nominal.rows == len(times)
+    a, b = python.walker, compiled.walker
+    assert a.preview._t == b.preview._t and a._ik_time == b._ik_time
+    pa, pb = a.preview, b.preview
+    for x, y in [(pa._X, pb._X), (pa._u, pb._u), (pa.controller._X, pb.controller._X), (a._ik_q, b._ik_q),
+                 (pa.controller._jerk, pb.controller._jerk), (a._ik_solution.v, b._ik_solution.v)]:  # fmt: skip
+        np.testing.assert_array_equal(x, y)
+    assert a._ik_solution.iterations == b._ik_solution.iterations
 
 
 def test_recover_nominal_refuses_bad_configurations() -> None:

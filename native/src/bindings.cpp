@@ -16,6 +16,7 @@
 #include "robot_model.hpp"
 #include "sensors.hpp"
 #include "swing.hpp"
+#include "walker.hpp"
 
 #include <nanobind/eigen/dense.h>
 #include <nanobind/nanobind.h>
@@ -505,33 +506,9 @@ NB_MODULE(_core, m) {
           [](WholeBodyIK& ik, const Eigen::VectorXd& q_init, const Vector3& com, const Vector3& com_velocity,
              const Vector3& left_position, const Vector3& right_position, const Vector3& left_velocity,
              const Vector3& right_velocity, double left_yaw, double right_yaw, double torso_yaw) {
-            const double yaws[3] = {left_yaw, right_yaw, torso_yaw};
-            if (!com.allFinite() || !com_velocity.allFinite() || !left_position.allFinite() ||
-                !right_position.allFinite() || !left_velocity.allFinite() || !right_velocity.allFinite() ||
-                !std::isfinite(yaws[0] + yaws[1] + yaws[2]))
-              throw std::invalid_argument("IK targets must be finite");
-            if (q_init.size() != ik.nq() || !q_init.allFinite())
-              throw std::invalid_argument("q_init must be a finite configuration (nq)");
-            // WholeBodyIK._configuration: the quaternion normalised.
-            Eigen::VectorXd q = q_init;
-            const double norm = q.segment<4>(3).norm();
-            if (!(norm > 0.5 && norm < 2.0)) throw std::invalid_argument("q_init[3:7] must be a unit quaternion");
-            q.segment<4>(3) /= norm;
-            // dbfc_gym.spatial.yaw_rotation of each heading: level soles, an upright torso.
-            const auto yaw = [](double a) {
-              const double c = std::cos(a), s = std::sin(a);
-              Matrix3 R;
-              R << c, -s, 0.0, s, c, 0.0, 0.0, 0.0, 1.0;
-              return R;
-            };
-            Vector18 velocity = Vector18::Zero();  // the soles' and the torso's angular rates zero
-            velocity.segment<3>(0) = left_velocity;
-            velocity.segment<3>(6) = right_velocity;
-            velocity.segment<3>(12) = com_velocity;
-            IKTargetValues targets{com, left_position, right_position, yaw(left_yaw), yaw(right_yaw), yaw(torso_yaw),
-                                   velocity};
             IKResult result;
-            ik.solve(targets, q, result);
+            ik.solve_level(q_init, com, com_velocity, left_position, right_position, left_velocity, right_velocity,
+                           left_yaw, right_yaw, torso_yaw, result);
             return nb::make_tuple(result.q, result.v, Vector18(result.errors), result.iterations);
           },
           "q_init"_a, "com"_a, "com_velocity"_a, "left_position"_a, "right_position"_a, "left_velocity"_a,
@@ -850,6 +827,80 @@ NB_MODULE(_core, m) {
           "Rows of (rows, k) arrays, one per DBFC step; torso_frame / swing_contact -1: none; swing_gains:\n"
           "(kp, kd, rot_kp, rot_kd); force_limits: (rows, supports), NaN = none.")
       .def_ro("rows", &TrackingNominal::rows);
+
+  using StretchVector = nb::ndarray<const double, nb::ndim<1>, nb::c_contig, nb::device::cpu>;
+  using StretchRows = nb::ndarray<const double, nb::ndim<2>, nb::c_contig, nb::device::cpu>;
+  using Matrix32R = Eigen::Matrix<double, 3, 2, Eigen::RowMajor>;
+  m.def(
+      "walker_stretch",
+      [](TrackingNominal& nominal, const StretchVector& times, double com_z, double slack, double touchdown_speed,
+         const preview::Gains& kernel, const StretchVector& plan_times, const StretchRows& plan_points,
+         double preview_t, double preview_dt, const Matrix32R& X, const Eigen::Vector2d& u,
+         const Matrix32R& controller_X, const Matrix32R& controller_X_prev, const Eigen::Vector2d& controller_jerk,
+         WholeBodyIK& engine, bool ik_solved, double ik_time, double ik_period, const Eigen::VectorXd& ik_q,
+         const Eigen::VectorXd& joint_positions, const Eigen::VectorXd& joint_velocities,
+         const Eigen::Vector3d& left_position, double left_yaw, const Eigen::Vector3d& right_position,
+         double right_yaw, int swing_side, const Eigen::Vector3d& swing_start, const Eigen::Vector3d& swing_end,
+         double swing_duration, double swing_apex, double swing_start_time, double swing_start_yaw,
+         double swing_yaw_change, const StretchVector& swing_starts, const StretchRows& swing_deltas,
+         double touchdown_time) {
+        if (plan_points.shape(0) != plan_times.shape(0) || plan_points.shape(1) != 2)
+          throw std::invalid_argument("plan_points must be (m, 2) for m plan_times");
+        if (swing_side < -1 || swing_side > 1) throw std::invalid_argument("swing_side must be -1, 0 or 1");
+        StretchPreview preview;
+        preview.t = preview_t;
+        preview.dt = preview_dt;
+        std::copy(X.data(), X.data() + 6, preview.X);
+        std::copy(u.data(), u.data() + 2, preview.u);
+        std::copy(controller_X.data(), controller_X.data() + 6, preview.controller_X);
+        std::copy(controller_X_prev.data(), controller_X_prev.data() + 6, preview.controller_X_prev);
+        std::copy(controller_jerk.data(), controller_jerk.data() + 2, preview.controller_jerk);
+        StretchIK ik;
+        ik.solved = ik_solved;
+        ik.time = ik_time;
+        ik.period = ik_period;
+        ik.q = ik_q;
+        ik.joint_positions = joint_positions;
+        ik.joint_velocities = joint_velocities;
+        StretchFeet feet;
+        for (int a = 0; a < 3; ++a) {
+          feet.position[0][a] = left_position[a];
+          feet.position[1][a] = right_position[a];
+        }
+        feet.yaw[0] = left_yaw;
+        feet.yaw[1] = right_yaw;
+        feet.swing = swing_side;
+        if (swing_side >= 0) {
+          if (swing_deltas.shape(0) != swing_starts.shape(0) || (swing_deltas.shape(0) > 0 && swing_deltas.shape(1) != 2))
+            throw std::invalid_argument("swing_starts and swing_deltas must have one row per correction");
+          feet.trajectory = {{swing_start[0], swing_start[1], swing_start[2]},
+                             {swing_end[0], swing_end[1], swing_end[2]},
+                             swing_duration, swing_apex, swing_start_time, swing_start_yaw, swing_yaw_change};
+          feet.starts.assign(swing_starts.data(), swing_starts.data() + swing_starts.shape(0));
+          feet.deltas.assign(swing_deltas.data(), swing_deltas.data() + swing_deltas.size());
+          feet.touchdown_time = touchdown_time;
+        }
+        const std::vector<double> t(times.data(), times.data() + times.shape(0));
+        const std::vector<double> pt(plan_times.data(), plan_times.data() + plan_times.shape(0));
+        const std::vector<double> pp(plan_points.data(), plan_points.data() + plan_points.size());
+        walker_stretch(t, com_z, slack, touchdown_speed, kernel, pt, pp, preview, engine, ik, feet, nominal);
+        Matrix32R x, x_ctrl, x_prev;
+        std::copy(preview.X, preview.X + 6, x.data());
+        std::copy(preview.controller_X, preview.controller_X + 6, x_ctrl.data());
+        std::copy(preview.controller_X_prev, preview.controller_X_prev + 6, x_prev.data());
+        return nb::make_tuple(preview.t, x, Eigen::Vector2d(preview.u[0], preview.u[1]), x_ctrl, x_prev,
+                              Eigen::Vector2d(preview.controller_jerk[0], preview.controller_jerk[1]), ik.solves,
+                              ik.time, ik.last.q, ik.last.v, Vector18(ik.last.errors), ik.last.iterations);
+      },
+      "nominal"_a, "times"_a, "com_z"_a, "slack"_a, "touchdown_speed"_a, "kernel"_a, "plan_times"_a, "plan_points"_a,
+      "preview_t"_a, "preview_dt"_a, "X"_a, "u"_a, "controller_X"_a, "controller_X_prev"_a, "controller_jerk"_a,
+      "engine"_a, "ik_solved"_a, "ik_time"_a, "ik_period"_a, "ik_q"_a, "joint_positions"_a, "joint_velocities"_a,
+      "left_position"_a, "left_yaw"_a, "right_position"_a, "right_yaw"_a, "swing_side"_a, "swing_start"_a,
+      "swing_end"_a, "swing_duration"_a, "swing_apex"_a, "swing_start_time"_a, "swing_start_yaw"_a,
+      "swing_yaw_change"_a, "swing_starts"_a, "swing_deltas"_a, "touchdown_time"_a,
+      "dbfc_gym.walking.walker.WalkingController.stretch into nominal's rows (native/src/walker.hpp):\n"
+      "returns the preview's (t, X, u, controller X, X_prev, jerk) and the IK's (solves, time, q, v,\n"
+      "errors, iterations) of its last solve.");
 
   nb::class_<BalanceNominal>(m, "BalanceNominal",
                              "The standing law (dbfc_gym.laws.balance.balance_command, C_des above the centre of\n"

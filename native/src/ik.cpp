@@ -1,6 +1,8 @@
 // See ik.hpp. Every expression follows dbfc_gym.walking.ik.WholeBodyIK.solve in order.
 #include "ik.hpp"
 
+#include "heading.hpp"
+
 #include <pinocchio/algorithm/center-of-mass.hpp>
 #include <pinocchio/algorithm/frames.hpp>
 #include <pinocchio/algorithm/jacobian.hpp>
@@ -158,6 +160,28 @@ void WholeBodyIK::solve(const IKTargetValues& targets, const Eigen::VectorXd& q_
   dense_.cholesky_solve(H_.data(), inv_diag_.data(), nv_, out.v.data());
   out.q = q;
   out.iterations = iterations;
+}
+
+void WholeBodyIK::solve_level(const Eigen::VectorXd& q_init, const Vector3& com, const Vector3& com_velocity,
+                              const Vector3& left_position, const Vector3& right_position,
+                              const Vector3& left_velocity, const Vector3& right_velocity, double left_yaw,
+                              double right_yaw, double torso_yaw, IKResult& out) {
+  if (!com.allFinite() || !com_velocity.allFinite() || !left_position.allFinite() || !right_position.allFinite() ||
+      !left_velocity.allFinite() || !right_velocity.allFinite() || !std::isfinite(left_yaw + right_yaw + torso_yaw))
+    throw std::invalid_argument("IK targets must be finite");
+  if (q_init.size() != nq_ || !q_init.allFinite()) throw std::invalid_argument("q_init must be a finite configuration (nq)");
+  // WholeBodyIK._configuration: the quaternion normalised.
+  Eigen::VectorXd q = q_init;
+  const double norm = q.segment<4>(3).norm();
+  if (!(norm > 0.5 && norm < 2.0)) throw std::invalid_argument("q_init[3:7] must be a unit quaternion");
+  q.segment<4>(3) /= norm;
+  Vector18 velocity = Vector18::Zero();  // the soles' and the torso's angular rates zero
+  velocity.segment<3>(0) = left_velocity;
+  velocity.segment<3>(6) = right_velocity;
+  velocity.segment<3>(12) = com_velocity;
+  const IKTargetValues targets{com, left_position, right_position, yaw_rotation(left_yaw), yaw_rotation(right_yaw),
+                               yaw_rotation(torso_yaw), velocity};
+  solve(targets, q, out);
 }
 
 }  // namespace dbfc

@@ -52,6 +52,13 @@ class WholeBodyIK {
   int nv() const { return nv_; }
   // From q_init (nq, a unit quaternion: the caller normalises it).
   void solve(const IKTargetValues& targets, const Eigen::VectorXd& q_init, IKResult& out);
+  // dbfc_gym.walking.ik.WholeBodyIK.solve_level: level soles at headings left_yaw, right_yaw moving
+  // at the linear velocities given, an upright torso at torso_yaw, the COM at com moving at
+  // com_velocity [m, m/s, rad]; q_init's quaternion normalised here. Throws std::invalid_argument on
+  // non-finite targets or a q_init that is not a configuration.
+  void solve_level(const Eigen::VectorXd& q_init, const Vector3& com, const Vector3& com_velocity,
+                   const Vector3& left_position, const Vector3& right_position, const Vector3& left_velocity,
+                   const Vector3& right_velocity, double left_yaw, double right_yaw, double torso_yaw, IKResult& out);
 
  private:
   void kinematics(const Eigen::VectorXd& q);

@@ -3,6 +3,7 @@
 #include "recover.hpp"
 
 #include "geometry.hpp"
+#include "heading.hpp"
 #include "tracking.hpp"
 
 #include <algorithm>
@@ -12,19 +13,6 @@
 namespace dbfc {
 
 namespace {
-
-constexpr double kTwoPi = 6.283185307179586;  // math.pi * 2.0
-
-// dbfc_gym.spatial.yaw_of and dbfc_gym.walking.gait.mean_angle.
-double yaw_of(const Matrix3& R) { return std::atan2(R(1, 0), R(0, 0)); }
-double mean_angle(double a, double b) { return a + 0.5 * std::remainder(b - a, kTwoPi); }
-
-Matrix3 yaw_rotation(double yaw) {
-  const double c = std::cos(yaw), s = std::sin(yaw);
-  Matrix3 R;
-  R << c, -s, 0.0, s, c, 0.0, 0.0, 0.0, 1.0;
-  return R;
-}
 
 // envs.recover._shrunk: the polygon scaled about its centroid, its edges ~margin inward.
 std::vector<geometry::Point> shrunk(const std::vector<geometry::Point>& polygon, double margin) {

@@ -1,0 +1,108 @@
+"""The walker's stretch compiled: :meth:`WalkingController.stretch
+<dbfc_gym.walking.walker.WalkingController.stretch>` straight into the rows of the closed loop's
+tracking nominal, in one call of ``dbfc_native.walker_stretch`` (``native/src/walker.hpp``).
+
+The compiled stretch samples C(t) and steps the preview controller where a sample starts inside
+the stretch, samples the swing sole's trajectory and solves the IK where it falls due
+(extrapolating q_des in between), with the same operations in the same order as the Python
+reference, so the same rows (``tests/test_closed_loop.py`` checks the closed loop against the
+walker's Python command at every physics step, bit for bit). The state it advances (the preview
+track's sample, its controller's X, X_prev and jerk, the IK's last solution) is the walking
+package's own: it is read from and written back into those objects here, so that the walker is
+left where its Python stretch would have left it. What depends on the phase alone (the
+supports, the swing foot, the torso's target, the weight-transfer bounds) stays in Python
+(:func:`stretch_frame`).
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, NamedTuple
+
+import numpy as np
+
+from dbfc_gym.model.native import compiled_core
+from dbfc_gym.spatial import yaw_rotation
+from dbfc_gym.walking.footsteps import Side
+from dbfc_gym.walking.preview import CLOCK_SLACK
+
+if TYPE_CHECKING:
+    from dbfc_gym.walking.walker import WalkingController
+
+_NO_SWING = (np.zeros(3), np.zeros(3), 0.0, 0.0, 0.0, 0.0, 0.0, np.zeros(0), np.zeros((0, 2)), 0.0)
+
+
+class StretchRows(NamedTuple):
+    """The row fields of a :class:`~dbfc_gym.walking.walker.WalkStretch` (see there)."""
+
+    com: np.ndarray
+    com_velocity: np.ndarray
+    com_acceleration: np.ndarray
+    swing_position: np.ndarray
+    swing_velocity: np.ndarray
+    swing_acceleration: np.ndarray
+    swing_rotation: np.ndarray
+    swing_yaw_rate: np.ndarray
+    swing_yaw_acceleration: np.ndarray
+    joint_targets: np.ndarray
+    joint_velocity_targets: np.ndarray
+
+
+NO_ROWS = StretchRows(*(np.zeros((0, 3)),) * 11)
+"""No rows: what a tracking nominal is built with before :func:`fill_stretch` writes them."""
+
+
+class StretchFrame(NamedTuple):
+    """The parts of a :class:`~dbfc_gym.walking.walker.WalkStretch` that depend on the phase alone:
+    the supporting feet, the swinging foot (or None), the torso's target orientation (3, 3) and the
+    weight-transfer bounds (K, len(contacts)) [N] (NaN: none)."""
+
+    contacts: tuple[str, ...]
+    swing: Side | None
+    torso_rotation: np.ndarray
+    normal_force_limits: np.ndarray
+
+
+def compiles(walker: WalkingController) -> bool:
+    """Whether ``walker``'s stretch can be compiled: its IK and preview controller are compiled."""
+    return walker.ik._engine is not None and walker.preview.controller._kernel is not None
+
+
+def stretch_frame(walker: WalkingController, times: np.ndarray) -> StretchFrame:
+    """:class:`StretchFrame` of the stretch at ``times`` [s] (as :meth:`WalkingController.stretch`)."""
+    gait, robot = walker.gait, walker.robot
+    contacts = walker.phase(float(times[0])).contacts
+    limits = gait.normal_force_limit_rows(times, contacts, robot.mass, walker.gravity, walker.f_min)
+    return StretchFrame(contacts, None if gait.swing is None else gait.swing.side, yaw_rotation(walker.heading), limits)
+
+
+def fill_stretch(walker: WalkingController, times: np.ndarray, nominal: object) -> None:
+    """Write the rows of the tracking ``nominal`` (a ``dbfc_native.TrackingNominal`` built with its
+    gains, torso and swing settings and force limits, without rows) for the stretch at ``times``
+    [s], advancing ``walker``'s preview controller and IK as :meth:`WalkingController.stretch` does."""
+    track, gait, ik = walker.preview, walker.gait, walker.ik
+    controller, swing, held = track.controller, gait.swing, walker._ik_solution
+    if swing is None:
+        side, swing_args = -1, _NO_SWING
+    else:
+        tr = swing.trajectory
+        side = ("left", "right").index(swing.side)
+        swing_args = (tr.start, tr.end, tr.duration, tr.apex, tr.start_time, tr.start_yaw, tr.yaw_change,
+                      swing._starts, swing._deltas, swing.touchdown_time)  # fmt: skip
+    left, right = (gait.feet[s] for s in ("left", "right"))
+    plan_times, plan_points = walker.plan.zmp_breakpoints()
+    no_joints = np.zeros(0)
+    out = compiled_core().walker_stretch(
+        nominal, times, walker._z, CLOCK_SLACK, walker.params.touchdown_speed, controller._kernel, plan_times,
+        plan_points, track._t, track.dt, track._X, track._u, controller._X, controller._X_prev, controller._jerk,
+        ik._engine, held is not None, walker._ik_time if held is not None else 0.0, walker.params.ik_period,
+        ik.nominal if walker._ik_q is None else walker._ik_q,
+        no_joints if held is None else held.joint_positions, no_joints if held is None else held.joint_velocities,
+        left.position3(gait.feet_z["left"]), left.yaw, right.position3(gait.feet_z["right"]), right.yaw, side,
+        *swing_args,
+    )  # fmt: skip
+    track._t, track._X, track._u, controller._X, controller._X_prev, controller._jerk = out[:6]
+    solves, ik_time, q, v, errors, iterations = out[6:]
+    if solves:
+        walker._ik_solution = ik._solution(q, v, errors, iterations)
+        walker._ik_q = walker._ik_solution.q
+        walker._ik_time = ik_time
