@@ -292,10 +292,13 @@ def test_compiled_stretch_leaves_the_walker_where_the_python_stretch_does(robot:
     frame = stretch_frame(compiled.walker, times)
     assert frame.contacts == stretch.contacts and frame.swing == stretch.swing
     np.testing.assert_array_equal(frame.normal_force_limits, stretch.normal_force_limits)
+    r = NO_ROWS
+    swing = (r.swing_position, r.swing_velocity, r.swing_acceleration, r.swing_rotation, r.swing_yaw_rate,
+             r.swing_yaw_acceleration)  # fmt: skip
     nominal = compiled.actions.closed_loop.tracking_nominal(
-        True, *NO_ROWS[:3], compiled.walker.com_kp, compiled.walker.com_kd, 1.0, None,
-        (frame.swing, compiled.walker.sole_frame(frame.swing), NO_ROWS[3:9], (1.0, 1.0, 1.0, 1.0)), *NO_ROWS[9:],
-        frame.normal_force_limits,
+        True, r.com, r.com_velocity, r.com_acceleration, compiled.walker.com_kp, compiled.walker.com_kd, 1.0, None,
+        (frame.swing, compiled.walker.sole_frame(frame.swing), swing, (1.0, 1.0, 1.0, 1.0)), r.joint_targets,
+        r.joint_velocity_targets, frame.normal_force_limits,
     )  # fmt: skip
     fill_stretch(compiled.walker, times, nominal)
     assert nominal.rows == len(times)

@@ -24,6 +24,7 @@ from dbfc_gym.model.native import compiled_core
 from dbfc_gym.spatial import yaw_rotation
 from dbfc_gym.walking.footsteps import Side
 from dbfc_gym.walking.preview import CLOCK_SLACK
+from dbfc_gym.walking.walker import WalkStretch
 
 if TYPE_CHECKING:
     from dbfc_gym.walking.walker import WalkingController
@@ -31,24 +32,10 @@ if TYPE_CHECKING:
 _NO_SWING = (np.zeros(3), np.zeros(3), 0.0, 0.0, 0.0, 0.0, 0.0, np.zeros(0), np.zeros((0, 2)), 0.0)
 
 
-class StretchRows(NamedTuple):
-    """The row fields of a :class:`~dbfc_gym.walking.walker.WalkStretch` (see there)."""
-
-    com: np.ndarray
-    com_velocity: np.ndarray
-    com_acceleration: np.ndarray
-    swing_position: np.ndarray
-    swing_velocity: np.ndarray
-    swing_acceleration: np.ndarray
-    swing_rotation: np.ndarray
-    swing_yaw_rate: np.ndarray
-    swing_yaw_acceleration: np.ndarray
-    joint_targets: np.ndarray
-    joint_velocity_targets: np.ndarray
-
-
-NO_ROWS = StretchRows(*(np.zeros((0, 3)),) * 11)
-"""No rows: what a tracking nominal is built with before :func:`fill_stretch` writes them."""
+_EMPTY = np.zeros((0, 3))
+NO_ROWS = WalkStretch((), None, _EMPTY, _EMPTY, _EMPTY, np.eye(3), *(_EMPTY,) * 9)
+"""A stretch without rows: what a tracking nominal is built with before :func:`fill_stretch`
+writes them (only its row fields are read)."""
 
 
 class StretchFrame(NamedTuple):
