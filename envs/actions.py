@@ -132,8 +132,9 @@ class DBFCMode(ActionMode):
     On the native backend the physics steps of a policy step whose command reads no state run in
     :attr:`closed_loop` (:class:`~dbfc_gym.dbfc.native_step.ClosedLoop`: controller and mj_step
     in C++, the same trajectory as the Python loop), and so do a tracking task's
-    (``tracks_in_closed_loop``: the walker's references sampled in Python per stretch, its
-    feedback laws in C++); None where it is not available.
+    (``tracks_in_closed_loop``: the walker's references sampled per stretch, its feedback laws in
+    C++), and so does a command the task compiles while it can (``_compiles_command``, e.g.
+    Recover-v0 standing); None where it is not available.
     """
 
     name = "dbfc"
@@ -264,8 +265,9 @@ class DBFCResidualMode(DBFCMode):
 
     @property
     def spans_physics(self) -> bool:
-        # The closed loop evaluates the standing law or the task's tracking law in C++; any other
-        # nominal is evaluated in Python every physics step.
+        # The closed loop evaluates the standing law, the task's tracking law or a task's compiled
+        # command (Recover-v0 standing, Posture-v0) in C++; any other nominal runs in Python every
+        # physics step.
         env = self.env
         return self.closed_loop is not None and (
             env.nominal_is_standing_law or env.tracks_in_closed_loop or env._compiles_command()

@@ -309,6 +309,12 @@ def test_compiled_stretch_leaves_the_walker_where_the_python_stretch_does(robot:
                  (pa.controller._jerk, pb.controller._jerk), (a._ik_solution.v, b._ik_solution.v)]:  # fmt: skip
         np.testing.assert_array_equal(x, y)
     assert a._ik_solution.iterations == b._ik_solution.iterations
+    # A non-finite IK warm start: the same clear error as WholeBodyIK.solve_level, the walker untouched.
+    b._ik_q, b._ik_time, sample = b._ik_q.copy(), -1.0, pb._t
+    b._ik_q[10] = np.nan
+    with pytest.raises(InvalidCommandError, match="walker stretch"):
+        fill_stretch(b, times + 10 * dt, nominal)
+    assert pb._t == sample and b._ik_time == -1.0
 
 
 def test_recover_nominal_refuses_bad_configurations() -> None:

@@ -20,6 +20,7 @@ from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 
+from dbfc_gym.errors import InvalidCommandError
 from dbfc_gym.model.native import compiled_core
 from dbfc_gym.spatial import yaw_rotation
 from dbfc_gym.walking.footsteps import Side
@@ -78,15 +79,18 @@ def fill_stretch(walker: WalkingController, times: np.ndarray, nominal: object) 
     left, right = (gait.feet[s] for s in ("left", "right"))
     plan_times, plan_points = walker.plan.zmp_breakpoints()
     no_joints = np.zeros(0)
-    out = compiled_core().walker_stretch(
-        nominal, times, walker._z, CLOCK_SLACK, walker.params.touchdown_speed, controller._kernel, plan_times,
-        plan_points, track._t, track.dt, track._X, track._u, controller._X, controller._X_prev, controller._jerk,
-        ik._engine, held is not None, walker._ik_time if held is not None else 0.0, walker.params.ik_period,
-        ik.nominal if walker._ik_q is None else walker._ik_q,
-        no_joints if held is None else held.joint_positions, no_joints if held is None else held.joint_velocities,
-        left.position3(gait.feet_z["left"]), left.yaw, right.position3(gait.feet_z["right"]), right.yaw, side,
-        *swing_args,
-    )  # fmt: skip
+    try:
+        out = compiled_core().walker_stretch(
+            nominal, times, walker._z, CLOCK_SLACK, walker.params.touchdown_speed, controller._kernel, plan_times,
+            plan_points, track._t, track.dt, track._X, track._u, controller._X, controller._X_prev, controller._jerk,
+            ik._engine, held is not None, walker._ik_time if held is not None else 0.0, walker.params.ik_period,
+            ik.nominal if walker._ik_q is None else walker._ik_q,
+            no_joints if held is None else held.joint_positions, no_joints if held is None else held.joint_velocities,
+            left.position3(gait.feet_z["left"]), left.yaw, right.position3(gait.feet_z["right"]), right.yaw, side,
+            *swing_args,
+        )  # fmt: skip
+    except ValueError as error:  # non-finite IK targets or walker state: the error WholeBodyIK.solve_level raises
+        raise InvalidCommandError(f"walker stretch: {error}") from None
     track._t, track._X, track._u, controller._X, controller._X_prev, controller._jerk = out[:6]
     solves, ik_time, q, v, errors, iterations = out[6:]
     if solves:

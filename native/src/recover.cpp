@@ -118,7 +118,8 @@ void RecoverNominal::apply(const RobotModel& robot, MujocoLink& link, const doub
   cmd.angular_momentum_rate = values.angular_momentum_rate.data();
 
   // _torso_task: eq (26) toward upright at the mean of the soles' headings.
-  const Matrix3 upright = yaw_rotation(mean_angle(yaw_of(robot.frame_rotation(soles[0])), yaw_of(robot.frame_rotation(soles[1]))));
+  const double heading = mean_angle(yaw_of(robot.frame_rotation(soles[0])), yaw_of(robot.frame_rotation(soles[1])));
+  const Matrix3 upright = yaw_rotation(heading);
   wrench.head<3>().setZero();
   wrench.tail<3>() = torso_posture_torque(robot, static_cast<int>(torso_frame), upright, torso_kp, torso_kd);
   cmd.task_frames = &torso_frame;

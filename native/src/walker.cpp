@@ -48,7 +48,8 @@ void walker_stretch(const std::vector<double>& times, double com_z, double slack
   const int na = engine.nv() - 6;
   const int m = static_cast<int>(plan_times.size());
   if (m < 1 || plan_points.size() != 2 * plan_times.size()) throw std::invalid_argument("the plan needs breakpoints");
-  if (ik.q.size() != engine.nq() || (ik.solved && (ik.joint_positions.size() != na || ik.joint_velocities.size() != na)))
+  const bool held_ok = ik.joint_positions.size() == na && ik.joint_velocities.size() == na;
+  if (ik.q.size() != engine.nq() || (ik.solved && !held_ok))
     throw std::invalid_argument("the IK state does not match its model");
   out.rows = k;
   out.com.assign(3 * static_cast<size_t>(k), 0.0);
