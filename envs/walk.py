@@ -59,7 +59,7 @@ import numpy as np
 from dbfc_gym.dbfc.command import Command
 from dbfc_gym.dbfc.native_step import ClosedLoop
 from dbfc_gym.model.robots import robot_spec
-from dbfc_gym.walking.stretch import NO_ROWS, compiles, fill_stretch, stretch_frame
+from dbfc_gym.walking.stretch import compiles, fill_stretch
 from dbfc_gym.walking.walker import WalkingController, WalkingParameters
 from envs.base import DBFCEnv
 
@@ -147,21 +147,21 @@ class WalkEnv(DBFCEnv):
             return self._loop_command(values, walker.phase(float(self.data.time)).contacts), None
         times = np.array(times)
         compiled = compiles(walker)  # the rows written in C++ by fill_stretch, else the Python stretch's
-        stretch = stretch_frame(walker, times) if compiled else walker.stretch(times)
-        rows = NO_ROWS if compiled else stretch
+        stretch = walker.stretch_frame(times) if compiled else walker.stretch(times)
         command = self._loop_command(values, stretch.contacts)
         swing = None
         if stretch.swing is not None:
-            trajectory = (rows.swing_position, rows.swing_velocity, rows.swing_acceleration, rows.swing_rotation,
-                          rows.swing_yaw_rate, rows.swing_yaw_acceleration)  # fmt: skip
+            trajectory = (stretch.swing_position, stretch.swing_velocity, stretch.swing_acceleration,
+                          stretch.swing_rotation, stretch.swing_yaw_rate, stretch.swing_yaw_acceleration)  # fmt: skip
             gains = (p.swing_kp, p.swing_kd, p.swing_rot_kp, p.swing_rot_kd)
             swing = (stretch.swing, walker.sole_frame(stretch.swing), trajectory, gains)
         torso = (
             (walker.torso_frame, stretch.torso_rotation, p.torso_kp, p.torso_kd) if p.torso_kp or p.torso_kd else None
         )
         tracking = loop.tracking_nominal(
-            residual, rows.com, rows.com_velocity, rows.com_acceleration, walker.com_kp, walker.com_kd,
-            p.angular_gain, torso, swing, rows.joint_targets, rows.joint_velocity_targets, stretch.normal_force_limits,
+            residual, stretch.com, stretch.com_velocity, stretch.com_acceleration, walker.com_kp, walker.com_kd,
+            p.angular_gain, torso, swing, stretch.joint_targets, stretch.joint_velocity_targets,
+            stretch.normal_force_limits,
         )  # fmt: skip
         if compiled:
             fill_stretch(walker, times, tracking)

@@ -14,7 +14,7 @@ from dbfc_gym.dbfc.native_step import ClosedLoop
 from dbfc_gym.errors import InvalidCommandError
 from dbfc_gym.model.native import native_available, native_module
 from dbfc_gym.sim.plant import DIVERGENCE_WARNINGS, mujoco_function_address
-from dbfc_gym.walking.stretch import NO_ROWS, fill_stretch, stretch_frame
+from dbfc_gym.walking.stretch import fill_stretch
 
 pytestmark = pytest.mark.skipif(not native_available(), reason="dbfc_native is not built")
 
@@ -289,10 +289,10 @@ def test_compiled_stretch_leaves_the_walker_where_the_python_stretch_does(robot:
     sample, solved = python.walker.preview._t, python.walker._ik_time
     stretch = python.walker.stretch(times)
     assert python.walker.preview._t > sample and python.walker._ik_time > solved  # both advanced inside it
-    frame = stretch_frame(compiled.walker, times)
+    frame = compiled.walker.stretch_frame(times)
     assert frame.contacts == stretch.contacts and frame.swing == stretch.swing
     np.testing.assert_array_equal(frame.normal_force_limits, stretch.normal_force_limits)
-    r = NO_ROWS
+    r = frame  # no rows: fill_stretch writes them
     swing = (r.swing_position, r.swing_velocity, r.swing_acceleration, r.swing_rotation, r.swing_yaw_rate,
              r.swing_yaw_acceleration)  # fmt: skip
     nominal = compiled.actions.closed_loop.tracking_nominal(

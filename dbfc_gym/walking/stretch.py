@@ -11,21 +11,18 @@ track's sample, its controller's X, X_prev and jerk, the IK's last solution) is 
 package's own: it is read from and written back into those objects here, so that the walker is
 left where its Python stretch would have left it. What depends on the phase alone (the
 supports, the swing foot, the torso's target, the weight-transfer bounds) stays in Python
-(:func:`stretch_frame`).
+(:meth:`WalkingController.stretch_frame <dbfc_gym.walking.walker.WalkingController.stretch_frame>`).
 """
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, NamedTuple
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from dbfc_gym.errors import InvalidCommandError
 from dbfc_gym.model.native import compiled_core
-from dbfc_gym.spatial import yaw_rotation
-from dbfc_gym.walking.footsteps import Side
 from dbfc_gym.walking.preview import CLOCK_SLACK
-from dbfc_gym.walking.walker import WalkStretch
 
 if TYPE_CHECKING:
     from dbfc_gym.walking.walker import WalkingController
@@ -33,40 +30,16 @@ if TYPE_CHECKING:
 _NO_SWING = (np.zeros(3), np.zeros(3), 0.0, 0.0, 0.0, 0.0, 0.0, np.zeros(0), np.zeros((0, 2)), 0.0)
 
 
-_EMPTY = np.zeros((0, 3))
-NO_ROWS = WalkStretch((), None, _EMPTY, _EMPTY, _EMPTY, np.eye(3), *(_EMPTY,) * 9)
-"""A stretch without rows: what a tracking nominal is built with before :func:`fill_stretch`
-writes them (only its row fields are read)."""
-
-
-class StretchFrame(NamedTuple):
-    """The parts of a :class:`~dbfc_gym.walking.walker.WalkStretch` that depend on the phase alone:
-    the supporting feet, the swinging foot (or None), the torso's target orientation (3, 3) and the
-    weight-transfer bounds (K, len(contacts)) [N] (NaN: none)."""
-
-    contacts: tuple[str, ...]
-    swing: Side | None
-    torso_rotation: np.ndarray
-    normal_force_limits: np.ndarray
-
-
 def compiles(walker: WalkingController) -> bool:
     """Whether ``walker``'s stretch can be compiled: its IK and preview controller are compiled."""
     return walker.ik._engine is not None and walker.preview.controller._kernel is not None
 
 
-def stretch_frame(walker: WalkingController, times: np.ndarray) -> StretchFrame:
-    """:class:`StretchFrame` of the stretch at ``times`` [s] (as :meth:`WalkingController.stretch`)."""
-    gait, robot = walker.gait, walker.robot
-    contacts = walker.phase(float(times[0])).contacts
-    limits = gait.normal_force_limit_rows(times, contacts, robot.mass, walker.gravity, walker.f_min)
-    return StretchFrame(contacts, None if gait.swing is None else gait.swing.side, yaw_rotation(walker.heading), limits)
-
-
 def fill_stretch(walker: WalkingController, times: np.ndarray, nominal: object) -> None:
-    """Write the rows of the tracking ``nominal`` (a ``dbfc_native.TrackingNominal`` built with its
-    gains, torso and swing settings and force limits, without rows) for the stretch at ``times``
-    [s], advancing ``walker``'s preview controller and IK as :meth:`WalkingController.stretch` does."""
+    """Write the rows of the tracking ``nominal`` (a ``dbfc_native.TrackingNominal`` built from a
+    ``stretch_frame``: its gains, torso and swing settings and force limits, no rows) for the stretch
+    at ``times`` [s], advancing ``walker``'s preview controller and IK as :meth:`WalkingController
+    .stretch` does."""
     track, gait, ik = walker.preview, walker.gait, walker.ik
     controller, swing, held = track.controller, gait.swing, walker._ik_solution
     if swing is None:

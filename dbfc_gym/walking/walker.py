@@ -100,6 +100,10 @@ class WalkStretch(NamedTuple):
     normal_force_limits: np.ndarray
 
 
+_NO_ROWS = (np.zeros((0, 3)),) * 11
+"""The row fields of a :meth:`WalkingController.stretch_frame`: none."""
+
+
 class WalkingController:
     """Preview-control walking executed by DBFC-VMC (see the module docstring).
 
@@ -276,7 +280,7 @@ class WalkingController:
         p, gait = self.params, self.gait
         times = np.asarray(times, dtype=float)
         k = len(times)
-        contacts = self.phase(float(times[0])).contacts
+        frame = self.stretch_frame(times, robot)
         com, vel, acc = np.zeros((k, 3)), np.zeros((k, 3)), np.zeros((k, 3))
         com[:, 2] = self._z
         swing = gait.swing
@@ -287,7 +291,6 @@ class WalkingController:
             _, s_pos, s_vel, s_acc, yaw, s_rate, s_yaw_acc = swing.sample(times, p.touchdown_speed)
         s_rot = yaw_rotations(yaw)
         q_des, qd_des = np.empty((k, robot.na)), np.empty((k, robot.na))
-        limits = gait.normal_force_limit_rows(times, contacts, robot.mass, self.gravity, self.f_min)
         preview = self.preview
         sampled = held = 0  # rows from here on: in the current preview sample / the last IK's
         for i, t in enumerate(times.tolist()):
@@ -301,10 +304,21 @@ class WalkingController:
                 held = i
         com[sampled:, :2], vel[sampled:, :2], acc[sampled:, :2] = preview.sample(times[sampled:])
         self._extrapolate(times[held:], q_des[held:], qd_des[held:])
-        return WalkStretch(
-            contacts, None if swing is None else swing.side, com, vel, acc, yaw_rotation(self.heading),
-            s_pos, s_vel, s_acc, s_rot, s_rate, s_yaw_acc, q_des, qd_des, limits,
+        return frame._replace(
+            com=com, com_velocity=vel, com_acceleration=acc, swing_position=s_pos, swing_velocity=s_vel,
+            swing_acceleration=s_acc, swing_rotation=s_rot, swing_yaw_rate=s_rate, swing_yaw_acceleration=s_yaw_acc,
+            joint_targets=q_des, joint_velocity_targets=qd_des,
         )  # fmt: skip
+
+    def stretch_frame(self, times: np.ndarray, robot: RobotModel | None = None) -> WalkStretch:
+        """:meth:`stretch` without its rows (each an empty (0, 3) array): what depends on the phase
+        alone, the supports, the swing foot, the torso's target and the weight-transfer bounds.
+        The compiled stretch (:mod:`dbfc_gym.walking.stretch`) writes the rows in C++."""
+        robot = self.robot if robot is None else robot
+        contacts = self.phase(float(times[0])).contacts
+        limits = self.gait.normal_force_limit_rows(times, contacts, robot.mass, self.gravity, self.f_min)
+        swing = None if self.gait.swing is None else self.gait.swing.side
+        return WalkStretch(contacts, swing, *_NO_ROWS[:3], yaw_rotation(self.heading), *_NO_ROWS[3:], limits)
 
     # ------------------------------------------------------------------------------ reference
     def reference_com(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
