@@ -363,6 +363,10 @@ NB_MODULE(_core, m) {
         return Eigen::Vector2d(p[0], p[1]);
       },
       "polygon"_a, "x"_a, "y"_a, "dbfc_gym.laws.capture_point.closest_point of the point (x, y): (2,).");
+  // CapturePointGains from its fields in capture_point.py's order.
+  const auto capture_point_gains = [](const std::array<double, 7>& g) {
+    return CapturePointGains{g[0], g[1], g[2], g[3], g[4], g[5], g[6]};
+  };
   // The capture-point law's soles: (n, 2) half extents, one row per sole frame.
   const auto halves = [corners](const Polygon& a) {
     std::vector<std::array<double, 2>> out(static_cast<size_t>(corners(a, "half_extents")));
@@ -385,10 +389,10 @@ NB_MODULE(_core, m) {
       "(already shrunk by the margin): corners (k, 2), counter-clockwise.");
   m.def(
       "capture_point_command",
-      [halves](const RobotModel& robot, const std::vector<int>& frames, const Polygon& half_extents,
-               const Eigen::Vector3d& com_target, double gravity, const std::array<double, 7>& gains) {
-        const CapturePointGains g{gains[0], gains[1], gains[2], gains[3], gains[4], gains[5], gains[6]};
-        const CapturePointResult r = capture_point_command(robot, frames, halves(half_extents), com_target, gravity, g);
+      [halves, capture_point_gains](const RobotModel& robot, const std::vector<int>& frames, const Polygon& half_extents,
+                                    const Eigen::Vector3d& com_target, double gravity, const std::array<double, 7>& gains) {
+        const CapturePointResult r =
+            capture_point_command(robot, frames, halves(half_extents), com_target, gravity, capture_point_gains(gains));
         return nb::make_tuple(Eigen::Vector3d(r.com_acceleration), Eigen::Vector3d(r.angular_momentum_rate),
                               Eigen::Vector2d(r.capture_point[0], r.capture_point[1]),
                               Eigen::Vector2d(r.cop[0], r.cop[1]), Eigen::Vector2d(r.cmp[0], r.cmp[1]), r.omega, r.hip);
@@ -923,10 +927,12 @@ NB_MODULE(_core, m) {
   nb::class_<RecoverNominal>(m, "RecoverNominal",
                              "Recover-v0's command with its stepper standing (envs.recover.RecoverEnv): the\n"
                              "capture-point law and stepping trigger (residual) and the torso posture torque,\n"
-                             "evaluated in C++ at each DBFC step of Controller.run; values: the last step's.")
+                             "evaluated in C++ at each DBFC step of Controller.run; step_trigger, step_target and\n"
+                             "step_duration: the last DBFC step's (RecoverEnv reads them back).")
       .def(
           "__init__",
-          [](RecoverNominal* self, bool residual, std::vector<int> soles, std::vector<std::array<double, 2>> half_extents,
+          [capture_point_gains](RecoverNominal* self, bool residual, std::vector<int> soles,
+                                std::vector<std::array<double, 2>> half_extents,
              std::vector<int> foot_bodies, double com_height, double gravity, const std::array<double, 7>& gains,
              double horizon, double trigger_margin, double step_margin, double step_time, double contact_force,
              double lifted, int64_t torso_frame, double torso_kp, double torso_kd, double step_trigger,
@@ -938,7 +944,7 @@ NB_MODULE(_core, m) {
             r->foot_bodies = std::move(foot_bodies);
             r->com_height = com_height;
             r->gravity = gravity;
-            r->gains = {gains[0], gains[1], gains[2], gains[3], gains[4], gains[5], gains[6]};
+            r->gains = capture_point_gains(gains);
             r->horizon = horizon;
             r->trigger_margin = trigger_margin;
             r->step_margin = step_margin;
@@ -956,9 +962,6 @@ NB_MODULE(_core, m) {
           "residual"_a, "soles"_a, "half_extents"_a, "foot_bodies"_a, "com_height"_a, "gravity"_a, "gains"_a,
           "horizon"_a, "trigger_margin"_a, "step_margin"_a, "step_time"_a, "contact_force"_a, "lifted"_a,
           "torso_frame"_a, "torso_kp"_a, "torso_kd"_a, "step_trigger"_a, "step_target"_a, "step_duration"_a)
-      .def_prop_ro("com_acceleration", [](const RecoverNominal& r) { return Eigen::Vector3d(r.values.com_acceleration); })
-      .def_prop_ro("angular_momentum_rate",
-                   [](const RecoverNominal& r) { return Eigen::Vector3d(r.values.angular_momentum_rate); })
       .def_prop_ro("step_trigger", [](const RecoverNominal& r) { return r.values.step_trigger; })
       .def_prop_ro("step_target",
                    [](const RecoverNominal& r) { return Eigen::Vector2d(r.values.step_target[0], r.values.step_target[1]); })

@@ -37,7 +37,7 @@ LoopResult run_closed_loop(Controller& controller, const StepCommand& command, M
   LoopResult out;
   StepCommand cmd = command;
   Vector3 acceleration, rate;
-  Vector6 task_wrench;
+  Vector6 task_wrench;  // the one task of a posture or recover nominal
   if (nominal != nullptr) {
     if (nominal->frames.empty()) throw std::invalid_argument("the balance nominal needs at least one sole frame");
     for (int frame : nominal->frames)
@@ -55,7 +55,6 @@ LoopResult run_closed_loop(Controller& controller, const StepCommand& command, M
   if ((nominal != nullptr) + (tracking != nullptr) + (recover != nullptr) > 1)
     throw std::invalid_argument("a loop takes one nominal: a balance, a tracking or a recover one");
   if (tracking != nullptr) tracking->validate(controller, command.n_contacts);
-  Vector6 torso_wrench;
   if (recover != nullptr) {
     recover->validate(controller, link);
     recover->values.step_trigger = -1.0;  // held steps before this loop's first solve: no step was asked for
@@ -89,7 +88,7 @@ LoopResult run_closed_loop(Controller& controller, const StepCommand& command, M
         tracking->apply(out.solves, robot, command.com_acceleration, command.angular_momentum_rate, cmd, buffers);
       }
       if (recover != nullptr)
-        recover->apply(robot, link, command.com_acceleration, command.angular_momentum_rate, cmd, torso_wrench);
+        recover->apply(robot, link, command.com_acceleration, command.angular_momentum_rate, cmd, task_wrench);
       if (full_qp)
         controller.solve_full_qp(cmd, result);
       else

@@ -119,13 +119,7 @@ void RecoverNominal::apply(const RobotModel& robot, MujocoLink& link, const doub
 
   // _torso_task: eq (26) toward upright at the mean of the soles' headings.
   const double heading = mean_angle(yaw_of(robot.frame_rotation(soles[0])), yaw_of(robot.frame_rotation(soles[1])));
-  const Matrix3 upright = yaw_rotation(heading);
-  wrench.head<3>().setZero();
-  wrench.tail<3>() = torso_posture_torque(robot, static_cast<int>(torso_frame), upright, torso_kp, torso_kd);
-  cmd.task_frames = &torso_frame;
-  cmd.task_points = kFrameOrigin;
-  cmd.task_wrenches = wrench.data();
-  cmd.n_tasks = 1;
+  set_torso_task(robot, torso_frame, yaw_rotation(heading), torso_kp, torso_kd, wrench, cmd);
 }
 
 }  // namespace dbfc

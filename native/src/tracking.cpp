@@ -11,10 +11,10 @@
 
 namespace dbfc {
 
-const double kFrameOrigin[3] = {std::numeric_limits<double>::quiet_NaN(), std::numeric_limits<double>::quiet_NaN(),
-                                std::numeric_limits<double>::quiet_NaN()};
-
 namespace {
+
+const double kNaN = std::numeric_limits<double>::quiet_NaN();
+const double kOrigin[3] = {kNaN, kNaN, kNaN};  // a task point of NaN: the frame's origin
 
 void check_rows(const std::vector<double>& v, size_t rows, size_t width, const char* name) {
   if (v.size() != rows * width)
@@ -30,9 +30,15 @@ Vector3 torso_posture_pd(const Matrix3& rotation, const Vector3& angular_velocit
   return kp * error - kd * angular_velocity;
 }
 
-Vector3 torso_posture_torque(const RobotModel& robot, int frame, const Matrix3& target, double kp, double kd) {
-  const Vector6 twist = robot.frame_velocity(frame);
-  return torso_posture_pd(robot.frame_rotation(frame), twist.tail<3>(), target, kp, kd);
+void set_torso_task(const RobotModel& robot, const int64_t& frame, const Matrix3& target, double kp, double kd,
+                    Vector6& wrench, StepCommand& cmd) {
+  const int f = static_cast<int>(frame);
+  wrench.head<3>().setZero();
+  wrench.tail<3>() = torso_posture_pd(robot.frame_rotation(f), robot.frame_velocity(f).tail<3>(), target, kp, kd);
+  cmd.task_frames = &frame;
+  cmd.task_points = kOrigin;
+  cmd.task_wrenches = wrench.data();
+  cmd.n_tasks = 1;
 }
 
 void TrackingNominal::validate(const Controller& controller, int n_contacts) const {
@@ -76,12 +82,7 @@ void TrackingNominal::apply(int row, const RobotModel& robot, const double* acce
   cmd.angular_momentum_rate = b.rate.data();
 
   if (torso_frame >= 0) {
-    b.torso_wrench.head<3>().setZero();
-    b.torso_wrench.tail<3>() = torso_posture_torque(robot, static_cast<int>(torso_frame), torso_target, torso_kp, torso_kd);
-    cmd.task_frames = &torso_frame;
-    cmd.task_points = kFrameOrigin;
-    cmd.task_wrenches = b.torso_wrench.data();
-    cmd.n_tasks = 1;
+    set_torso_task(robot, torso_frame, torso_target, torso_kp, torso_kd, b.torso_wrench, cmd);
   } else {
     cmd.n_tasks = 0;
   }

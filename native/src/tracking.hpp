@@ -12,15 +12,14 @@
 
 namespace dbfc {
 
-// A task point of NaN: the compiled step applies the task wrench at the frame's origin.
-extern const double kFrameOrigin[3];
-
 // M_torso of eq (26), dbfc_gym.laws.feedback.torso_posture_pd: K_p log(R_des Rᵀ) - K_d ω [N·m] for
 // the torso's world rotation R and angular velocity ω [rad/s] (kp [N·m/rad], kd [N·m·s/rad]).
 Vector3 torso_posture_pd(const Matrix3& rotation, const Vector3& angular_velocity, const Matrix3& target, double kp,
                          double kd);
-// The same for the robot model's `frame`.
-Vector3 torso_posture_torque(const RobotModel& robot, int frame, const Matrix3& target, double kp, double kd);
+// cmd's one task wrench: eq (26) for the robot model's `frame` toward `target`, at the frame's
+// origin, written as [0; M_torso] into `wrench` (frame and wrench must outlive the solve).
+void set_torso_task(const RobotModel& robot, const int64_t& frame, const Matrix3& target, double kp, double kd,
+                    Vector6& wrench, StepCommand& cmd);
 
 struct TrackingNominal {
   // Rows: one per DBFC step of the stretch, in order.
