@@ -49,6 +49,7 @@ _physics = [0.0]
 _in_loop = [0.0]
 """Seconds spent in ClosedLoop.run since the last reset of the counter."""
 _loop_run = ClosedLoop.run
+_plant_step = Plant.step
 
 
 def _timed_run(self: ClosedLoop, *args, **kwargs):
@@ -59,8 +60,15 @@ def _timed_run(self: ClosedLoop, *args, **kwargs):
     return out
 
 
-def _timed_step(self: Plant, ctrl: np.ndarray | None = None, n: int = 1) -> None:
-    """Plant.step with its mj_steps timed (the same work, two clock reads around the physics)."""
+def _timed_step(self: Plant, ctrl: np.ndarray | None = None, n: int = 1, cop_feedback: object | None = None) -> None:
+    """Plant.step with its mj_steps timed (the same work, two clock reads around the physics; in
+    run_physics, by the link's own clock)."""
+    if cop_feedback is not None:
+        link = self.native_link()
+        link.timed, before = True, link.physics_seconds
+        _plant_step(self, ctrl, n, cop_feedback)
+        _physics[0] += link.physics_seconds - before
+        return
     if ctrl is not None:
         self.data.ctrl[:] = ctrl
     start = time.perf_counter()

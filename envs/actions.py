@@ -101,7 +101,7 @@ class ActionMode:
         """
         ctrl = self.control(values, substep)
         applied[:n] = ctrl
-        self.env.plant.step(ctrl, n)
+        self.env.plant.step(ctrl, n, self.env._physics_feedback())
         return n
 
     def scripted_action(self) -> np.ndarray:
@@ -155,6 +155,7 @@ class DBFCMode(ActionMode):
             self.closed_loop = ClosedLoop(
                 env.dbfc, plant.model, plant.data, *env.robot_state(), address, DIVERGENCE_WARNINGS,
                 mujoco_function_address("mj_rnePostConstraint") or 0,
+                mujoco_function_address("mju_transformSpatial") or 0,
             )  # fmt: skip
 
     def _layout(self) -> dict[str, ActionField]:
@@ -217,7 +218,7 @@ class DBFCMode(ActionMode):
             command, nominal = self._command(values), env._closed_loop_nominal(loop, self._residual, values)
         else:
             command, nominal = self._command(values), self._loop_nominal()
-        run = loop.run(command, n, env.dbfc_every, substep, self.last_output, applied, nominal)
+        run = loop.run(command, n, env.dbfc_every, substep, self.last_output, applied, nominal, env._physics_feedback())
         self.last_output = run.output
         if self._residual or (env.tracks_in_closed_loop and nominal is not None):  # what the loop executed last
             self.last_values = {

@@ -67,7 +67,9 @@ import numpy as np
 from dbfc_gym.dbfc.command import TaskWrench
 from dbfc_gym.errors import ConfigurationError
 from dbfc_gym.laws.lift import CopIntegrator, lift_force, lift_task_wrenches
+from dbfc_gym.model.native import native_module
 from dbfc_gym.model.robots import RobotSpec, robot_spec
+from dbfc_gym.sim.plant import mujoco_function_address, total_center_of_pressure
 from envs.base import CommandField, DBFCEnv
 from envs.lift_scene import LiftScene, add_bucket_and_masses
 
@@ -154,6 +156,13 @@ class LiftEnv(DBFCEnv):
         self._fall_time = float(np.sqrt(2.0 * self.drop_height / self.robot.gravity_magnitude))
         self._drop_times = np.full(self.n_masses, np.inf)
         self._n_dropped = 0
+        self._compiled_cop = None
+        self._measured_cop: tuple[object, np.ndarray, np.ndarray] | None = None
+        if self.robot.backend == "native" and self.cop_feedback.ki and mujoco_function_address() is not None:
+            p, law = self.plant, self.cop_feedback
+            self._compiled_cop = native_module().CopFeedback(
+                law.ki / law.t0, law.limit, self.model.opt.timestep, p.foot_bodies, p.site_ids, p.root_body
+            )
 
     # ------------------------------------------------------------------------------ task state
     def _reset_task(self) -> None:
@@ -172,10 +181,35 @@ class LiftEnv(DBFCEnv):
         while self._n_dropped < self.n_masses and d.time >= self._drop_times[self._n_dropped]:
             self.scene.drop(d, self._n_dropped, self.drop_height)
             self._n_dropped += 1
-        if self.cop_feedback.ki:
+        if self._compiled_cop is not None:  # the physics steps have integrated it
+            self.cop_feedback.shift[:] = self._compiled_cop.shift
+        elif self.cop_feedback.ki:
             self.cop_feedback.update(
                 self.plant.sole_positions().mean(axis=0), self.plant.total_cop(), self.model.opt.timestep
             )
+
+    def _physics_feedback(self) -> object | None:
+        """Eq (32)'s integral in C++ (``dbfc_native.CopFeedback``), loaded with its state here."""
+        compiled = self._compiled_cop
+        if compiled is not None:
+            compiled.shift = tuple(self.cop_feedback.shift.tolist())
+        return compiled
+
+    def _advances_every_physics_step(self) -> bool:
+        return self._compiled_cop is None and self.cop_feedback.ki != 0.0
+
+    def _steady_steps(self, limit: int) -> int:
+        """Up to the physics step after which the next mass drops (the clock advanced as MuJoCo
+        advances it), within the pushes' steady steps."""
+        limit = super()._steady_steps(limit)
+        if self._n_dropped >= self.n_masses:
+            return limit
+        t, due, dt = self.data.time, self._drop_times[self._n_dropped], self.model.opt.timestep
+        for steps in range(1, limit):
+            t += dt
+            if t >= due:
+                return steps
+        return limit
 
     # ----------------------------------------------------------------------------- measurements
     def bucket_height(self) -> float:
@@ -206,11 +240,24 @@ class LiftEnv(DBFCEnv):
         """COP_des of eq (32): the centre of the sole sites in the plant [m]."""
         return self.plant.sole_positions().mean(axis=0)
 
+    def measured_cop(self) -> np.ndarray:
+        """The total COP of this env step's measurement (:attr:`measurement`'s foot wrenches), world
+        [m]; NaN without foot load."""
+        return self._measured()[1]
+
     def _cop_error(self) -> np.ndarray:
-        cop = self.plant.total_cop()
-        if not np.all(np.isfinite(cop)):
-            return np.zeros(2)
-        return cop[:2] - self.cop_target()[:2]
+        """:meth:`measured_cop` - the centre of the sole sites, x and y [m] (0 without load)."""
+        return self._measured()[2]
+
+    def _measured(self) -> tuple[object, np.ndarray, np.ndarray]:
+        # The observation, the reward and the info read them: once a measurement.
+        held = self._measured_cop
+        if held is None or held[0] is not self.measurement:
+            m = self.measurement
+            cop = total_center_of_pressure(m.wrenches, m.sites)
+            error = cop[:2] - m.sites.mean(axis=0)[:2] if np.all(np.isfinite(cop)) else np.zeros(2)
+            held = self._measured_cop = (m, cop, error)
+        return held
 
     # --------------------------------------------------------------------------- command, nominal
     def com_target(self) -> np.ndarray:
@@ -251,7 +298,7 @@ class LiftEnv(DBFCEnv):
         }
 
     def _task_info(self) -> dict[str, Any]:
-        cop = self.plant.total_cop()
+        cop = self.measured_cop()
         last = self.last_command_values
         return {
             "bucket_height": self.bucket_height(),

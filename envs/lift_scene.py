@@ -137,6 +137,7 @@ class LiftScene:
             self.mass_dof.append(int(m.jnt_dofadr[joint]))
         self.hand_sites = [m.site(h).id for h in hands]
         self.handle_equalities = [m.equality(f"bucket_{h}le").id for h in hands]
+        self._is_handle = np.isin(np.arange(m.neq), self.handle_equalities)
         self.slots = drop_slots(n_masses)
         # Friction in the handle pivots (not set on the freejoint in the spec, where it would also
         # drag the bucket's translation).
@@ -182,5 +183,6 @@ class LiftScene:
         """Vertical force of the bucket on the two hands [N] (downward positive): the connect
         constraints' forces, as a wrist force sensor would measure them."""
         d = data
-        rows = (d.efc_type == mujoco.mjtConstraint.mjCNSTR_EQUALITY) & np.isin(d.efc_id, self.handle_equalities)
-        return float(d.efc_force[rows].reshape(-1, 3)[:, 2].sum())
+        # MuJoCo puts the equality rows first (d.ne of them), each with its equality's id.
+        rows = self._is_handle[d.efc_id[: d.ne]]
+        return float(d.efc_force[: d.ne][rows].reshape(-1, 3)[:, 2].sum())

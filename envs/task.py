@@ -5,7 +5,8 @@ each with its neutral default (a task without any of them is Balance-v0).
   name -> size of the task's observation terms; ``holds_object``, ``command_reads_state``,
   ``tracks_in_closed_loop`` (with a ``tracking_command``: see Walk-v0);
 - :meth:`~TaskHooks._edit_scene` (plant-only objects), :meth:`~TaskHooks._bind_task` (their ids,
-  task state), :meth:`~TaskHooks._reset_task`, :meth:`~TaskHooks._after_physics_step`;
+  task state), :meth:`~TaskHooks._reset_task`, :meth:`~TaskHooks._after_physics_step` with
+  :meth:`~TaskHooks._physics_feedback` (its per-physics-step state in C++, see Lift-v0);
 - :meth:`~TaskHooks._nominal_task_values` (the scripted VMC law), :meth:`~TaskHooks._task_wrenches`
   (command fields -> TaskWrenches); :meth:`~TaskHooks._compiles_command` with
   :meth:`~TaskHooks._closed_loop_nominal` (the command in C++, see Recover-v0);
@@ -51,7 +52,13 @@ class TaskHooks:
         exist; the plant is at the keyframe)."""
 
     def _after_physics_step(self) -> None:
-        """Advance task state (e.g. the COP integrator of eq 32) after every physics step."""
+        """Advance task state (e.g. the COP integrator of eq 32) after every physics step, or after
+        the last of the steps that ran in one call (where :meth:`_physics_feedback` moves it)."""
+
+    def _physics_feedback(self) -> object | None:
+        """The task state that moves after every physics step, in C++ (a ``dbfc_native.CopFeedback``,
+        Lift-v0), for every physics step the env takes to update; None: no such state."""
+        return None
 
     def _reset_task(self) -> None:
         """Task state at reset (after the robot is placed)."""

@@ -79,7 +79,8 @@ def test_closed_loop_is_the_python_loop_bit_for_bit(mode: str, robot: str, kwarg
         ("dbfc_gym/Balance-v0", "dbfc_residual", True),  # the standing law, evaluated in C++
         ("dbfc_gym/Posture-v0", "dbfc", True),
         ("dbfc_gym/Posture-v0", "dbfc_residual", True),  # the standing law and eq (26) in C++
-        ("dbfc_gym/Lift-v0", "dbfc", False),  # the task advances every physics step
+        ("dbfc_gym/Lift-v0", "dbfc", True),  # eq (32)'s integral in C++ after every physics step
+        ("dbfc_gym/Lift-v0", "dbfc_residual", False),  # the lift law reads the bucket every DBFC step
         ("dbfc_gym/Walk-v0", "dbfc", True),  # the walker's tracking laws, evaluated in C++
         ("dbfc_gym/Walk-v0", "dbfc_residual", True),
         ("dbfc_gym/Recover-v0", "dbfc", True),  # standing: the law, trigger and torso task in C++
@@ -353,3 +354,68 @@ def test_posture_nominal_refuses_a_torso_it_cannot_read() -> None:
         with pytest.raises(InvalidCommandError):
             loop.run(command, 2, 1, 0, None, np.zeros((2, env.model.nu)), nominal)
     assert env.data.time == time
+
+
+def _lift_rollout(mode: str, robot: str, compiled: bool, steps: int = 60) -> list[tuple]:
+    """Lift-v0 with a mass dropped inside a policy step (0.513 s) and a push: eq (32)'s integral in
+    C++ after every physics step, or in Python after each one."""
+    env = gym.make("dbfc_gym/Lift-v0", action_mode=mode, robot=robot, drop_times=[0.513]).unwrapped
+    assert env._physics_feedback() is not None
+    if not compiled:
+        env._compiled_cop = None
+    assert env._advances_every_physics_step() != compiled
+    env.reset(seed=3)
+    rng = np.random.default_rng(0)
+    record = []
+    for i in range(steps):
+        if i == 5:
+            env.push(np.array([1.0, 0.5, 0.0]) * env.robot.mass, 0.056)
+        action = env.actions.scripted_action() + 0.1 * rng.standard_normal(env.action_space.shape)
+        obs, reward, terminated, _, info = env.step(np.clip(action, -1, 1).astype(np.float32))
+        record.append((obs, reward, env.data.qpos.copy(), env.cop_feedback.shift.copy(), info["n_dropped"]))
+        if terminated:
+            break
+    env.close()
+    return record
+
+
+@pytest.mark.parametrize(
+    ("mode", "robot"),
+    [("torque", "humanoid"), ("pd", "humanoid"), ("dbfc", "humanoid"), ("dbfc_residual", "humanoid"), ("dbfc", "g1")],
+)
+def test_compiled_cop_feedback_is_the_python_integral_bit_for_bit(mode: str, robot: str) -> None:
+    """Lift-v0's COP feedback (eq 32) in C++ (``dbfc_native.CopFeedback``: the COP from cfrc_ext as
+    Plant.total_cop measures it), run by run_physics and the closed loop over whole spans, against
+    CopIntegrator.update after every physics step in Python: the same trajectory, integral and
+    drop, bit for bit."""
+    compiled, python = _lift_rollout(mode, robot, True), _lift_rollout(mode, robot, False)
+    assert len(compiled) == len(python) == 60
+    assert compiled[24][4] == 0 and compiled[25][4] == 1  # dropped inside the 26th policy step (0.513 s)
+    assert np.abs(compiled[-1][3]).max() > 1e-4  # the integral moved
+    for a, b in zip(compiled, python, strict=True):
+        for x, y in zip(a, b, strict=True):
+            np.testing.assert_array_equal(x, y)
+
+
+def test_cop_feedback_refuses_what_it_cannot_read() -> None:
+    env = gym.make("dbfc_gym/Lift-v0", action_mode="torque").unwrapped
+    env.reset(seed=0)
+    module, plant = native_module(), env.plant
+    feet, sites = plant.foot_bodies, plant.site_ids
+    bad = [
+        module.CopFeedback(1.0, 0.1, 0.002, [env.model.nbody], sites, plant.root_body),
+        module.CopFeedback(1.0, 0.1, 0.002, feet, [sites[0], env.model.nsite], plant.root_body),
+        module.CopFeedback(1.0, 0.1, 0.002, feet, sites[:1], plant.root_body),
+        module.CopFeedback(1.0, 0.1, 0.0, feet, sites, plant.root_body),
+    ]
+    qpos = env.data.qpos.copy()
+    for feedback in bad:
+        with pytest.raises(ValueError):
+            module.run_physics(plant.native_link(), 1, feedback)
+    without = module.MujocoLink(
+        mujoco_function_address(), env.model, env.data, env.data.qpos, env.data.qvel, list(DIVERGENCE_WARNINGS),
+        mujoco_function_address("mj_rnePostConstraint"),
+    )  # fmt: skip
+    with pytest.raises(ValueError, match="mju_transformSpatial"):
+        module.run_physics(without, 1, module.CopFeedback(1.0, 0.1, 0.002, feet, sites, plant.root_body))
+    np.testing.assert_array_equal(env.data.qpos, qpos)  # refused before any physics step

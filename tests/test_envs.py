@@ -176,7 +176,7 @@ def test_dbfc_frequency_solves_every_k_physics_steps_and_holds_the_torques() -> 
     solves, applied = [], []
     solve, step = env.dbfc.solve, env.plant.step
     env.dbfc.solve = lambda command: solves.append(1) or solve(command)
-    env.plant.step = lambda ctrl=None, n=1: applied.append(np.array(ctrl)) or step(ctrl, n)
+    env.plant.step = lambda ctrl=None, n=1, feedback=None: applied.append(np.array(ctrl)) or step(ctrl, n, feedback)
     env.step(np.zeros(env.action_space.shape))
     assert len(solves) == env.n_substeps // 2 and len(applied) == env.n_substeps
     for first, second in zip(applied[0::2], applied[1::2], strict=True):

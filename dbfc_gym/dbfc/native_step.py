@@ -130,6 +130,8 @@ class ClosedLoop:
         divergence: the ``MjData.warning`` indices after which MuJoCo has reset the state itself.
         rne_post_address: that of ``mj_rnePostConstraint`` (0: none), for a :meth:`recover_nominal`
             to read the feet's loads (``cfrc_ext``) in C++.
+        transform_address: that of ``mju_transformSpatial`` (0: none; needs ``rne_post_address``),
+            for a ``cop_feedback`` of :meth:`run` to move the feet's loads to their soles.
 
     Attributes:
         link: the ``dbfc_native.MujocoLink`` (``link.timed = True`` adds the seconds inside mj_step
@@ -146,13 +148,14 @@ class ClosedLoop:
         mj_step_address: int,
         divergence: Sequence[int],
         rne_post_address: int = 0,
+        transform_address: int = 0,
     ) -> None:
         step = controller.native_step
         if step is None:
             raise ConfigurationError("the closed loop runs the compiled step: DBFCController(..., backend='native')")
         self.controller, self._step = controller, step
         self.link = step.module.MujocoLink(
-            mj_step_address, model, data, qpos, qvel, [int(w) for w in divergence], rne_post_address
+            mj_step_address, model, data, qpos, qvel, [int(w) for w in divergence], rne_post_address, transform_address
         )
         self._held: tuple[Command, tuple[str, ...], object] | None = None
 
@@ -252,6 +255,7 @@ class ClosedLoop:
         previous: ControlOutput | None,
         applied: np.ndarray,
         nominal: object | None = None,
+        cop_feedback: object | None = None,
     ) -> LoopRun:
         """``n`` physics steps under ``command``; a DBFC step at the loop's steps ``phase + i`` that
         are multiples of ``every`` (and at the first without ``previous``), ``previous``'s ctrl
@@ -265,6 +269,8 @@ class ClosedLoop:
                 :meth:`solve_steps` (the rest of the command: only ``command``'s contacts and
                 C̈_des, L̇_des are read); a :meth:`recover_nominal` (it holds the last DBFC step's
                 values after the run).
+            cop_feedback: a ``dbfc_native.CopFeedback`` (Lift-v0's eq 32) updated after every
+                physics step, or None.
         """
         held = self._held
         if held is None or held[0] is not command:  # validated and converted once per Command
@@ -276,6 +282,8 @@ class ClosedLoop:
         module = self._step.module
         kind = {module.BalanceNominal: "nominal", module.TrackingNominal: "tracking", module.RecoverNominal: "recover"}
         kwargs = {} if nominal is None else {kind[type(nominal)]: nominal}
+        if cop_feedback is not None:
+            kwargs["cop_feedback"] = cop_feedback
         try:
             steps, diverged, solves, out, triggered = self._step.engine.run(
                 native_command, self.link, n, every, phase, previous_out, self._step.full_qp, applied=applied, **kwargs

@@ -17,6 +17,7 @@ import mujoco
 import numpy as np
 
 from dbfc_gym.errors import ConfigurationError, SimulationDivergedError
+from dbfc_gym.model.native import native_module
 from dbfc_gym.model.robots import RobotSpec, robot_spec
 
 DIVERGENCE_WARNINGS = (
@@ -39,6 +40,24 @@ def mujoco_function_address(name: str = "mj_step") -> int | None:
             # The path the package's extensions loaded it from: dlopen returns that same copy.
             return ctypes.cast(getattr(ctypes.CDLL(str(path)), name), ctypes.c_void_p).value
     return None
+
+
+def total_center_of_pressure(wrenches: np.ndarray, sites: np.ndarray, min_load: float = 1.0) -> np.ndarray:
+    """COP of the feet's ``wrenches`` (n_feet, 6: [F; M about the foot's sole site], world axes)
+    together, world [m]: the F_z-weighted mean of the per-foot COPs of eq (9)-(10), written without
+    the per-foot division, Σ (F_z p + (-M_y, M_x, 0)) / Σ F_z with p the ``sites`` (n_feet, 3);
+    NaN below ``min_load`` [N] of F_z. In plain floats, in the order the compiled COP feedback
+    (``dbfc_native.CopFeedback``) sums them, since Lift-v0 integrates it every physics step."""
+    load = x = y = z = 0.0
+    for w, p in zip(wrenches.tolist(), sites.tolist(), strict=True):
+        fz = w[2]
+        load += fz
+        x += fz * p[0] - w[4]
+        y += fz * p[1] + w[3]
+        z += fz * p[2]
+    if not load >= min_load:
+        return np.full(3, np.nan)
+    return np.array([x / load, y / load, z / load])
 
 
 class Plant:
@@ -71,6 +90,7 @@ class Plant:
         """Per geom: a robot geom other than a foot (its floor contact is a fall)."""
         self._warning_counts = self.data.warning.number  # a view into MjData: always current
         self._divergence = [int(w) for w in DIVERGENCE_WARNINGS]
+        self._link: object | None = None
 
     @property
     def waist_joints(self) -> tuple[str, ...]:
@@ -90,8 +110,13 @@ class Plant:
         mujoco.mj_resetDataKeyframe(self.model, self.data, self.model.key(keyframe).id)
         mujoco.mj_forward(self.model, self.data)
 
-    def step(self, ctrl: np.ndarray | None = None, n: int = 1) -> None:
+    def step(self, ctrl: np.ndarray | None = None, n: int = 1, cop_feedback: object | None = None) -> None:
         """Set ``ctrl`` and advance ``n`` physics steps.
+
+        Args:
+            cop_feedback: a task state that moves after every physics step, in C++ (a
+                ``dbfc_native.CopFeedback``, Lift-v0's eq 32): the steps then run in
+                ``dbfc_native.run_physics``, which updates it after each (and stops at a divergence).
 
         Raises:
             SimulationDivergedError: MuJoCo flagged bad accelerations/positions/velocities (it
@@ -99,8 +124,22 @@ class Plant:
         """
         if ctrl is not None:
             self.data.ctrl[:] = ctrl
-        mujoco.mj_step(self.model, self.data, nstep=n)
+        if cop_feedback is None:
+            mujoco.mj_step(self.model, self.data, nstep=n)
+        else:
+            native_module().run_physics(self.native_link(), n, cop_feedback)
         self.check_divergence()
+
+    def native_link(self) -> object:
+        """This plant's ``dbfc_native.MujocoLink`` (made once), for compiled code that steps it:
+        ``mj_step``, ``mj_rnePostConstraint`` and ``mju_transformSpatial`` by their addresses."""
+        if self._link is None:
+            d = self.data
+            self._link = native_module().MujocoLink(
+                mujoco_function_address(), self.model, d, d.qpos, d.qvel, self._divergence,
+                mujoco_function_address("mj_rnePostConstraint"), mujoco_function_address("mju_transformSpatial"),
+            )  # fmt: skip
+        return self._link
 
     def check_divergence(self) -> None:
         """Raise SimulationDivergedError if MuJoCo recorded a divergence warning since reset."""
@@ -168,34 +207,9 @@ class Plant:
         return cops
 
     def total_cop(self) -> np.ndarray:
-        """COP of all the foot-floor contact forces together, world [m]; NaN below 1 N of load.
-
-        The same point as the F_z-weighted mean of the per-foot COPs of :meth:`foot_wrenches`
-        (eq 9-10), from the contact normal forces directly: Σ f_z p / Σ f_z over the contact points
-        (flat floor, point contacts), vectorised because it can run every physics step.
-        """
-        d = self.data
-        if d.ncon == 0:
-            return np.full(3, np.nan)
-        con = d.contact
-        geom = con.geom
-        feet = self._is_foot_geom[geom].any(axis=1) & (geom == self.floor_geom).any(axis=1)
-        feet &= con.efc_address >= 0
-        if not np.any(feet):
-            return np.full(3, np.nan)
-        address = con.efc_address[feet]
-        if self.model.opt.cone == mujoco.mjtCone.mjCONE_ELLIPTIC:
-            normal = d.efc_force[address]
-        else:  # pyramidal: the normal force is the sum of the 2 (dim - 1) edge forces
-            rows = np.maximum(1, 2 * (con.dim[feet] - 1))
-            starts = np.cumsum(rows) - rows
-            index = np.repeat(address - starts, rows) + np.arange(rows.sum())
-            normal = np.add.reduceat(d.efc_force[index], starts)
-        fz = normal * np.abs(con.frame[feet, 2])
-        total = fz.sum()
-        if total < 1.0:
-            return np.full(3, np.nan)
-        return fz @ con.pos[feet] / total
+        """COP of all the foot-floor contact forces together, world [m]; NaN below 1 N of load:
+        :func:`total_center_of_pressure` of :meth:`foot_wrenches` about the sole sites."""
+        return total_center_of_pressure(self.foot_wrenches(), self.data.site_xpos[self.site_ids])
 
     def has_fallen(self) -> bool:
         """True once any robot geom other than a foot touches the floor."""

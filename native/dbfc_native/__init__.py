@@ -24,6 +24,7 @@ if _pinocchio.__version__ != BUILT_AGAINST_PINOCCHIO:
 from dbfc_native._core import (
     BalanceNominal,
     Controller,
+    CopFeedback,
     MujocoLink,
     RecoverNominal,
     RobotModel,
@@ -32,6 +33,7 @@ from dbfc_native._core import (
     StepCommand,
     TrackingNominal,
     WholeBodyIK,
+    run_physics,
 )
 
 CONTACT_PATHS = ("single_support_direct", "qp", "least_squares", "failed")
@@ -42,6 +44,7 @@ __all__ = [
     "CONTACT_PATHS",
     "BalanceNominal",
     "Controller",
+    "CopFeedback",
     "MujocoLink",
     "RecoverNominal",
     "RobotModel",
@@ -50,4 +53,5 @@ __all__ = [
     "StepCommand",
     "TrackingNominal",
     "WholeBodyIK",
+    "run_physics",
 ]

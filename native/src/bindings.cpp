@@ -7,6 +7,7 @@
 // command is the Python caller's to reject, but the state is checked for finiteness.
 #include "capture_point.hpp"
 #include "closed_loop.hpp"
+#include "cop_feedback.hpp"
 #include "controller.hpp"
 #include "dense.hpp"
 #include "geometry.hpp"
@@ -188,12 +189,14 @@ struct PyMujocoLink {
   MujocoLink link;
   nb::object model, data;
   Doubles qpos, qvel, ctrl;
+  using PointRows = nb::ndarray<const double, nb::shape<-1, 3>, nb::c_contig, nb::device::cpu>;
   BodyRows cfrc_ext, xfrc_applied, cvel;
+  PointRows subtree_com, xipos, site_xpos;
   nb::ndarray<const double, nb::shape<-1, 9>, nb::c_contig, nb::device::cpu> xmat;
   Counts warnings;
 
   PyMujocoLink(uintptr_t step_address, nb::object model_, nb::object data_, Doubles qpos_, Doubles qvel_,
-               std::vector<int> divergence, uintptr_t rne_post_address)
+               std::vector<int> divergence, uintptr_t rne_post_address, uintptr_t transform_address)
       : model(std::move(model_)), data(std::move(data_)), qpos(std::move(qpos_)), qvel(std::move(qvel_)) {
     if (step_address == 0) throw std::invalid_argument("mj_step's address must not be 0");
     // No conversion: a copy of MjData's arrays would be written to and read from, silently.
@@ -222,6 +225,16 @@ struct PyMujocoLink {
       link.rne_post = reinterpret_cast<MujocoLink::StepFn>(rne_post_address);
       link.cfrc_ext = cfrc_ext.data();
       link.xfrc_applied = xfrc_applied.data();
+      if (transform_address != 0) {
+        subtree_com = nb::cast<PointRows>(data.attr("subtree_com"), false);
+        xipos = nb::cast<PointRows>(data.attr("xipos"), false);
+        site_xpos = nb::cast<PointRows>(data.attr("site_xpos"), false);
+        link.transform_spatial = reinterpret_cast<MujocoLink::TransformFn>(transform_address);
+        link.subtree_com = subtree_com.data();
+        link.xipos = xipos.data();
+        link.site_xpos = site_xpos.data();
+        link.nsite = static_cast<int>(site_xpos.shape(0));
+      }
     }
   }
 };
@@ -734,11 +747,12 @@ NB_MODULE(_core, m) {
                            "robot's qpos and qvel in MjData (a scene may hold more), the MjData.warning indices that\n"
                            "mean a divergence.")
       .def(nb::init<uintptr_t, nb::object, nb::object, PyMujocoLink::Doubles, PyMujocoLink::Doubles,
-                    std::vector<int>, uintptr_t>(),
+                    std::vector<int>, uintptr_t, uintptr_t>(),
            "mj_step_address"_a, "model"_a, "data"_a, "qpos"_a.noconvert(), "qvel"_a.noconvert(), "divergence"_a,
-           "rne_post_address"_a = 0,
+           "rne_post_address"_a = 0, "transform_address"_a = 0,
            "rne_post_address: mj_rnePostConstraint's (0: none), for a RecoverNominal to read the feet's loads\n"
-           "from MjData.cfrc_ext and xfrc_applied.")
+           "from MjData.cfrc_ext and xfrc_applied; transform_address: with it, mju_transformSpatial's (0: none),\n"
+           "for a CopFeedback to move them to the sole sites.")
       .def_prop_rw(
           "timed", [](const PyMujocoLink& l) { return l.link.timed; }, [](PyMujocoLink& l, bool on) { l.link.timed = on; },
           "time every mj_step of Controller.run into physics_seconds")
@@ -750,7 +764,8 @@ NB_MODULE(_core, m) {
       "run",
       [](Controller& ctl, const CommandArgs& command, PyMujocoLink& sim, int n, int every, int phase,
          const StepResult* previous, bool full_qp, BalanceNominal* nominal, const TrackingNominal* tracking,
-         RecoverNominal* recover, nb::ndarray<double, nb::ndim<2>, nb::c_contig, nb::device::cpu> applied) {
+         RecoverNominal* recover, CopFeedback* feedback,
+         nb::ndarray<double, nb::ndim<2>, nb::c_contig, nb::device::cpu> applied) {
         const RobotModel& robot = *ctl.robot();
         const size_t nu = ctl.config().actuator_dofs.size();
         if (sim.qpos.shape(0) != static_cast<size_t>(robot.nq()) || sim.qvel.shape(0) != static_cast<size_t>(robot.nv()) ||
@@ -766,12 +781,12 @@ NB_MODULE(_core, m) {
         if (previous != nullptr) *result = *previous;  // its ctrl is held until the next solve
         const LoopResult done =
             run_closed_loop(ctl, command.cmd, sim.link, n, every, phase, previous != nullptr, full_qp, nominal, tracking,
-                            recover, rows, *result);
+                            recover, feedback, rows, *result);
         return std::make_tuple(done.steps, done.diverged, done.solves, std::move(result), done.triggered);
       },
       "command"_a, "link"_a, "n"_a, "every"_a = 1, "phase"_a = 0, "previous"_a.none() = nb::none(),
       "full_qp"_a = false, "nominal"_a.none() = nb::none(), "tracking"_a.none() = nb::none(),
-      "recover"_a.none() = nb::none(), "applied"_a.noconvert().none() = nb::none(),
+      "recover"_a.none() = nb::none(), "cop_feedback"_a.none() = nb::none(), "applied"_a.noconvert().none() = nb::none(),
       "n physics steps of (model update from MjData, solve, write MjData.ctrl, mj_step) in C++, with\n"
       "one command; a solve at the steps s = phase, phase + 1, ... with s % every == 0 (and at the first\n"
       "when previous is None), previous's ctrl held in between. Returns (steps, diverged, solves, the\n"
@@ -779,7 +794,47 @@ NB_MODULE(_core, m) {
       "BalanceNominal the command's C̈_des and L̇_des are residuals on. tracking: a TrackingNominal, the\n"
       "walker's command (a row per DBFC step). recover: a RecoverNominal, Recover-v0's command with its\n"
       "stepper standing; the loop stops after the step that follows a solve whose step_trigger is > 0\n"
-      "(returned last: triggered). applied: (>= n, nu) gets each step's ctrl.");
+      "(returned last: triggered). cop_feedback: a CopFeedback updated after each step. applied: (>= n, nu)\n"
+      "gets each step's ctrl.");
+
+  nb::class_<CopFeedback>(m, "CopFeedback",
+                          "Lift-v0's COP force feedback of eq (32) (dbfc_gym.laws.lift.CopIntegrator) integrated in C++\n"
+                          "after every physics step of Controller.run and run_physics, the COP from the feet's cfrc_ext as\n"
+                          "Plant.total_cop measures it.")
+      .def(
+          "__init__",
+          [](CopFeedback* self, double gain, double limit, double dt, std::vector<int> foot_bodies,
+             std::vector<int> sole_sites, int root_body, double min_load) {
+            new (self) CopFeedback();
+            self->gain = gain;
+            self->limit = limit;
+            self->dt = dt;
+            self->foot_bodies = std::move(foot_bodies);
+            self->sole_sites = std::move(sole_sites);
+            self->root_body = root_body;
+            self->min_load = min_load;
+          },
+          "gain"_a, "limit"_a, "dt"_a, "foot_bodies"_a, "sole_sites"_a, "root_body"_a, "min_load"_a = 1.0,
+          "gain: K_i / T_0 [1/s]; limit: the bound on each component of the shift [m]; dt: the physics step [s];\n"
+          "foot_bodies, sole_sites: per foot its body and sole site; root_body: the robot's root; min_load: the\n"
+          "total F_z [N] below which there is no COP.")
+      .def_prop_rw(
+          "shift", [](const CopFeedback& f) { return std::make_tuple(f.shift[0], f.shift[1]); },
+          [](CopFeedback& f, std::tuple<double, double> s) {
+            f.shift[0] = std::get<0>(s);
+            f.shift[1] = std::get<1>(s);
+          },
+          "the integral's state (x, y) [m]");
+
+  m.def(
+      "run_physics",
+      [](PyMujocoLink& sim, int n, CopFeedback* feedback) {
+        const LoopResult done = run_physics(sim.link, n, feedback);
+        return std::make_tuple(done.steps, done.diverged);
+      },
+      "link"_a, "n"_a, "cop_feedback"_a.none() = nb::none(),
+      "n physics steps with MjData.ctrl as it is, cop_feedback (a CopFeedback) updated after each; returns\n"
+      "(steps, diverged), stopping after a step that raised a divergence warning.");
 
   using Rows = nb::ndarray<const double, nb::c_contig, nb::device::cpu>;
   const auto flat = [](const Rows& a) { return std::vector<double>(a.data(), a.data() + a.size()); };

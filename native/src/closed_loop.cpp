@@ -1,6 +1,7 @@
 // See closed_loop.hpp.
 #include "closed_loop.hpp"
 
+#include "cop_feedback.hpp"
 #include "recover.hpp"
 
 #include <algorithm>
@@ -18,18 +19,28 @@ bool all_finite(const double* x, int n) {
   return true;
 }
 
+}  // namespace
+
 bool diverged(const MujocoLink& link) {
   for (int w : link.divergence)
     if (link.warning_count[w * link.warning_stride] > 0) return true;
   return false;
 }
 
-}  // namespace
+void step_physics(MujocoLink& link) {
+  if (link.timed) {
+    const auto start = std::chrono::steady_clock::now();
+    link.step(link.model, link.data);
+    link.physics_seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  } else {
+    link.step(link.model, link.data);
+  }
+}
 
 LoopResult run_closed_loop(Controller& controller, const StepCommand& command, MujocoLink& link, int n, int every,
                            int phase, bool have_result, bool full_qp, BalanceNominal* nominal,
-                           const TrackingNominal* tracking, RecoverNominal* recover, double* applied,
-                           StepResult& result) {
+                           const TrackingNominal* tracking, RecoverNominal* recover, CopFeedback* feedback,
+                           double* applied, StepResult& result) {
   if (n < 0 || every < 1 || phase < 0) throw std::invalid_argument("need n >= 0, every >= 1, phase >= 0");
   RobotModel& robot = *controller.robot();
   const int nq = robot.nq(), nv = robot.nv();
@@ -55,6 +66,7 @@ LoopResult run_closed_loop(Controller& controller, const StepCommand& command, M
   if ((nominal != nullptr) + (tracking != nullptr) + (recover != nullptr) > 1)
     throw std::invalid_argument("a loop takes one nominal: a balance, a tracking or a recover one");
   if (tracking != nullptr) tracking->validate(controller, command.n_contacts);
+  if (feedback != nullptr) feedback->validate(link);
   if (recover != nullptr) {
     recover->validate(controller, link);
     recover->values.step_trigger = -1.0;  // held steps before this loop's first solve: no step was asked for
@@ -98,18 +110,13 @@ LoopResult run_closed_loop(Controller& controller, const StepCommand& command, M
     }
     std::copy(result.ctrl.data(), result.ctrl.data() + nu, link.ctrl);
     if (applied != nullptr) std::copy(result.ctrl.data(), result.ctrl.data() + nu, applied + static_cast<size_t>(i) * nu);
-    if (link.timed) {
-      const auto start = std::chrono::steady_clock::now();
-      link.step(link.model, link.data);
-      link.physics_seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-    } else {
-      link.step(link.model, link.data);
-    }
+    step_physics(link);
     ++out.steps;
     if (diverged(link)) {
       out.diverged = true;
       break;
     }
+    if (feedback != nullptr) feedback->update(link);
     if (recover != nullptr && recover->values.step_trigger > 0.0) {
       out.triggered = true;
       break;

@@ -28,7 +28,14 @@ struct MujocoLink {
   StepFn rne_post = nullptr;
   const double* cfrc_ext = nullptr;
   const double* xfrc_applied = nullptr;
-  int nbody = 0;
+  // With rne_post, mju_transformSpatial(res, vec, flg_force, newpos, oldpos, rotnew2old) and the
+  // views the feet's wrenches are moved with (nbody x 3, nbody x 3, nsite x 3): CopFeedback.
+  using TransformFn = void (*)(double*, const double*, int, const double*, const double*, const double*);
+  TransformFn transform_spatial = nullptr;
+  const double* subtree_com = nullptr;
+  const double* xipos = nullptr;
+  const double* site_xpos = nullptr;
+  int nbody = 0, nsite = 0;
   const double* xmat = nullptr;  // MjData.xmat (nbody x 9) and cvel (nbody x 6)
   const double* cvel = nullptr;
   bool timed = false;            // add the wall-clock seconds inside mj_step to physics_seconds
@@ -63,6 +70,12 @@ struct LoopResult {
 };
 
 struct RecoverNominal;
+struct CopFeedback;
+
+// One mj_step (timed into physics_seconds where the link is timed).
+void step_physics(MujocoLink& link);
+// Whether one of the link's divergence warnings has been raised.
+bool diverged(const MujocoLink& link);
 
 // n physics steps of (update from MuJoCo's state, solve, write ctrl, mj_step) with one command.
 // A controller step runs at the loop's substeps s = phase, phase + 1, ... where s % every == 0 or
@@ -73,11 +86,12 @@ struct RecoverNominal;
 // the walker's command, row k at the k-th DBFC step of the loop (it needs a row per DBFC step; null:
 // none; not with nominal). recover: Recover-v0's command with its stepper standing (recover.hpp;
 // not with the others): the loop stops after the physics step that follows a DBFC step whose
-// step_trigger is > 0, and its values hold what the last DBFC step executed. Stops early after a
+// step_trigger is > 0, and its values hold what the last DBFC step executed. feedback: Lift-v0's COP
+// integral, updated after each physics step (cop_feedback.hpp; null: none). Stops early after a
 // divergence warning.
 LoopResult run_closed_loop(Controller& controller, const StepCommand& command, MujocoLink& link, int n, int every,
                            int phase, bool have_result, bool full_qp, BalanceNominal* nominal,
-                           const TrackingNominal* tracking, RecoverNominal* recover, double* applied,
-                           StepResult& result);
+                           const TrackingNominal* tracking, RecoverNominal* recover, CopFeedback* feedback,
+                           double* applied, StepResult& result);
 
 }  // namespace dbfc
