@@ -65,6 +65,7 @@ import mujoco
 import numpy as np
 
 from dbfc_gym.dbfc.command import TaskWrench
+from dbfc_gym.dbfc.native_step import ClosedLoop
 from dbfc_gym.errors import ConfigurationError
 from dbfc_gym.laws.lift import CopIntegrator, lift_force, lift_task_wrenches
 from dbfc_gym.model.native import native_module
@@ -275,6 +276,26 @@ class LiftEnv(DBFCEnv):
             mass, self.robot.gravity_magnitude,
         )  # fmt: skip
         return {"lift_force": np.array([force])}
+
+    def _compiles_command(self) -> bool:
+        # The residual's nominal runs in C++ (BalanceNominal.set_lift) where eq (32)'s integral does
+        # and the feed-forward mass is fixed.
+        return self._compiled_cop is not None and not self.feedforward_drops
+
+    def _closed_loop_nominal(self, loop: ClosedLoop, residual: bool, values: dict[str, np.ndarray]) -> object | None:
+        """:meth:`nominal_values` in C++: the standing law toward :meth:`com_target` (shifted by the
+        loop's COP feedback) and :meth:`_nominal_task_values` plus the residual's F_lift."""
+        if not residual:
+            return None  # the absolute command holds over the policy step
+        nominal = self.actions._loop_nominal()
+        nominal.set_lift(
+            self.scene.bucket, self.scene.bucket_dof + 2, self.bucket_height_target, self.lift_kp, self.lift_kd,
+            self.lift_feedforward_mass, self.robot.gravity_magnitude, float(values["lift_force"][0]),
+        )  # fmt: skip
+        return nominal
+
+    def _closed_loop_task_values(self, nominal: object | None) -> dict[str, np.ndarray]:
+        return {"lift_force": np.array([nominal.lift_force])}
 
     def _task_wrenches(self, values: dict[str, np.ndarray]) -> tuple[TaskWrench, ...]:
         return lift_task_wrenches(float(values["lift_force"][0]), self.robot.spec.hands)

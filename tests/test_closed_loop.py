@@ -80,7 +80,7 @@ def test_closed_loop_is_the_python_loop_bit_for_bit(mode: str, robot: str, kwarg
         ("dbfc_gym/Posture-v0", "dbfc", True),
         ("dbfc_gym/Posture-v0", "dbfc_residual", True),  # the standing law and eq (26) in C++
         ("dbfc_gym/Lift-v0", "dbfc", True),  # eq (32)'s integral in C++ after every physics step
-        ("dbfc_gym/Lift-v0", "dbfc_residual", False),  # the lift law reads the bucket every DBFC step
+        ("dbfc_gym/Lift-v0", "dbfc_residual", True),  # the standing law, eq (29) and (32) in C++
         ("dbfc_gym/Walk-v0", "dbfc", True),  # the walker's tracking laws, evaluated in C++
         ("dbfc_gym/Walk-v0", "dbfc_residual", True),
         ("dbfc_gym/Recover-v0", "dbfc", True),  # standing: the law, trigger and torso task in C++
@@ -358,7 +358,8 @@ def test_posture_nominal_refuses_a_torso_it_cannot_read() -> None:
 
 def _lift_rollout(mode: str, robot: str, compiled: bool, steps: int = 60) -> list[tuple]:
     """Lift-v0 with a mass dropped inside a policy step (0.513 s) and a push: eq (32)'s integral in
-    C++ after every physics step, or in Python after each one."""
+    C++ after every physics step (and the residual's nominal in the closed loop), or in Python after
+    each one."""
     env = gym.make("dbfc_gym/Lift-v0", action_mode=mode, robot=robot, drop_times=[0.513]).unwrapped
     assert env._physics_feedback() is not None
     if not compiled:
@@ -372,7 +373,11 @@ def _lift_rollout(mode: str, robot: str, compiled: bool, steps: int = 60) -> lis
             env.push(np.array([1.0, 0.5, 0.0]) * env.robot.mass, 0.056)
         action = env.actions.scripted_action() + 0.1 * rng.standard_normal(env.action_space.shape)
         obs, reward, terminated, _, info = env.step(np.clip(action, -1, 1).astype(np.float32))
-        record.append((obs, reward, env.data.qpos.copy(), env.cop_feedback.shift.copy(), info["n_dropped"]))
+        values = env.last_command_values or {}
+        record.append(
+            (obs, reward, env.data.qpos.copy(), env.cop_feedback.shift.copy(), info["n_dropped"], info["lift_force"],
+             *(np.array(v) for v in values.values()))
+        )  # fmt: skip
         if terminated:
             break
     env.close()
@@ -385,9 +390,10 @@ def _lift_rollout(mode: str, robot: str, compiled: bool, steps: int = 60) -> lis
 )
 def test_compiled_cop_feedback_is_the_python_integral_bit_for_bit(mode: str, robot: str) -> None:
     """Lift-v0's COP feedback (eq 32) in C++ (``dbfc_native.CopFeedback``: the COP from cfrc_ext as
-    Plant.total_cop measures it), run by run_physics and the closed loop over whole spans, against
-    CopIntegrator.update after every physics step in Python: the same trajectory, integral and
-    drop, bit for bit."""
+    Plant.total_cop measures it), run by run_physics and the closed loop over whole spans (with the
+    residual's nominal of eq 24, 29 and 32: BalanceNominal.set_lift), against CopIntegrator.update
+    after every physics step in Python: the same trajectory, integral, drop and command, bit for
+    bit."""
     compiled, python = _lift_rollout(mode, robot, True), _lift_rollout(mode, robot, False)
     assert len(compiled) == len(python) == 60
     assert compiled[24][4] == 0 and compiled[25][4] == 1  # dropped inside the 26th policy step (0.513 s)
@@ -395,6 +401,22 @@ def test_compiled_cop_feedback_is_the_python_integral_bit_for_bit(mode: str, rob
     for a, b in zip(compiled, python, strict=True):
         for x, y in zip(a, b, strict=True):
             np.testing.assert_array_equal(x, y)
+
+
+def test_lift_runs_in_python_where_its_nominal_is_not_compiled() -> None:
+    """A feed-forward mass that grows as masses land (``feedforward_drops``) keeps the residual's
+    nominal in Python, every physics step; without the integral (K_i = 0) nothing moves after a
+    physics step but the drops, and the steps run in one call up to each drop."""
+    fed = _env("dbfc_residual", env_id="dbfc_gym/Lift-v0", feedforward_drops=True)
+    assert not fed.actions.spans_physics and fed._physics_feedback() is not None
+    off = _env("dbfc_residual", env_id="dbfc_gym/Lift-v0", cop_ki=0.0, drop_times=[0.013])
+    assert off._physics_feedback() is None and not off.actions.spans_physics
+    torque = _env("torque", env_id="dbfc_gym/Lift-v0", cop_ki=0.0, drop_times=[0.013])
+    torque.reset(seed=0)
+    torque.pushes.apply(torque.data)
+    assert torque._steady_steps(torque.n_substeps) == 7  # the mass drops after the 7th step (t = 0.014 s)
+    torque.step(np.zeros(torque.action_space.shape))
+    assert torque.n_dropped() == 1
 
 
 def test_cop_feedback_refuses_what_it_cannot_read() -> None:

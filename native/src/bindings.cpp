@@ -186,12 +186,12 @@ struct PyMujocoLink {
   using Doubles = nb::ndarray<double, nb::ndim<1>, nb::c_contig, nb::device::cpu>;
   using BodyRows = nb::ndarray<const double, nb::shape<-1, 6>, nb::c_contig, nb::device::cpu>;
   using Counts = nb::ndarray<const int32_t, nb::ndim<1>, nb::device::cpu>;
+  using PointRows = nb::ndarray<const double, nb::shape<-1, 3>, nb::c_contig, nb::device::cpu>;
   MujocoLink link;
   nb::object model, data;
-  Doubles qpos, qvel, ctrl;
-  using PointRows = nb::ndarray<const double, nb::shape<-1, 3>, nb::c_contig, nb::device::cpu>;
+  Doubles qpos, qvel, ctrl, qvel_all;
   BodyRows cfrc_ext, xfrc_applied, cvel;
-  PointRows subtree_com, xipos, site_xpos;
+  PointRows subtree_com, xipos, site_xpos, xpos;
   nb::ndarray<const double, nb::shape<-1, 9>, nb::c_contig, nb::device::cpu> xmat;
   Counts warnings;
 
@@ -219,6 +219,11 @@ struct PyMujocoLink {
     link.xmat = xmat.data();
     link.cvel = cvel.data();
     link.nbody = static_cast<int>(cvel.shape(0));
+    xpos = nb::cast<PointRows>(data.attr("xpos"), false);
+    qvel_all = nb::cast<Doubles>(data.attr("qvel"), false);
+    link.xpos = xpos.data();
+    link.qvel_all = qvel_all.data();
+    link.nv_all = static_cast<int>(qvel_all.shape(0));
     if (rne_post_address != 0) {
       cfrc_ext = nb::cast<BodyRows>(data.attr("cfrc_ext"), false);
       xfrc_applied = nb::cast<BodyRows>(data.attr("xfrc_applied"), false);
@@ -977,7 +982,20 @@ NB_MODULE(_core, m) {
           "torso_body >= 0: Posture-v0's torso torque of eq (26) from MjData's state of that body toward\n"
           "torso_target (the command's one task wrench, on torso_frame, its residual).")
       .def_prop_ro("torso_torque", [](const BalanceNominal& b) { return Eigen::Vector3d(b.torso_torque); },
-                   "the last DBFC step's torso torque, nominal + residual [N·m]");
+                   "the last DBFC step's torso torque, nominal + residual [N·m]")
+      .def(
+          "set_lift",
+          [](BalanceNominal& b, int body, int velocity_dof, double target, double kp, double kd, double mass,
+             double gravity, double residual) {
+            b.cop_shift = true;
+            b.lift = BalanceNominal::Lift{body, velocity_dof, target, kp, kd, mass, gravity, residual, 0.0};
+          },
+          "lift_body"_a, "velocity_dof"_a, "target"_a, "kp"_a, "kd"_a, "mass"_a, "gravity"_a, "residual"_a,
+          "Lift-v0's nominal: C_des shifted by the loop's CopFeedback (eq 32) and F_lift of eq (29) on lift_body\n"
+          "(its height from MjData.xpos, its vertical velocity MjData.qvel[velocity_dof]; P_des, K_p, K_d, m_ff,\n"
+          "|g|) plus the command's residual, shared by the command's task wrenches as vertical forces.")
+      .def_prop_ro("lift_force", [](const BalanceNominal& b) { return b.lift.force; },
+                   "the last DBFC step's F_lift, nominal + residual [N]");
 
   nb::class_<RecoverNominal>(m, "RecoverNominal",
                              "Recover-v0's command with its stepper standing (envs.recover.RecoverEnv): the\n"

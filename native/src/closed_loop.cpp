@@ -49,10 +49,19 @@ LoopResult run_closed_loop(Controller& controller, const StepCommand& command, M
   StepCommand cmd = command;
   Vector3 acceleration, rate;
   Vector6 task_wrench;  // the one task of a posture or recover nominal
+  std::vector<double> lift_wrenches(nominal != nullptr && nominal->lift.body >= 0 ? 6 * command.n_tasks : 0);
   if (nominal != nullptr) {
     if (nominal->frames.empty()) throw std::invalid_argument("the balance nominal needs at least one sole frame");
     for (int frame : nominal->frames)
       if (frame < 0 || frame >= robot.nframes()) throw std::invalid_argument("sole frame out of range");
+    if (nominal->cop_shift && feedback == nullptr)
+      throw std::invalid_argument("the balance nominal's target follows the COP feedback: the loop needs one");
+    if (nominal->lift.body >= 0) {
+      if (nominal->lift.body >= link.nbody || nominal->lift.velocity_dof < 0 || nominal->lift.velocity_dof >= link.nv_all)
+        throw std::invalid_argument("lift body or velocity dof out of range");
+      if (command.n_tasks < 1) throw std::invalid_argument("the lift nominal needs the command's task wrenches (the hands)");
+      if (nominal->torso_body >= 0) throw std::invalid_argument("a balance nominal has a torso task or a lift task");
+    }
     if (nominal->torso_body >= 0) {
       if (nominal->torso_body >= link.nbody || link.xmat == nullptr || link.cvel == nullptr)
         throw std::invalid_argument("torso body out of range");
@@ -82,9 +91,23 @@ LoopResult run_closed_loop(Controller& controller, const StepCommand& command, M
         for (size_t k = 1; k < nominal->frames.size(); ++k) target += robot.frame_position(nominal->frames[k]);
         target /= static_cast<double>(nominal->frames.size());
         target.z() = nominal->com_height;
+        if (nominal->cop_shift) {
+          target.x() += feedback->shift[0];
+          target.y() += feedback->shift[1];
+        }
         const Vector3 pd = nominal->com_kp * (target - robot.com()) - nominal->com_kd * robot.com_velocity();
         acceleration = pd + Eigen::Map<const Vector3>(command.com_acceleration);
         rate = -nominal->angular_gain * robot.angular_momentum() + Eigen::Map<const Vector3>(command.angular_momentum_rate);
+        if (nominal->lift.body >= 0) {
+          BalanceNominal::Lift& lift = nominal->lift;
+          const double height = link.xpos[3 * lift.body + 2], velocity = link.qvel_all[lift.velocity_dof];
+          const double law = lift.kp * (lift.target - height) - lift.kd * velocity + lift.mass * lift.gravity;
+          lift.force = law + lift.residual;
+          const double share = lift.force / command.n_tasks;
+          std::fill(lift_wrenches.begin(), lift_wrenches.end(), 0.0);
+          for (int t = 0; t < command.n_tasks; ++t) lift_wrenches[6 * t + 2] = share;
+          cmd.task_wrenches = lift_wrenches.data();
+        }
         if (nominal->torso_body >= 0) {
           const Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>> R(link.xmat + 9 * nominal->torso_body);
           const Eigen::Map<const Vector3> omega(link.cvel + 6 * nominal->torso_body);

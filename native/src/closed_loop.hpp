@@ -38,6 +38,9 @@ struct MujocoLink {
   int nbody = 0, nsite = 0;
   const double* xmat = nullptr;  // MjData.xmat (nbody x 9) and cvel (nbody x 6)
   const double* cvel = nullptr;
+  const double* xpos = nullptr;      // MjData.xpos (nbody x 3) and the whole qvel (nv_all)
+  const double* qvel_all = nullptr;
+  int nv_all = 0;
   bool timed = false;            // add the wall-clock seconds inside mj_step to physics_seconds
   double physics_seconds = 0.0;  // (benchmarks: an env step as a multiple of its own physics)
 };
@@ -49,6 +52,11 @@ struct MujocoLink {
 // With a torso body (>= 0, Posture-v0's nominal): the torso torque of eq (26) from MuJoCo's state
 // of that body (MjData.xmat, the angular part of cvel: envs.posture.PostureEnv._torso_state) toward
 // torso_target, added to the command's one task wrench (the residual, on torso_frame).
+// With cop_shift (Lift-v0's com_target): C_des's x and y shifted by the loop's COP feedback of eq
+// (32). With a lift body (>= 0, Lift-v0's _nominal_task_values): F_lift of eq (29),
+// K_p (P_des - P) - K_d Ṗ + m_ff g with P the body's height (MjData.xpos) and Ṗ its free joint's
+// vertical velocity (MjData.qvel), plus the command's residual lift_residual, shared by the
+// command's task wrenches (the hands) as vertical forces (dbfc_gym.laws.lift.lift_task_wrenches).
 struct BalanceNominal {
   double com_kp = 0.0;        // K_p [1/s²]
   double com_kd = 0.0;        // K_d [1/s]
@@ -60,6 +68,17 @@ struct BalanceNominal {
   Matrix3 torso_target = Matrix3::Identity();
   double torso_kp = 0.0, torso_kd = 0.0;  // [N·m/rad], [N·m·s/rad]
   Vector3 torso_torque = Vector3::Zero();  // out: the last DBFC step's task torque (law + residual) [N·m]
+  bool cop_shift = false;
+  struct Lift {
+    int body = -1;                // MjModel body of the held object (< 0: no lift task)
+    int velocity_dof = 0;         // its vertical velocity's index in MjData.qvel
+    double target = 0.0;          // P_des [m]
+    double kp = 0.0, kd = 0.0;    // [N/m], [N·s/m]
+    double mass = 0.0;            // m_ff [kg]
+    double gravity = 0.0;         // |g| [m/s²]
+    double residual = 0.0;        // the command's lift_force [N]
+    double force = 0.0;           // out: the last DBFC step's F_lift, law + residual [N]
+  } lift;
 };
 
 struct LoopResult {
