@@ -17,6 +17,7 @@ from stable_baselines3 import PPO, SAC, TD3
 from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.env_util import make_vec_env
+from stable_baselines3.common.logger import Logger
 from stable_baselines3.common.noise import NormalActionNoise
 from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv, VecNormalize
 
@@ -86,6 +87,9 @@ def build_model(
     model = ALGOS[algo](
         hyperparams.get("policy", "MlpPolicy"), venv, seed=seed, tensorboard_log=tensorboard_log, verbose=0, **kwargs
     )
+    if tensorboard_log is None:
+        # SB3 would otherwise open a logger folder under /tmp at every learn() (one a sweep run).
+        model.set_logger(Logger(folder=None, output_formats=[]))
     if hyperparams.get("zero_initial_action"):
         zero_action_head(model)
     return model

@@ -149,6 +149,20 @@ def test_zero_initial_action_starts_the_residual_at_the_scripted_controller(algo
     venv.close()
 
 
+def test_a_model_without_tensorboard_log_writes_no_logger_folder(tmp_path: Path, monkeypatch) -> None:
+    """SB3 opens a logger folder under the temp directory at every learn() unless given a logger:
+    build_model gives one that writes nothing (sweeps train hundreds of runs)."""
+    import tempfile
+
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))
+    monkeypatch.delenv("SB3_LOGDIR", raising=False)
+    venv = make_venv("dbfc_gym/Balance-v0", 1, 0, {"max_episode_steps": 20}, subprocess=False)
+    model = build_model("ppo", venv, {**TINY}, 0, None)
+    model.learn(64)
+    venv.close()
+    assert [p.name for p in tmp_path.iterdir() if p.name.startswith("SB3-")] == []
+
+
 def test_critic_warmup_trains_the_value_function_alone_first() -> None:
     """``critic_warmup_steps``: PPO's actor (layers, head, log std) stays as built over the warm-up
     while the critic learns; after it both train."""
