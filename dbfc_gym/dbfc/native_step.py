@@ -158,6 +158,8 @@ class ClosedLoop:
             mj_step_address, model, data, qpos, qvel, [int(w) for w in divergence], rne_post_address, transform_address
         )
         self._held: tuple[Command, tuple[str, ...], object] | None = None
+        module = step.module
+        self._nominal_slot = {module.BalanceNominal: 0, module.TrackingNominal: 1, module.RecoverNominal: 2}
 
     def balance_nominal(
         self,
@@ -279,22 +281,21 @@ class ClosedLoop:
             held = self._held = (command, names, step.module.StepCommand(step.engine, *step.arguments(command, names)))
         _, names, native_command = held
         previous_out = previous._out if isinstance(previous, NativeControlOutput) else None
-        module = self._step.module
-        kind = {module.BalanceNominal: "nominal", module.TrackingNominal: "tracking", module.RecoverNominal: "recover"}
-        kwargs = {} if nominal is None else {kind[type(nominal)]: nominal}
-        if cop_feedback is not None:
-            kwargs["cop_feedback"] = cop_feedback
+        nominals = [None, None, None]  # Controller.run's balance, tracking and recover nominal
+        if nominal is not None:
+            nominals[self._nominal_slot[type(nominal)]] = nominal
         try:
             steps, diverged, solves, out, triggered = self._step.engine.run(
-                native_command, self.link, n, every, phase, previous_out, self._step.full_qp, applied=applied, **kwargs
-            )
+                native_command, self.link, n, every, phase, previous_out, self._step.full_qp, *nominals, cop_feedback,
+                applied,
+            )  # fmt: skip
         except RuntimeError as error:
             raise DBFCError(f"{error}: please report this state") from error
         except ValueError as error:
             raise InvalidCommandError(str(error)) from error
         self.controller.robot.updates += solves
         output = previous if solves == 0 else NativeControlOutput(out, names, self._step._paths)
-        return LoopRun(steps, diverged, output, out.com_acceleration, out.angular_momentum_rate, triggered)
+        return LoopRun(steps, diverged, output, triggered, out)
 
 
 class LoopRun(NamedTuple):
@@ -306,12 +307,20 @@ class LoopRun(NamedTuple):
     """The last one raised a divergence warning."""
     output: ControlOutput
     """The last DBFC step's output."""
-    com_acceleration: np.ndarray
-    """C̈_des [m/s²] the last DBFC step executed (residual and nominal)."""
-    angular_momentum_rate: np.ndarray
-    """L̇_des [N·m] the last DBFC step executed."""
-    triggered: bool = False
+    triggered: bool
     """A recover nominal's step_trigger stopped the loop after its last step."""
+    result: object
+    """The loop's last ``dbfc_native.SolveResult`` (the previous one's where no DBFC step ran)."""
+
+    @property
+    def com_acceleration(self) -> np.ndarray:
+        """C̈_des [m/s²] the last DBFC step executed (residual and nominal)."""
+        return self.result.com_acceleration
+
+    @property
+    def angular_momentum_rate(self) -> np.ndarray:
+        """L̇_des [N·m] the last DBFC step executed."""
+        return self.result.angular_momentum_rate
 
 
 class NativeControlOutput(ControlOutput):
