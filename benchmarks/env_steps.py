@@ -49,7 +49,7 @@ _physics = [0.0]
 _in_loop = [0.0]
 """Seconds spent in ClosedLoop.run since the last reset of the counter."""
 _loop_run = ClosedLoop.run
-_plant_step = Plant.step
+_plant_step, _plant_step_pd = Plant.step, Plant.step_pd
 
 
 def _timed_run(self: ClosedLoop, *args, **kwargs):
@@ -64,10 +64,7 @@ def _timed_step(self: Plant, ctrl: np.ndarray | None = None, n: int = 1, cop_fee
     """Plant.step with its mj_steps timed (the same work, two clock reads around the physics; in
     run_physics, by the link's own clock)."""
     if cop_feedback is not None:
-        link = self.native_link()
-        link.timed, before = True, link.physics_seconds
-        _plant_step(self, ctrl, n, cop_feedback)
-        _physics[0] += link.physics_seconds - before
+        _linked(self, _plant_step, ctrl, n, cop_feedback)
         return
     if ctrl is not None:
         self.data.ctrl[:] = ctrl
@@ -75,6 +72,19 @@ def _timed_step(self: Plant, ctrl: np.ndarray | None = None, n: int = 1, cop_fee
     mujoco.mj_step(self.model, self.data, nstep=n)
     _physics[0] += time.perf_counter() - start
     self.check_divergence()
+
+
+def _timed_step_pd(self: Plant, *args, **kwargs) -> None:
+    """Plant.step_pd with its mj_steps timed by the link's clock."""
+    _linked(self, _plant_step_pd, *args, **kwargs)
+
+
+def _linked(plant: Plant, step, *args, **kwargs) -> None:
+    """``step`` (a Plant method that runs dbfc_native.run_physics) with the link's clock on."""
+    link = plant.native_link()
+    link.timed, before = True, link.physics_seconds
+    step(plant, *args, **kwargs)
+    _physics[0] += link.physics_seconds - before
 
 
 def recorded_actions(env: gym.Env, steps: int, seed: int, source: str = "scripted") -> list[np.ndarray]:
@@ -194,7 +204,7 @@ def main() -> None:
     )
     parser.add_argument("--actions", choices=["scripted", "random"], default="scripted")
     args = parser.parse_args()
-    Plant.step = _timed_step
+    Plant.step, Plant.step_pd = _timed_step, _timed_step_pd
     ClosedLoop.run = _timed_run
     print(f"dbfc-gym env steps, {platform.machine()}, {os.cpu_count()} cores, python {platform.python_version()}, "
           f"mujoco {mujoco.__version__}; policy 50 Hz, physics 500 Hz, DBFC {args.dbfc_frequency or 500:g} Hz; "

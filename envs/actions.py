@@ -27,6 +27,7 @@ from dbfc_gym.dbfc.command import Command
 from dbfc_gym.dbfc.controller import ControlOutput
 from dbfc_gym.dbfc.native_step import ClosedLoop
 from dbfc_gym.errors import ConfigurationError
+from dbfc_gym.model.native import native_module
 from dbfc_gym.sim.plant import DIVERGENCE_WARNINGS, mujoco_function_address
 
 if TYPE_CHECKING:
@@ -329,7 +330,9 @@ class TorqueMode(ActionMode):
 class PDMode(ActionMode):
     """Joint position targets around the standing pose (±0.5 rad), PD at the physics rate with
     stiffness ``pd_gain`` x each joint's torque limit and damping ``pd_damping`` x the stiffness;
-    the scripted action (zero) holds the standing pose."""
+    the scripted action (zero) holds the standing pose. On the native backend the law runs in C++
+    between the physics steps (``dbfc_native.PdLaw`` in ``run_physics``, the same operations as
+    :meth:`control`, the reference), so they run in one call."""
 
     name = "pd"
 
@@ -342,6 +345,12 @@ class PDMode(ActionMode):
         self._kd = (env.pd_damping * (env.pd_gain * limit))[dofs]
         self._limit = limit[dofs]
         self._dofs = dofs
+        self.compiled: object | None = None
+        """The compiled law (None: the Python loop calls :meth:`control` every physics step)."""
+        if robot.backend == "native" and mujoco_function_address() is not None:
+            self.compiled = native_module().PdLaw(
+                self._kp, self._kd, self._limit, [7 + int(i) for i in dofs], [6 + int(i) for i in dofs]
+            )
 
     def _layout(self) -> dict[str, ActionField]:
         env = self.env
@@ -357,6 +366,17 @@ class PDMode(ActionMode):
         qpos, qvel = self.env.robot_state()
         q, qd = qpos[7:][self._dofs], qvel[6:][self._dofs]
         return np.clip(self._kp * (values["joint_position"] - q) - self._kd * qd, -self._limit, self._limit)
+
+    @property
+    def spans_physics(self) -> bool:
+        return self.compiled is not None
+
+    def advance(self, values: dict[str, np.ndarray], substep: int, n: int, applied: np.ndarray) -> int:
+        if self.compiled is None:
+            return super().advance(values, substep, n, applied)
+        env = self.env
+        env.plant.step_pd(self.compiled, values["joint_position"], n, applied[:n], env._physics_feedback())
+        return n
 
 
 ACTION_MODE_CLASSES: dict[str, type[ActionMode]] = {m.name: m for m in (DBFCMode, DBFCResidualMode, TorqueMode, PDMode)}

@@ -123,7 +123,7 @@ class WalkEnv(DBFCEnv):
             # otherwise only updated once per policy step).
             self.update_model()
             contact = dict(zip(("left", "right"), self.plant.foot_normal_forces() > 20.0, strict=True))
-        self.walker.advance(t, self.robot, contact)
+        self.walker.advance(t, self.robot, contact, t - self._timestep)
 
     def _steady_steps(self, limit: int) -> int:
         """Up to the next push change, lift-off, touchdown or foot adaptation."""

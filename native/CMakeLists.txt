@@ -30,7 +30,7 @@ find_package(eiquadprog CONFIG REQUIRED)
 # NOMINSIZE: keep the build type's -O3 (nanobind would add -Os). No -march=native: it changes
 # Eigen's alignment in Pinocchio's Model/Data against the prebuilt libpinocchio (heap corruption).
 nanobind_add_module(_core NB_STATIC NOMINSIZE
-  src/bindings.cpp src/capture_point.cpp src/robot_model.cpp src/controller.cpp src/closed_loop.cpp src/cop_feedback.cpp src/dense.cpp src/ik.cpp src/tracking.cpp src/recover.cpp src/walker.cpp src/sensors.cpp src/geometry.cpp src/swing.cpp src/preview.cpp)
+  src/bindings.cpp src/capture_point.cpp src/robot_model.cpp src/controller.cpp src/closed_loop.cpp src/cop_feedback.cpp src/physics.cpp src/dense.cpp src/ik.cpp src/tracking.cpp src/recover.cpp src/walker.cpp src/sensors.cpp src/geometry.cpp src/swing.cpp src/preview.cpp)
 
 # The dense kernels of eq (20) (src/dense.hpp): one object per instruction set, the variant picked
 # at load time by the CPU. The file includes no header, so -mavx2 reaches nothing but its loops.

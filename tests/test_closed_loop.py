@@ -441,3 +441,62 @@ def test_cop_feedback_refuses_what_it_cannot_read() -> None:
     with pytest.raises(ValueError, match="mju_transformSpatial"):
         module.run_physics(without, 1, module.CopFeedback(1.0, 0.1, 0.002, feet, sites, plant.root_body))
     np.testing.assert_array_equal(env.data.qpos, qpos)  # refused before any physics step
+
+
+def _pd_rollout(env_id: str, robot: str, compiled: bool, steps: int = 60) -> list[tuple]:
+    env = gym.make(env_id, action_mode="pd", robot=robot).unwrapped
+    assert env.actions.compiled is not None
+    if not compiled:
+        env.actions.compiled = None
+    assert env.actions.spans_physics == compiled
+    env.reset(seed=0)
+    rng = np.random.default_rng(1)
+    record = []
+    for i in range(steps):
+        if i == 5:  # ends inside a policy step
+            env.push(np.array([1.0, 0.5, 0.0]) * env.robot.mass, 0.056)
+        obs, reward, terminated, _, info = env.step(0.3 * rng.uniform(-1, 1, env.action_space.shape))
+        record.append((obs, reward, env.data.qpos.copy(), env.data.ctrl.copy(), info["effort"]))
+        if terminated:
+            break
+    env.close()
+    return record
+
+
+@pytest.mark.parametrize(
+    ("env_id", "robot"),
+    [("dbfc_gym/Balance-v0", "humanoid"), ("dbfc_gym/Walk-v0", "humanoid"), ("dbfc_gym/Walk-v0", "g1"),
+     ("dbfc_gym/Lift-v0", "humanoid"), ("dbfc_gym/Recover-v0", "g1")],
+)  # fmt: skip
+def test_compiled_pd_law_is_the_python_loop_bit_for_bit(env_id: str, robot: str) -> None:
+    """PD mode's law in C++ between the physics steps (``dbfc_native.PdLaw`` in run_physics, the
+    steps up to the next push or task event in one call) against PDMode.control in Python at every
+    physics step: the same trajectory, torques and effort. On Walk-v0 through the first lift-off
+    and capture-point adaptations (whose C(t) needs the preview samples of a span's steps first)."""
+    compiled, python = _pd_rollout(env_id, robot, True), _pd_rollout(env_id, robot, False)
+    assert len(compiled) == len(python) >= 45
+    for a, b in zip(compiled, python, strict=True):
+        for x, y in zip(a, b, strict=True):
+            np.testing.assert_array_equal(x, y)
+
+
+def test_pd_law_refuses_what_it_cannot_read() -> None:
+    env = gym.make("dbfc_gym/Balance-v0", action_mode="pd").unwrapped
+    env.reset(seed=0)
+    module, link, nu = native_module(), env.plant.native_link(), env.model.nu
+    ones, index = np.ones(nu), list(range(7, 7 + nu))
+    vel = list(range(6, 6 + nu))
+    applied = np.zeros((2, nu))
+    qpos = env.data.qpos.copy()
+    cases = [
+        (module.PdLaw(ones[:-1], ones[:-1], ones[:-1], index[:-1], vel[:-1]), np.zeros(nu)),  # one actuator short
+        (module.PdLaw(ones, ones, ones, [*index[:-1], env.model.nq], vel), np.zeros(nu)),  # qpos out of range
+        (module.PdLaw(ones, ones, ones, index, vel), np.zeros(nu - 1)),  # a target short
+        (module.PdLaw(ones, ones, ones, index, vel), None),
+    ]
+    for law, targets in cases:
+        with pytest.raises(ValueError):
+            module.run_physics(link, 2, None, law, targets, applied)
+    with pytest.raises(ValueError, match="applied"):
+        module.run_physics(link, 3, None, module.PdLaw(ones, ones, ones, index, vel), np.zeros(nu), applied)
+    np.testing.assert_array_equal(env.data.qpos, qpos)  # refused before any physics step

@@ -130,6 +130,19 @@ class Plant:
             native_module().run_physics(self.native_link(), n, cop_feedback)
         self.check_divergence()
 
+    def step_pd(
+        self, law: object, targets: np.ndarray, n: int, applied: np.ndarray, cop_feedback: object | None = None
+    ) -> None:
+        """``n`` physics steps in ``dbfc_native.run_physics`` under a compiled PD ``law``
+        (``dbfc_native.PdLaw``) toward ``targets`` (one per actuator [rad]), which writes the ctrl
+        before each step (into ``applied``'s rows too, (>= n, nu)); ``cop_feedback`` as in :meth:`step`.
+
+        Raises:
+            SimulationDivergedError: as :meth:`step` (the steps stop at the diverging one).
+        """
+        native_module().run_physics(self.native_link(), n, cop_feedback, law, targets, applied)
+        self.check_divergence()
+
     def native_link(self) -> object:
         """This plant's ``dbfc_native.MujocoLink`` (made once), for compiled code that steps it:
         ``mj_step``, ``mj_rnePostConstraint`` and ``mju_transformSpatial`` by their addresses."""

@@ -223,8 +223,9 @@ class WalkingController:
 
     # ---------------------------------------------------------------------------------- advance
     def advance(
-        self, t: float, robot: RobotModel | None = None, foot_contact: Mapping[Side, bool] | None = None
-    ) -> None:
+        self, t: float, robot: RobotModel | None = None, foot_contact: Mapping[Side, bool] | None = None,
+        previous: float | None = None,
+    ) -> None:  # fmt: skip
         """Advance to time ``t`` [s]: preview samples, lift-off, touchdown (replanning).
 
         Args:
@@ -232,9 +233,12 @@ class WalkingController:
             robot: the model at (about) time t; read only at events.
             foot_contact: the plant's contact flags per foot, to delay a touchdown until the swing
                 foot has found the ground (``touchdown_search``); None = trust the schedule.
+            previous: the time of the physics step before ``t`` (where several ran since the last
+                call): the preview samples due by then start first, as if advanced after each one.
         """
-        robot = self.robot if robot is None else robot
-        gait = self.gait
+        robot, gait = self.robot if robot is None else robot, self.gait
+        if previous is not None:
+            self.preview.advance(previous, self.plan)
         while gait.event_due(t):
             if gait.double_support:
                 side = gait.plan.steps[0].side

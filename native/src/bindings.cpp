@@ -8,6 +8,7 @@
 #include "capture_point.hpp"
 #include "closed_loop.hpp"
 #include "cop_feedback.hpp"
+#include "physics.hpp"
 #include "controller.hpp"
 #include "dense.hpp"
 #include "geometry.hpp"
@@ -831,15 +832,45 @@ NB_MODULE(_core, m) {
           },
           "the integral's state (x, y) [m]");
 
+  nb::class_<PdLaw>(m, "PdLaw",
+                    "PD mode's law (envs.actions.PDMode.control) for run_physics: per actuator i,\n"
+                    "clip(kp[i] (target[i] - qpos[qpos_index[i]]) - kd[i] qvel[qvel_index[i]], ±limit[i]).")
+      .def(
+          "__init__",
+          [](PdLaw* self, Eigen::VectorXd kp, Eigen::VectorXd kd, Eigen::VectorXd limit, std::vector<int> qpos_index,
+             std::vector<int> qvel_index) {
+            new (self) PdLaw{std::move(kp), std::move(kd), std::move(limit), std::move(qpos_index), std::move(qvel_index)};
+          },
+          "kp"_a, "kd"_a, "limit"_a, "qpos_index"_a, "qvel_index"_a);
+
   m.def(
       "run_physics",
-      [](PyMujocoLink& sim, int n, CopFeedback* feedback) {
-        const LoopResult done = run_physics(sim.link, n, feedback);
+      [](PyMujocoLink& sim, int n, CopFeedback* feedback, const PdLaw* pd,
+         nb::ndarray<const double, nb::ndim<1>, nb::c_contig, nb::device::cpu> targets,
+         nb::ndarray<double, nb::ndim<2>, nb::c_contig, nb::device::cpu> applied) {
+        const int nu = static_cast<int>(sim.ctrl.shape(0));
+        const double* target = nullptr;
+        if (pd != nullptr) {
+          pd->validate(sim.link, static_cast<int>(sim.qpos.shape(0)), static_cast<int>(sim.qvel.shape(0)), nu);
+          if (!targets.is_valid() || targets.shape(0) != static_cast<size_t>(nu))
+            throw std::invalid_argument("the PD law needs one target per actuator");
+          target = targets.data();
+        }
+        double* rows = nullptr;
+        if (applied.is_valid()) {
+          if (applied.shape(0) < static_cast<size_t>(std::max(n, 0)) || applied.shape(1) != static_cast<size_t>(nu))
+            throw std::invalid_argument("applied must have shape (>= n, nu)");
+          rows = applied.data();
+        }
+        const LoopResult done = run_physics(sim.link, n, feedback, pd, target, rows, nu);
         return std::make_tuple(done.steps, done.diverged);
       },
-      "link"_a, "n"_a, "cop_feedback"_a.none() = nb::none(),
-      "n physics steps with MjData.ctrl as it is, cop_feedback (a CopFeedback) updated after each; returns\n"
-      "(steps, diverged), stopping after a step that raised a divergence warning.");
+      "link"_a, "n"_a, "cop_feedback"_a.none() = nb::none(), "pd"_a.none() = nb::none(),
+      "targets"_a.none() = nb::none(), "applied"_a.noconvert().none() = nb::none(),
+      "n physics steps; with pd (a PdLaw) and its targets (one per actuator) the PD law writes MjData.ctrl\n"
+      "before each, else MjData.ctrl stays as it is; cop_feedback (a CopFeedback) is updated after each;\n"
+      "applied (>= n, nu) gets each step's ctrl. Returns (steps, diverged), stopping after a step that\n"
+      "raised a divergence warning.");
 
   using Rows = nb::ndarray<const double, nb::c_contig, nb::device::cpu>;
   const auto flat = [](const Rows& a) { return std::vector<double>(a.data(), a.data() + a.size()); };

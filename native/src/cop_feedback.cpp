@@ -67,20 +67,4 @@ void CopFeedback::update(MujocoLink& link) {
   }
 }
 
-LoopResult run_physics(MujocoLink& link, int n, CopFeedback* feedback) {
-  if (n < 0) throw std::invalid_argument("need n >= 0");
-  if (feedback != nullptr) feedback->validate(link);
-  LoopResult out;
-  for (int i = 0; i < n; ++i) {
-    step_physics(link);
-    ++out.steps;
-    if (diverged(link)) {
-      out.diverged = true;
-      break;
-    }
-    if (feedback != nullptr) feedback->update(link);
-  }
-  return out;
-}
-
 }  // namespace dbfc

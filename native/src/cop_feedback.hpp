@@ -1,5 +1,5 @@
 // dbfc::CopFeedback: Lift-v0's COP force feedback of eq (32) integrated after every physics step in
-// C++ (in run_closed_loop and run_physics), the compiled twin of
+// C++ (in run_closed_loop and run_physics, physics.hpp), the compiled twin of
 // dbfc_gym.laws.lift.CopIntegrator.update fed with Plant.total_cop and the sole sites' centre
 // (envs.lift.LiftEnv._after_physics_step). The COP comes from MuJoCo's cfrc_ext as
 // Plant.foot_wrenches measures it (mj_rnePostConstraint, then mju_transformSpatial called through
@@ -29,9 +29,5 @@ struct CopFeedback {
   // total of the feet's contact wrenches (no update without load).
   void update(MujocoLink& link);
 };
-
-// n physics steps with MjData.ctrl as it is, the COP feedback (if any) updated after each; stops
-// early after a step that raised a divergence warning (LoopResult.diverged; no update after it).
-LoopResult run_physics(MujocoLink& link, int n, CopFeedback* feedback);
 
 }  // namespace dbfc
