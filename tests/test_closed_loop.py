@@ -26,27 +26,36 @@ def _env(mode: str, robot: str = "humanoid", closed: bool = True, env_id: str = 
     return env
 
 
+def _drive(env, steps: int, record, push: float = 3.0, noise: float = 0.15, seed: int = 3) -> list[tuple]:
+    """``steps`` policy steps of the scripted actions with noise (a zero action in PD mode: random
+    ones), a push at step 5 that ends inside a policy step (0.056 s: after the 8th physics step of
+    one, splitting its span); ``record(obs, reward, info)`` after each. Stops at termination."""
+    env.reset(seed=seed)
+    rng = np.random.default_rng(0)
+    out = []
+    for i in range(steps):
+        if i == 5:
+            env.push(np.array([push, push / 2, 0.0]) * env.robot.mass, 0.056)
+        action = env.actions.scripted_action() + noise * rng.standard_normal(env.action_space.shape)
+        obs, reward, terminated, _, info = env.step(np.clip(action, -1, 1).astype(np.float32))
+        out.append(record(obs, reward, info))
+        if terminated:
+            break
+    env.close()
+    return out
+
+
 def _rollout(mode: str, robot: str, closed: bool, steps: int = 40, **kwargs) -> list[tuple]:
     """Scripted actions with noise, a push that ends inside a policy step, random pushes on."""
     env = _env(mode, robot, closed, **kwargs)
     assert env.actions.spans_physics == closed
-    env.reset(seed=3)
-    rng = np.random.default_rng(0)
-    record = []
-    for i in range(steps):
-        if i == 5:  # 0.056 s: ends after the 8th physics step of a policy step, splitting its span
-            env.push(np.array([3.0, 1.5, 0.0]) * env.robot.mass, 0.056)
-        action = env.actions.scripted_action() + 0.15 * rng.standard_normal(env.action_space.shape)
-        obs, reward, terminated, _, info = env.step(np.clip(action, -1, 1).astype(np.float32))
+
+    def record(obs, reward, info):
         values = env.last_command_values or {}
-        record.append(
-            (obs, reward, env.data.qpos.copy(), env.data.ctrl.copy(), info["effort"], info["desired_wrenches"],
-             info["qp_residual"], env.robot.updates, *(np.array(v) for v in values.values()))
-        )  # fmt: skip
-        if terminated:
-            break
-    env.close()
-    return record
+        return (obs, reward, env.data.qpos.copy(), env.data.ctrl.copy(), info["effort"], info["desired_wrenches"],
+                info["qp_residual"], env.robot.updates, *(np.array(v) for v in values.values()))  # fmt: skip
+
+    return _drive(env, steps, record)
 
 
 @pytest.mark.parametrize(
@@ -365,23 +374,13 @@ def _lift_rollout(mode: str, robot: str, compiled: bool, steps: int = 60) -> lis
     if not compiled:
         env._compiled_cop = None
     assert env._advances_every_physics_step() != compiled
-    env.reset(seed=3)
-    rng = np.random.default_rng(0)
-    record = []
-    for i in range(steps):
-        if i == 5:
-            env.push(np.array([1.0, 0.5, 0.0]) * env.robot.mass, 0.056)
-        action = env.actions.scripted_action() + 0.1 * rng.standard_normal(env.action_space.shape)
-        obs, reward, terminated, _, info = env.step(np.clip(action, -1, 1).astype(np.float32))
+
+    def record(obs, reward, info):
         values = env.last_command_values or {}
-        record.append(
-            (obs, reward, env.data.qpos.copy(), env.cop_feedback.shift.copy(), info["n_dropped"], info["lift_force"],
-             *(np.array(v) for v in values.values()))
-        )  # fmt: skip
-        if terminated:
-            break
-    env.close()
-    return record
+        return (obs, reward, env.data.qpos.copy(), env.cop_feedback.shift.copy(), info["n_dropped"],
+                info["lift_force"], *(np.array(v) for v in values.values()))  # fmt: skip
+
+    return _drive(env, steps, record, push=1.0, noise=0.1)
 
 
 @pytest.mark.parametrize(
@@ -449,18 +448,11 @@ def _pd_rollout(env_id: str, robot: str, compiled: bool, steps: int = 60) -> lis
     if not compiled:
         env.actions.compiled = None
     assert env.actions.spans_physics == compiled
-    env.reset(seed=0)
-    rng = np.random.default_rng(1)
-    record = []
-    for i in range(steps):
-        if i == 5:  # ends inside a policy step
-            env.push(np.array([1.0, 0.5, 0.0]) * env.robot.mass, 0.056)
-        obs, reward, terminated, _, info = env.step(0.3 * rng.uniform(-1, 1, env.action_space.shape))
-        record.append((obs, reward, env.data.qpos.copy(), env.data.ctrl.copy(), info["effort"]))
-        if terminated:
-            break
-    env.close()
-    return record
+
+    def record(obs, reward, info):
+        return obs, reward, env.data.qpos.copy(), env.data.ctrl.copy(), info["effort"]
+
+    return _drive(env, steps, record, push=1.0, noise=0.3)
 
 
 @pytest.mark.parametrize(

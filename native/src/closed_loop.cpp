@@ -19,15 +19,15 @@ bool all_finite(const double* x, int n) {
   return true;
 }
 
-}  // namespace
-
 bool diverged(const MujocoLink& link) {
   for (int w : link.divergence)
     if (link.warning_count[w * link.warning_stride] > 0) return true;
   return false;
 }
 
-void step_physics(MujocoLink& link) {
+}  // namespace
+
+bool physics_step(MujocoLink& link, CopFeedback* feedback, LoopResult& out) {
   if (link.timed) {
     const auto start = std::chrono::steady_clock::now();
     link.step(link.model, link.data);
@@ -35,6 +35,13 @@ void step_physics(MujocoLink& link) {
   } else {
     link.step(link.model, link.data);
   }
+  ++out.steps;
+  if (diverged(link)) {
+    out.diverged = true;
+    return false;
+  }
+  if (feedback != nullptr) feedback->update(link);
+  return true;
 }
 
 LoopResult run_closed_loop(Controller& controller, const StepCommand& command, MujocoLink& link, int n, int every,
@@ -133,13 +140,7 @@ LoopResult run_closed_loop(Controller& controller, const StepCommand& command, M
     }
     std::copy(result.ctrl.data(), result.ctrl.data() + nu, link.ctrl);
     if (applied != nullptr) std::copy(result.ctrl.data(), result.ctrl.data() + nu, applied + static_cast<size_t>(i) * nu);
-    step_physics(link);
-    ++out.steps;
-    if (diverged(link)) {
-      out.diverged = true;
-      break;
-    }
-    if (feedback != nullptr) feedback->update(link);
+    if (!physics_step(link, feedback, out)) break;
     if (recover != nullptr && recover->values.step_trigger > 0.0) {
       out.triggered = true;
       break;

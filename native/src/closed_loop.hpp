@@ -91,10 +91,9 @@ struct LoopResult {
 struct RecoverNominal;
 struct CopFeedback;
 
-// One mj_step (timed into physics_seconds where the link is timed).
-void step_physics(MujocoLink& link);
-// Whether one of the link's divergence warnings has been raised.
-bool diverged(const MujocoLink& link);
+// One mj_step (timed into physics_seconds where the link is timed), counted in out.steps; false
+// after a divergence warning (out.diverged), else the COP feedback (if any) updated after it.
+bool physics_step(MujocoLink& link, CopFeedback* feedback, LoopResult& out);
 
 // n physics steps of (update from MuJoCo's state, solve, write ctrl, mj_step) with one command.
 // A controller step runs at the loop's substeps s = phase, phase + 1, ... where s % every == 0 or

@@ -32,13 +32,7 @@ LoopResult run_physics(MujocoLink& link, int n, CopFeedback* feedback, const PdL
   for (int i = 0; i < n; ++i) {
     if (pd != nullptr) pd->control(link, targets, link.ctrl);
     if (applied != nullptr) std::copy(link.ctrl, link.ctrl + nu, applied + static_cast<size_t>(i) * nu);
-    step_physics(link);
-    ++out.steps;
-    if (diverged(link)) {
-      out.diverged = true;
-      break;
-    }
-    if (feedback != nullptr) feedback->update(link);
+    if (!physics_step(link, feedback, out)) break;
   }
   return out;
 }
