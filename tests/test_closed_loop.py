@@ -127,6 +127,21 @@ def test_divergence_and_bad_state_are_reported_alike(closed: bool) -> None:
         env.step(zero)
 
 
+@pytest.mark.parametrize(("env_id", "mode"), [("dbfc_gym/Lift-v0", "torque"), ("dbfc_gym/Lift-v0", "dbfc"),
+                                              ("dbfc_gym/Balance-v0", "pd")])  # fmt: skip
+def test_run_physics_stops_at_a_divergence(env_id: str, mode: str) -> None:
+    """A diverging state in the compiled physics steps (run_physics, the closed loop with a COP
+    feedback) ends the step after the first physics step, reported, with no NaN in the task state."""
+    env = gym.make(env_id, action_mode=mode).unwrapped
+    assert env.actions.spans_physics
+    env.reset(seed=0)
+    env.data.qvel[:] = 1e12  # MuJoCo resets the state after the first physics step
+    _, _, terminated, _, info = env.step(np.zeros(env.action_space.shape, dtype=np.float32))
+    assert terminated and info["diverged"] and env.data.time == pytest.approx(env.model.opt.timestep)
+    if env_id == "dbfc_gym/Lift-v0":
+        assert np.all(np.isfinite(env.cop_feedback.shift))
+
+
 def test_link_refuses_copies_and_mismatched_arrays() -> None:
     env = _env("dbfc")
     module, address = native_module(), mujoco_function_address()
