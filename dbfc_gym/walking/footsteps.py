@@ -114,13 +114,14 @@ class StepLimits:
 
     def clamp(self, position: np.ndarray, stance: Footstep, side: Side) -> np.ndarray:
         """``position`` (x, y) of a ``side`` footstep clamped into these limits around ``stance``."""
-        # The offset in floats (cheaper than numpy on 2-vectors); the rotation back by numpy's matmul.
+        # In plain floats, both ways (numpy's matmul may fuse a multiply-add): the compiled
+        # capture-point adaptation (native/src/walker.cpp) computes the same numbers.
         c, s = math.cos(stance.yaw), math.sin(stance.yaw)  # yaw_rotation's
         dx, dy = float(position[0]) - stance.x, float(position[1]) - stance.y
         forward = min(max(c * dx + s * dy, -self.max_backward), self.max_forward)
         sign = lateral_sign(side)
         lateral = sign * min(max(sign * (c * dy - s * dx), self.min_width), self.max_width)
-        return stance.position + yaw_rotation(stance.yaw)[:2, :2] @ np.array([forward, lateral])
+        return np.array([stance.x + (c * forward - s * lateral), stance.y + (s * forward + c * lateral)])
 
 
 class SwingPhase(NamedTuple):
