@@ -214,7 +214,7 @@ class DBFCMode(ActionMode):
         env, loop = self.env, self.closed_loop
         if env.tracks_in_closed_loop:
             rows = loop.solve_steps(n, env.dbfc_every, substep, self.last_output)
-            command, nominal = env.tracking_command(values, rows, self._residual, loop)
+            command, nominal = env.tracking_command(values, rows, self._residual, loop, n)
         elif env._compiles_command():
             command, nominal = self._command(values), env._closed_loop_nominal(loop, self._residual, values)
         else:

@@ -59,7 +59,7 @@ import numpy as np
 from dbfc_gym.dbfc.command import Command
 from dbfc_gym.dbfc.native_step import ClosedLoop
 from dbfc_gym.model.robots import robot_spec
-from dbfc_gym.walking.stretch import compiles, fill_stretch
+from dbfc_gym.walking.stretch import begin_stretch, compiles, finish_stretch
 from dbfc_gym.walking.walker import WalkingController, WalkingParameters
 from envs.base import DBFCEnv
 
@@ -98,6 +98,8 @@ class WalkEnv(DBFCEnv):
         self._controller_kwargs = {"joint_kp": joint_kp, "joint_kd": joint_kd, "residual_weights": residual_weights}
         self._held_command: tuple[dict, tuple[str, ...], Command] | None = None
         self._heading_cache: tuple[tuple, np.ndarray, np.ndarray] | None = None
+        self._live_stretch: object | None = None
+        """The compiled stretch the closed loop ran last, until its state is back in the walker."""
         super().__init__(random_pushes=random_pushes, **kwargs)
 
     # ------------------------------------------------------------------------------ the walker
@@ -111,11 +113,15 @@ class WalkEnv(DBFCEnv):
         self.walker.reset(float(self.data.time), self.robot)
 
     def _reset_task(self) -> None:
+        self._live_stretch = None
         self.robot.update_from_mujoco(*self.robot_state())
         self.walker.set_velocity(*self.velocity_command)
         self.walker.reset(float(self.data.time), self.robot)
 
     def _after_physics_step(self) -> None:
+        if self._live_stretch is not None:  # the closed loop's compiled stretch: its state back first
+            finish_stretch(self.walker, self._live_stretch)
+            self._live_stretch = None
         t = float(self.data.time)
         contact = None
         if self.walker.event_due(t):
@@ -126,27 +132,31 @@ class WalkEnv(DBFCEnv):
         self.walker.advance(t, self.robot, contact, t - self._timestep)
 
     def _steady_steps(self, limit: int) -> int:
-        """Up to the next push change, lift-off, touchdown or foot adaptation."""
+        """Up to the next push change, lift-off, touchdown or foot adaptation (which the closed loop's
+        compiled stretch takes inside it)."""
         t = float(self.data.time)
-        return self.walker.steady_steps(t, self._timestep, self.pushes.steady_steps(t, self._timestep, limit))
+        pushes = self.pushes.steady_steps(t, self._timestep, limit)
+        loop = getattr(self.actions, "closed_loop", None)
+        return self.walker.steady_steps(t, self._timestep, pushes, adapts=loop is None or not compiles(self.walker))
 
     def tracking_command(
-        self, values: dict[str, np.ndarray], rows: list[int], residual: bool, loop: ClosedLoop
+        self, values: dict[str, np.ndarray], rows: list[int], residual: bool, loop: ClosedLoop, steps: int
     ) -> tuple[Command, object | None]:
         """The walker's :meth:`command_from_values` for the closed loop: the Command of the action's
         C̈_des, L̇_des and the phase's contacts, and ``loop``'s tracking nominal with the walker's
         references at the DBFC steps ``rows`` physics steps from now (within one stretch of
-        :meth:`_steady_steps`)."""
+        :meth:`_steady_steps`, ``steps`` physics steps)."""
         walker, p = self.walker, self.walking_params
-        t, times, wanted = float(self.data.time), [], set(rows)
-        for i in range(max(rows, default=-1) + 1):  # the clock as MuJoCo advances it
+        t, times, wanted, step_times = float(self.data.time), [], set(rows), []
+        for i in range(steps):  # the clock as MuJoCo advances it
             if i in wanted:
                 times.append(t)
+            step_times.append(t)
             t += self._timestep
         if not times:  # no DBFC step in this stretch: its torques are held, no command is read
             return self._loop_command(values, walker.phase(float(self.data.time)).contacts), None
         times = np.array(times)
-        compiled = compiles(walker)  # the rows written in C++ by fill_stretch, else the Python stretch's
+        compiled = compiles(walker)  # the rows written in C++ as the loop runs, else the Python stretch's
         stretch = walker.stretch_frame(times) if compiled else walker.stretch(times)
         command = self._loop_command(values, stretch.contacts)
         swing = None
@@ -164,7 +174,7 @@ class WalkEnv(DBFCEnv):
             stretch.normal_force_limits,
         )  # fmt: skip
         if compiled:
-            fill_stretch(walker, times, tracking)
+            self._live_stretch = begin_stretch(walker, times, tracking, np.array(step_times))
         return command, tracking
 
     def _loop_command(self, values: dict[str, np.ndarray], contacts: tuple[str, ...]) -> Command:

@@ -10,11 +10,12 @@ import numpy as np
 import pytest
 
 import dbfc_gym  # noqa: F401
+import envs.walk as walk_env
 from dbfc_gym.dbfc.native_step import ClosedLoop
 from dbfc_gym.errors import InvalidCommandError
 from dbfc_gym.model.native import native_available, native_module
 from dbfc_gym.sim.plant import DIVERGENCE_WARNINGS, mujoco_function_address
-from dbfc_gym.walking.stretch import fill_stretch
+from dbfc_gym.walking.stretch import begin_stretch, finish_stretch
 
 pytestmark = pytest.mark.skipif(not native_available(), reason="dbfc_native is not built")
 
@@ -211,17 +212,24 @@ def _count_dbfc_steps(env) -> list[int]:
         ("dbfc_residual", "g1", {}),
     ],
 )
-def test_walking_closed_loop_is_the_python_loop_bit_for_bit(mode: str, robot: str, kwargs: dict) -> None:
+def test_walking_closed_loop_is_the_python_loop_bit_for_bit(mode: str, robot: str, kwargs: dict, monkeypatch) -> None:
     """Walk-v0 through a lift-off, a swing, a push and a touchdown: the closed loop (the walker's references
-    sampled per stretch, its feedback laws in C++) against the walker's command built in Python at
-    every physics step, bit for bit (log(R_des Rᵀ) of :func:`~dbfc_gym.spatial.rotation_error`
-    rounds as Eigen's product does); the same DBFC steps and footsteps."""
+    sampled per stretch, the capture-point adaptations inside it, its feedback laws in C++) against
+    the walker's command built in Python at every physics step, bit for bit (log(R_des Rᵀ) of
+    :func:`~dbfc_gym.spatial.rotation_error` rounds as Eigen's product does); the same DBFC steps
+    and footsteps."""
     runs = []
+    adapted = []  # retargeted or not, each adaptation the compiled stretches took
+    finish = walk_env.finish_stretch
+    monkeypatch.setattr(
+        walk_env, "finish_stretch", lambda w, s: adapted.extend(a[2] for a in s.adaptations) or finish(w, s)
+    )
     for closed in (True, False):
         env = _env(mode, robot, closed, env_id="dbfc_gym/Walk-v0", **kwargs)
         assert env.actions.spans_physics == closed
         env.reset(seed=3)
         dbfc_steps = _count_dbfc_steps(env)
+
         rng = np.random.default_rng(0)
         qpos = []
         for i in range(80):
@@ -236,6 +244,7 @@ def test_walking_closed_loop_is_the_python_loop_bit_for_bit(mode: str, robot: st
     (closed_q, closed_solves, closed_steps), (python_q, python_solves, python_steps) = runs
     assert closed_steps == python_steps and sum(closed_steps.values()) >= 1
     assert closed_solves == python_solves == 80 * env.n_substeps // env.dbfc_every
+    assert len(adapted) >= 5 and any(adapted)  # inside the compiled stretches, some retargeting the swing
     np.testing.assert_array_equal(closed_q, python_q)
 
 
@@ -295,7 +304,7 @@ def test_walker_stretch_starts_the_preview_samples_inside_it() -> None:
 
 @pytest.mark.parametrize("robot", ["humanoid", "g1"])
 def test_compiled_stretch_leaves_the_walker_where_the_python_stretch_does(robot: str) -> None:
-    """dbfc_gym.walking.stretch.fill_stretch (the rows in C++) against WalkingController.stretch on
+    """dbfc_gym.walking.stretch's compiled stretch (the rows in C++, all at once) against WalkingController.stretch on
     twin walkers, in single support through a preview sample and an IK solve: the same preview
     state, IK solution and IK time, bit for bit (the rows themselves: the loop test above)."""
     envs = []
@@ -317,7 +326,7 @@ def test_compiled_stretch_leaves_the_walker_where_the_python_stretch_does(robot:
     frame = compiled.walker.stretch_frame(times)
     assert frame.contacts == stretch.contacts and frame.swing == stretch.swing
     np.testing.assert_array_equal(frame.normal_force_limits, stretch.normal_force_limits)
-    r = frame  # no rows: fill_stretch writes them
+    r = frame  # no rows: the compiled stretch writes them
     swing = (r.swing_position, r.swing_velocity, r.swing_acceleration, r.swing_rotation, r.swing_yaw_rate,
              r.swing_yaw_acceleration)  # fmt: skip
     nominal = compiled.actions.closed_loop.tracking_nominal(
@@ -325,7 +334,7 @@ def test_compiled_stretch_leaves_the_walker_where_the_python_stretch_does(robot:
         (frame.swing, compiled.walker.sole_frame(frame.swing), swing, (1.0, 1.0, 1.0, 1.0)), r.joint_targets,
         r.joint_velocity_targets, frame.normal_force_limits,
     )  # fmt: skip
-    fill_stretch(compiled.walker, times, nominal)
+    finish_stretch(compiled.walker, begin_stretch(compiled.walker, times, nominal))
     assert nominal.rows == len(times)
     a, b = python.walker, compiled.walker
     assert a.preview._t == b.preview._t and a._ik_time == b._ik_time
@@ -338,7 +347,7 @@ def test_compiled_stretch_leaves_the_walker_where_the_python_stretch_does(robot:
     b._ik_q, b._ik_time, sample = b._ik_q.copy(), -1.0, pb._t
     b._ik_q[10] = np.nan
     with pytest.raises(InvalidCommandError, match="walker stretch"):
-        fill_stretch(b, times + 10 * dt, nominal)
+        begin_stretch(b, times + 10 * dt, nominal)
     assert pb._t == sample and b._ik_time == -1.0
 
 

@@ -114,8 +114,7 @@ class StepLimits:
 
     def clamp(self, position: np.ndarray, stance: Footstep, side: Side) -> np.ndarray:
         """``position`` (x, y) of a ``side`` footstep clamped into these limits around ``stance``."""
-        # In plain floats, both ways (numpy's matmul may fuse a multiply-add): the compiled
-        # capture-point adaptation (native/src/walker.cpp) computes the same numbers.
+        # Plain floats (numpy's matmul may fuse a multiply-add), as native/src/walker.cpp computes it.
         c, s = math.cos(stance.yaw), math.sin(stance.yaw)  # yaw_rotation's
         dx, dy = float(position[0]) - stance.x, float(position[1]) - stance.y
         forward = min(max(c * dx + s * dy, -self.max_backward), self.max_forward)

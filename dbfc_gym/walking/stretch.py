@@ -1,17 +1,23 @@
 """The walker's stretch compiled: :meth:`WalkingController.stretch
 <dbfc_gym.walking.walker.WalkingController.stretch>` straight into the rows of the closed loop's
-tracking nominal, in one call of ``dbfc_native.walker_stretch`` (``native/src/walker.hpp``).
+tracking nominal, by a ``dbfc_native.WalkerStretch`` (``native/src/walker.hpp``).
 
 The compiled stretch samples C(t) and steps the preview controller where a sample starts inside
 the stretch, samples the swing sole's trajectory and solves the IK where it falls due
 (extrapolating q_des in between), with the same operations in the same order as the Python
 reference, so the same rows (``tests/test_closed_loop.py`` checks the closed loop against the
-walker's Python command at every physics step, bit for bit). The state it advances (the preview
-track's sample, its controller's X, X_prev and jerk, the IK's last solution) is the walking
-package's own: it is read from and written back into those objects here, so that the walker is
-left where its Python stretch would have left it. What depends on the phase alone (the
-supports, the swing foot, the torso's target, the weight-transfer bounds) stays in Python
-(:meth:`WalkingController.stretch_frame <dbfc_gym.walking.walker.WalkingController.stretch_frame>`).
+walker's Python command at every physics step, bit for bit). In the closed loop it writes each
+row as the loop reaches it, and takes the capture-point adaptations of the swing target that fall
+due inside the stretch (:meth:`Gait.adapt <dbfc_gym.walking.gait.Gait.adapt>` on the model as the
+last DBFC step left it, as :meth:`WalkingController.advance` takes them between stretches; for
+that :meth:`StepLimits.clamp <dbfc_gym.walking.footsteps.StepLimits.clamp>` is plain floats), so
+that only lift-off and touchdown end a stretch. The state it advances (the preview track's
+sample, its controller's X, X_prev and jerk, the IK's last solution, the adaptations) is the
+walking package's own: it is read from those objects here and written back after the loop
+(:func:`finish_stretch`), so that the walker is left where its Python stretches would have left
+it. What depends on the phase alone (the supports, the swing foot, the torso's target, the
+weight-transfer bounds) stays in Python (:meth:`WalkingController.stretch_frame
+<dbfc_gym.walking.walker.WalkingController.stretch_frame>`).
 """
 
 from __future__ import annotations
@@ -22,6 +28,7 @@ import numpy as np
 
 from dbfc_gym.errors import InvalidCommandError
 from dbfc_gym.model.native import compiled_core
+from dbfc_gym.walking.footsteps import lateral_sign
 from dbfc_gym.walking.preview import CLOCK_SLACK
 
 if TYPE_CHECKING:
@@ -35,11 +42,17 @@ def compiles(walker: WalkingController) -> bool:
     return walker.ik._engine is not None and walker.preview.controller._kernel is not None
 
 
-def fill_stretch(walker: WalkingController, times: np.ndarray, nominal: object) -> None:
-    """Write the rows of the tracking ``nominal`` (a ``dbfc_native.TrackingNominal`` built from a
-    ``stretch_frame``: its gains, torso and swing settings and force limits, no rows) for the stretch
-    at ``times`` [s], advancing ``walker``'s preview controller and IK as :meth:`WalkingController
-    .stretch` does."""
+def begin_stretch(
+    walker: WalkingController, times: np.ndarray, nominal: object, step_times: np.ndarray | None = None
+) -> object:
+    """The compiled stretch (a ``dbfc_native.WalkerStretch``) writing the rows of the tracking
+    ``nominal`` (a ``dbfc_native.TrackingNominal`` built from a ``stretch_frame``: its gains, torso and
+    swing settings and force limits, no rows) for the DBFC steps at ``times`` [s], from ``walker``'s
+    state. With ``step_times`` (every physics step's time of the closed loop's run) the loop writes
+    each row as it reaches it, after the capture-point adaptations due at the physics steps before
+    it (as :meth:`WalkingController.advance` takes them: single support, ``adapt_gain`` > 0);
+    without, every row now, as :meth:`WalkingController.stretch` computes them. Either way
+    :func:`finish_stretch` hands its state back to the walker afterwards."""
     track, gait, ik = walker.preview, walker.gait, walker.ik
     controller, swing, held = track.controller, gait.swing, walker._ik_solution
     if swing is None:
@@ -53,20 +66,47 @@ def fill_stretch(walker: WalkingController, times: np.ndarray, nominal: object) 
     plan_times, plan_points = walker.plan.zmp_breakpoints()
     no_joints = np.zeros(0)
     try:
-        out = compiled_core().walker_stretch(
-            nominal, times, walker._z, CLOCK_SLACK, walker.params.touchdown_speed, controller._kernel, plan_times,
-            plan_points, track._t, track.dt, track._X, track._u, controller._X, controller._X_prev, controller._jerk,
+        stretch = compiled_core().WalkerStretch(
+            walker._z, CLOCK_SLACK, walker.params.touchdown_speed, controller._kernel, plan_times, plan_points,
+            track._t, track.dt, track._X, track._u, controller._X, controller._X_prev, controller._jerk,
             ik._engine, held is not None, walker._ik_time if held is not None else 0.0, walker.params.ik_period,
             ik.nominal if walker._ik_q is None else walker._ik_q,
             no_joints if held is None else held.joint_positions, no_joints if held is None else held.joint_velocities,
             left.position3(gait.feet_z["left"]), left.yaw, right.position3(gait.feet_z["right"]), right.yaw, side,
             *swing_args,
         )  # fmt: skip
+        if step_times is None:
+            stretch.fill(nominal, times)
+            return stretch
+        p = walker.params
+        if swing is not None and not gait.double_support and p.adapt_gain > 0.0:
+            adapt_time, plan = gait.adaptation_state()
+            stance, limits = plan.foot(plan.stance), gait.planner.limits
+            stretch.set_adaptation(
+                p.adapt_gain, p.adapt_until, p.preview_dt, walker.omega, limits.max_forward, limits.max_backward,
+                limits.min_width, limits.max_width, lateral_sign(plan.steps[0].side),
+                np.array([stance.x, stance.y, stance.yaw]), np.array([(s.x, s.y) for s in plan.steps]),
+                np.asarray(plan.zmp_start, dtype=float), plan.start_time, plan.step_duration,
+                plan.double_support_duration, plan.stop, adapt_time, swing.target[:2].copy(),
+            )  # fmt: skip
+        stretch.drive(nominal, times, step_times)
     except ValueError as error:  # non-finite IK targets or walker state: the error WholeBodyIK.solve_level raises
         raise InvalidCommandError(f"walker stretch: {error}") from None
+    return stretch
+
+
+def finish_stretch(walker: WalkingController, stretch: object) -> None:
+    """Hand ``stretch``'s state back to ``walker``: the preview controller's and the IK's, as
+    :meth:`WalkingController.stretch` leaves them, and the adaptations it took
+    (:meth:`~dbfc_gym.walking.gait.Gait.apply_shift`)."""
+    track, ik = walker.preview, walker.ik
+    controller = track.controller
+    out = stretch.state()
     track._t, track._X, track._u, controller._X, controller._X_prev, controller._jerk = out[:6]
     solves, ik_time, q, v, errors, iterations = out[6:]
     if solves:
         walker._ik_solution = ik._solution(q, v, errors, iterations)
         walker._ik_q = walker._ik_solution.q
         walker._ik_time = ik_time
+    for t, shift, _, _ in stretch.adaptations:
+        walker.gait.apply_shift(t, shift)

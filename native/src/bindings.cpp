@@ -769,7 +769,7 @@ NB_MODULE(_core, m) {
   controller.def(
       "run",
       [](Controller& ctl, const CommandArgs& command, PyMujocoLink& sim, int n, int every, int phase,
-         const StepResult* previous, bool full_qp, BalanceNominal* nominal, const TrackingNominal* tracking,
+         const StepResult* previous, bool full_qp, BalanceNominal* nominal, TrackingNominal* tracking,
          RecoverNominal* recover, CopFeedback* feedback,
          nb::ndarray<double, nb::ndim<2>, nb::c_contig, nb::device::cpu> applied) {
         const RobotModel& robot = *ctl.robot();
@@ -926,76 +926,144 @@ NB_MODULE(_core, m) {
   using StretchVector = nb::ndarray<const double, nb::ndim<1>, nb::c_contig, nb::device::cpu>;
   using StretchRows = nb::ndarray<const double, nb::ndim<2>, nb::c_contig, nb::device::cpu>;
   using Matrix32R = Eigen::Matrix<double, 3, 2, Eigen::RowMajor>;
-  m.def(
-      "walker_stretch",
-      [](TrackingNominal& nominal, const StretchVector& times, double com_z, double slack, double touchdown_speed,
-         const preview::Gains& kernel, const StretchVector& plan_times, const StretchRows& plan_points,
-         double preview_t, double preview_dt, const Matrix32R& X, const Eigen::Vector2d& u,
-         const Matrix32R& controller_X, const Matrix32R& controller_X_prev, const Eigen::Vector2d& controller_jerk,
-         WholeBodyIK& engine, bool ik_solved, double ik_time, double ik_period, const Eigen::VectorXd& ik_q,
-         const Eigen::VectorXd& joint_positions, const Eigen::VectorXd& joint_velocities,
-         const Eigen::Vector3d& left_position, double left_yaw, const Eigen::Vector3d& right_position,
-         double right_yaw, int swing_side, const Eigen::Vector3d& swing_start, const Eigen::Vector3d& swing_end,
-         double swing_duration, double swing_apex, double swing_start_time, double swing_start_yaw,
-         double swing_yaw_change, const StretchVector& swing_starts, const StretchRows& swing_deltas,
-         double touchdown_time) {
-        if (plan_points.shape(0) != plan_times.shape(0) || plan_points.shape(1) != 2)
-          throw std::invalid_argument("plan_points must be (m, 2) for m plan_times");
-        if (swing_side < -1 || swing_side > 1) throw std::invalid_argument("swing_side must be -1, 0 or 1");
-        StretchPreview preview;
-        preview.t = preview_t;
-        preview.dt = preview_dt;
-        std::copy(X.data(), X.data() + 6, preview.X);
-        std::copy(u.data(), u.data() + 2, preview.u);
-        std::copy(controller_X.data(), controller_X.data() + 6, preview.controller_X);
-        std::copy(controller_X_prev.data(), controller_X_prev.data() + 6, preview.controller_X_prev);
-        std::copy(controller_jerk.data(), controller_jerk.data() + 2, preview.controller_jerk);
-        StretchIK ik;
-        ik.solved = ik_solved;
-        ik.time = ik_time;
-        ik.period = ik_period;
-        ik.q = ik_q;
-        ik.joint_positions = joint_positions;
-        ik.joint_velocities = joint_velocities;
-        StretchFeet feet;
-        for (int a = 0; a < 3; ++a) {
-          feet.position[0][a] = left_position[a];
-          feet.position[1][a] = right_position[a];
-        }
-        feet.yaw[0] = left_yaw;
-        feet.yaw[1] = right_yaw;
-        feet.swing = swing_side;
-        if (swing_side >= 0) {
-          if (swing_deltas.shape(0) != swing_starts.shape(0) || (swing_deltas.shape(0) > 0 && swing_deltas.shape(1) != 2))
-            throw std::invalid_argument("swing_starts and swing_deltas must have one row per correction");
-          feet.trajectory = {{swing_start[0], swing_start[1], swing_start[2]},
-                             {swing_end[0], swing_end[1], swing_end[2]},
-                             swing_duration, swing_apex, swing_start_time, swing_start_yaw, swing_yaw_change};
-          feet.starts.assign(swing_starts.data(), swing_starts.data() + swing_starts.shape(0));
-          feet.deltas.assign(swing_deltas.data(), swing_deltas.data() + swing_deltas.size());
-          feet.touchdown_time = touchdown_time;
-        }
-        const std::vector<double> t(times.data(), times.data() + times.shape(0));
-        const std::vector<double> pt(plan_times.data(), plan_times.data() + plan_times.shape(0));
-        const std::vector<double> pp(plan_points.data(), plan_points.data() + plan_points.size());
-        walker_stretch(t, com_z, slack, touchdown_speed, kernel, pt, pp, preview, engine, ik, feet, nominal);
-        Matrix32R x, x_ctrl, x_prev;
-        std::copy(preview.X, preview.X + 6, x.data());
-        std::copy(preview.controller_X, preview.controller_X + 6, x_ctrl.data());
-        std::copy(preview.controller_X_prev, preview.controller_X_prev + 6, x_prev.data());
-        return nb::make_tuple(preview.t, x, Eigen::Vector2d(preview.u[0], preview.u[1]), x_ctrl, x_prev,
-                              Eigen::Vector2d(preview.controller_jerk[0], preview.controller_jerk[1]), ik.solves,
-                              ik.time, ik.last.q, ik.last.v, Vector18(ik.last.errors), ik.last.iterations);
-      },
-      "nominal"_a, "times"_a, "com_z"_a, "slack"_a, "touchdown_speed"_a, "kernel"_a, "plan_times"_a, "plan_points"_a,
-      "preview_t"_a, "preview_dt"_a, "X"_a, "u"_a, "controller_X"_a, "controller_X_prev"_a, "controller_jerk"_a,
-      "engine"_a, "ik_solved"_a, "ik_time"_a, "ik_period"_a, "ik_q"_a, "joint_positions"_a, "joint_velocities"_a,
-      "left_position"_a, "left_yaw"_a, "right_position"_a, "right_yaw"_a, "swing_side"_a, "swing_start"_a,
-      "swing_end"_a, "swing_duration"_a, "swing_apex"_a, "swing_start_time"_a, "swing_start_yaw"_a,
-      "swing_yaw_change"_a, "swing_starts"_a, "swing_deltas"_a, "touchdown_time"_a,
-      "dbfc_gym.walking.walker.WalkingController.stretch into nominal's rows (native/src/walker.hpp):\n"
-      "returns the preview's (t, X, u, controller X, X_prev, jerk) and the IK's (solves, time, q, v,\n"
-      "errors, iterations) of its last solve.");
+  nb::class_<WalkerStretch>(m, "WalkerStretch",
+                            "The walker's stretch (dbfc_gym.walking.walker.WalkingController.stretch) compiled\n"
+                            "(native/src/walker.hpp): the rows of a TrackingNominal written as Controller.run reaches\n"
+                            "each DBFC step (TrackingNominal.follow), or all at once (fill), with the capture-point\n"
+                            "adaptations due inside the stretch (set_adaptation); state and adaptations read back.")
+      .def(
+          "__init__",
+          [](WalkerStretch* self, double com_z, double slack, double touchdown_speed, const preview::Gains& kernel,
+             const StretchVector& plan_times, const StretchRows& plan_points, double preview_t, double preview_dt,
+             const Matrix32R& X, const Eigen::Vector2d& u, const Matrix32R& controller_X,
+             const Matrix32R& controller_X_prev, const Eigen::Vector2d& controller_jerk, WholeBodyIK& engine,
+             bool ik_solved, double ik_time, double ik_period, const Eigen::VectorXd& ik_q,
+             const Eigen::VectorXd& joint_positions, const Eigen::VectorXd& joint_velocities,
+             const Eigen::Vector3d& left_position, double left_yaw, const Eigen::Vector3d& right_position,
+             double right_yaw, int swing_side, const Eigen::Vector3d& swing_start, const Eigen::Vector3d& swing_end,
+             double swing_duration, double swing_apex, double swing_start_time, double swing_start_yaw,
+             double swing_yaw_change, const StretchVector& swing_starts, const StretchRows& swing_deltas,
+             double touchdown_time) {
+            if (plan_points.shape(0) != plan_times.shape(0) || plan_points.shape(1) != 2)
+              throw std::invalid_argument("plan_points must be (m, 2) for m plan_times");
+            if (swing_side < -1 || swing_side > 1) throw std::invalid_argument("swing_side must be -1, 0 or 1");
+            StretchPreview preview;
+            preview.t = preview_t;
+            preview.dt = preview_dt;
+            std::copy(X.data(), X.data() + 6, preview.X);
+            std::copy(u.data(), u.data() + 2, preview.u);
+            std::copy(controller_X.data(), controller_X.data() + 6, preview.controller_X);
+            std::copy(controller_X_prev.data(), controller_X_prev.data() + 6, preview.controller_X_prev);
+            std::copy(controller_jerk.data(), controller_jerk.data() + 2, preview.controller_jerk);
+            StretchIK ik;
+            ik.solved = ik_solved;
+            ik.time = ik_time;
+            ik.period = ik_period;
+            ik.q = ik_q;
+            ik.joint_positions = joint_positions;
+            ik.joint_velocities = joint_velocities;
+            StretchFeet feet;
+            for (int a = 0; a < 3; ++a) {
+              feet.position[0][a] = left_position[a];
+              feet.position[1][a] = right_position[a];
+            }
+            feet.yaw[0] = left_yaw;
+            feet.yaw[1] = right_yaw;
+            feet.swing = swing_side;
+            if (swing_side >= 0) {
+              if (swing_deltas.shape(0) != swing_starts.shape(0) ||
+                  (swing_deltas.shape(0) > 0 && swing_deltas.shape(1) != 2))
+                throw std::invalid_argument("swing_starts and swing_deltas must have one row per correction");
+              feet.trajectory = {{swing_start[0], swing_start[1], swing_start[2]},
+                                 {swing_end[0], swing_end[1], swing_end[2]},
+                                 swing_duration, swing_apex, swing_start_time, swing_start_yaw, swing_yaw_change};
+              feet.starts.assign(swing_starts.data(), swing_starts.data() + swing_starts.shape(0));
+              feet.deltas.assign(swing_deltas.data(), swing_deltas.data() + swing_deltas.size());
+              feet.touchdown_time = touchdown_time;
+            }
+            new (self) WalkerStretch(
+                com_z, slack, touchdown_speed, kernel,
+                std::vector<double>(plan_times.data(), plan_times.data() + plan_times.shape(0)),
+                std::vector<double>(plan_points.data(), plan_points.data() + plan_points.size()), preview, engine,
+                std::move(ik), std::move(feet));
+          },
+          nb::keep_alive<1, 5>(), nb::keep_alive<1, 15>(), "com_z"_a, "slack"_a, "touchdown_speed"_a, "kernel"_a,
+          "plan_times"_a, "plan_points"_a, "preview_t"_a, "preview_dt"_a, "X"_a, "u"_a, "controller_X"_a,
+          "controller_X_prev"_a, "controller_jerk"_a, "engine"_a, "ik_solved"_a, "ik_time"_a, "ik_period"_a,
+          "ik_q"_a, "joint_positions"_a, "joint_velocities"_a, "left_position"_a, "left_yaw"_a, "right_position"_a,
+          "right_yaw"_a, "swing_side"_a, "swing_start"_a, "swing_end"_a, "swing_duration"_a, "swing_apex"_a,
+          "swing_start_time"_a, "swing_start_yaw"_a, "swing_yaw_change"_a, "swing_starts"_a, "swing_deltas"_a,
+          "touchdown_time"_a)
+      .def(
+          "set_adaptation",
+          [](WalkerStretch& w, double gain, double until, double period, double omega, double max_forward,
+             double max_backward, double min_width, double max_width, double side_sign, const Eigen::Vector3d& stance,
+             const StretchRows& steps, const Eigen::Vector2d& zmp_start, double start_time, double step_duration,
+             double double_support, bool stop, double adapt_time, const Eigen::Vector2d& target) {
+            if (steps.shape(1) != 2) throw std::invalid_argument("steps must be (n, 2)");
+            StretchAdaptation a;
+            a.gain = gain, a.until = until, a.period = period, a.omega = omega;
+            a.max_forward = max_forward, a.max_backward = max_backward, a.min_width = min_width, a.max_width = max_width;
+            a.side_sign = side_sign;
+            std::copy(stance.data(), stance.data() + 3, a.stance);
+            a.steps.assign(steps.data(), steps.data() + steps.size());
+            std::copy(zmp_start.data(), zmp_start.data() + 2, a.zmp_start);
+            a.start_time = start_time, a.step_duration = step_duration, a.double_support = double_support;
+            a.stop = stop;
+            a.adapt_time = adapt_time;
+            std::copy(target.data(), target.data() + 2, a.target);
+            w.set_adaptation(std::move(a));
+          },
+          "gain"_a, "until"_a, "period"_a, "omega"_a, "max_forward"_a, "max_backward"_a, "min_width"_a, "max_width"_a,
+          "side_sign"_a, "stance"_a, "steps"_a, "zmp_start"_a, "start_time"_a, "step_duration"_a, "double_support"_a,
+          "stop"_a, "adapt_time"_a, "target"_a,
+          "Gait.adapt inside the stretch: its parameters (adapt_gain, adapt_until, preview_dt, ω, the StepLimits,\n"
+          "the swinging side's lateral sign), the plan made at touchdown (stance x, y, yaw; steps (n, 2); its ZMP\n"
+          "start and timing), the last adaptation's time and the swing's target (x, y).")
+      .def(
+          "fill",
+          [](WalkerStretch& w, TrackingNominal& nominal, const StretchVector& times) {
+            const int k = static_cast<int>(times.shape(0));
+            w.allocate(k, nominal);
+            for (int i = 0; i < k; ++i) w.row(i, times.data()[i], nominal);
+          },
+          "nominal"_a, "times"_a, "Every row of nominal at times (no adaptation inside): the stretch at once.")
+      .def(
+          "drive",
+          [](WalkerStretch& w, TrackingNominal& nominal, const StretchVector& times, const StretchVector& step_times) {
+            w.allocate(static_cast<int>(times.shape(0)), nominal);
+            nominal.times.assign(times.data(), times.data() + times.shape(0));
+            nominal.step_times.assign(step_times.data(), step_times.data() + step_times.shape(0));
+            nominal.live = &w;
+          },
+          nb::keep_alive<2, 1>(), "nominal"_a, "times"_a, "step_times"_a,
+          "nominal's rows at times (its DBFC steps) written by Controller.run as it reaches each, after the\n"
+          "adaptations due at the physics steps at step_times (one per physics step of the run).")
+      .def(
+          "state",
+          [](const WalkerStretch& w) {
+            const StretchPreview& p = w.preview();
+            const StretchIK& ik = w.ik();
+            Matrix32R x, x_ctrl, x_prev;
+            std::copy(p.X, p.X + 6, x.data());
+            std::copy(p.controller_X, p.controller_X + 6, x_ctrl.data());
+            std::copy(p.controller_X_prev, p.controller_X_prev + 6, x_prev.data());
+            return nb::make_tuple(p.t, x, Eigen::Vector2d(p.u[0], p.u[1]), x_ctrl, x_prev,
+                                  Eigen::Vector2d(p.controller_jerk[0], p.controller_jerk[1]), ik.solves, ik.time,
+                                  ik.last.q, ik.last.v, Vector18(ik.last.errors), ik.last.iterations);
+          },
+          "The preview's (t, X, u, controller X, X_prev, jerk) and the IK's (solves, time, q, v, errors,\n"
+          "iterations) of its last solve.")
+      .def_prop_ro(
+          "adaptations",
+          [](const WalkerStretch& w) {
+            std::vector<std::tuple<double, Eigen::Vector2d, bool, Eigen::Vector2d>> out;
+            for (const auto& r : w.adaptation().records)
+              out.emplace_back(r.t, Eigen::Vector2d(r.shift[0], r.shift[1]), r.retargeted,
+                               Eigen::Vector2d(r.target[0], r.target[1]));
+            return out;
+          },
+          "Each adaptation inside the stretch: (t, shift (2), retargeted, target (2)).");
 
   nb::class_<BalanceNominal>(m, "BalanceNominal",
                              "The standing law (dbfc_gym.laws.balance.balance_command, C_des above the centre of\n"

@@ -3,6 +3,7 @@
 
 #include "cop_feedback.hpp"
 #include "recover.hpp"
+#include "walker.hpp"
 
 #include <algorithm>
 #include <chrono>
@@ -46,7 +47,7 @@ bool physics_step(MujocoLink& link, CopFeedback* feedback, LoopResult& out) {
 
 LoopResult run_closed_loop(Controller& controller, const StepCommand& command, MujocoLink& link, int n, int every,
                            int phase, bool have_result, bool full_qp, BalanceNominal* nominal,
-                           const TrackingNominal* tracking, RecoverNominal* recover, CopFeedback* feedback,
+                           TrackingNominal* tracking, RecoverNominal* recover, CopFeedback* feedback,
                            double* applied, StepResult& result) {
   if (n < 0 || every < 1 || phase < 0) throw std::invalid_argument("need n >= 0, every >= 1, phase >= 0");
   RobotModel& robot = *controller.robot();
@@ -81,13 +82,21 @@ LoopResult run_closed_loop(Controller& controller, const StepCommand& command, M
   TrackingNominal::Buffers buffers;
   if ((nominal != nullptr) + (tracking != nullptr) + (recover != nullptr) > 1)
     throw std::invalid_argument("a loop takes one nominal: a balance, a tracking or a recover one");
-  if (tracking != nullptr) tracking->validate(controller, command.n_contacts);
+  if (tracking != nullptr) {
+    tracking->validate(controller, command.n_contacts);
+    if (tracking->live != nullptr &&
+        (tracking->times.size() != static_cast<size_t>(tracking->rows) || tracking->step_times.size() < static_cast<size_t>(n)))
+      throw std::invalid_argument("the live stretch needs a time per row and per physics step");
+  }
+  WalkerStretch* live = tracking != nullptr ? tracking->live : nullptr;
   if (feedback != nullptr) feedback->validate(link);
   if (recover != nullptr) {
     recover->validate(controller, link);
     recover->values.step_trigger = -1.0;  // held steps before this loop's first solve: no step was asked for
   }
   for (int i = 0; i < n; ++i) {
+    // The walker's adaptation at this step reads the model as the last DBFC step left it.
+    if (live != nullptr && i > 0) live->physics_step(tracking->step_times[i], tracking->step_times[i - 1], robot);
     if (!have_result || (phase + i) % every == 0) {
       // MuJoCo resets a diverging state itself, so a non-finite one means its arrays were edited.
       if (!all_finite(link.qpos, nq) || !all_finite(link.qvel, nv))
@@ -127,6 +136,7 @@ LoopResult run_closed_loop(Controller& controller, const StepCommand& command, M
       }
       if (tracking != nullptr) {
         if (out.solves >= tracking->rows) throw std::invalid_argument("the tracking nominal has a row per DBFC step: too few");
+        if (live != nullptr) live->row(out.solves, tracking->times[out.solves], *tracking);
         tracking->apply(out.solves, robot, command.com_acceleration, command.angular_momentum_rate, cmd, buffers);
       }
       if (recover != nullptr)

@@ -102,14 +102,15 @@ bool physics_step(MujocoLink& link, CopFeedback* feedback, LoopResult& out);
 // row-major) when applied is not null. full_qp: the joint QP of eq (18) instead of the two-stage
 // step. nominal: the command's C̈_des and L̇_des are residuals on it (null: absolute). tracking:
 // the walker's command, row k at the k-th DBFC step of the loop (it needs a row per DBFC step; null:
-// none; not with nominal). recover: Recover-v0's command with its stepper standing (recover.hpp;
+// none; not with nominal); with a live stretch (walker.hpp), each row is written as the loop
+// reaches it, after the capture-point adaptations due at the physics steps before it. recover: Recover-v0's command with its stepper standing (recover.hpp;
 // not with the others): the loop stops after the physics step that follows a DBFC step whose
 // step_trigger is > 0, and its values hold what the last DBFC step executed. feedback: Lift-v0's COP
 // integral, updated after each physics step (cop_feedback.hpp; null: none). Stops early after a
 // divergence warning.
 LoopResult run_closed_loop(Controller& controller, const StepCommand& command, MujocoLink& link, int n, int every,
                            int phase, bool have_result, bool full_qp, BalanceNominal* nominal,
-                           const TrackingNominal* tracking, RecoverNominal* recover, CopFeedback* feedback,
+                           TrackingNominal* tracking, RecoverNominal* recover, CopFeedback* feedback,
                            double* applied, StepResult& result);
 
 }  // namespace dbfc

@@ -21,9 +21,15 @@ Vector3 torso_posture_pd(const Matrix3& rotation, const Vector3& angular_velocit
 void set_torso_task(const RobotModel& robot, const int64_t& frame, const Matrix3& target, double kp, double kd,
                     Vector6& wrench, StepCommand& cmd);
 
+class WalkerStretch;
+
 struct TrackingNominal {
   // Rows: one per DBFC step of the stretch, in order.
   int rows = 0;
+  // Where the rows are written as the loop reaches them (the walker's stretch, walker.hpp): its
+  // DBFC steps' times (rows) and every physics step's time (the loop's n), for its adaptations.
+  WalkerStretch* live = nullptr;
+  std::vector<double> times, step_times;
   // C̈_des, L̇_des: the law plus the command's (residual) or the command's alone.
   bool residual = false;
   std::vector<double> com, com_velocity, com_acceleration;  // C(t), Ċ(t), C̈(t): rows x 3

@@ -1,9 +1,12 @@
 // The walker's references over a stretch of physics steps (dbfc_gym.walking.walker.WalkingController
 // .stretch), compiled: C(t) of the preview controller's samples (stepping it where a sample starts
 // inside the stretch), the swing sole's trajectory, q_des and q̇_des of the IK (solving it where it
-// falls due, extrapolated in between), written as the rows of a TrackingNominal. The same
+// falls due, extrapolated in between), written as the rows of a TrackingNominal, row by row as the
+// closed loop reaches each DBFC step; and the capture-point adaptations of the swing target that
+// fall due inside the stretch (Gait.adapt at the physics steps WalkingController.advance would take
+// them), which move the swing's rows and the plan's ZMP reference for the rows after them. The same
 // operations in the same order as the Python reference, so the same rows bit for bit; the preview
-// controller's and the IK's states come back for the walker to keep.
+// controller's and the IK's states and the adaptations come back for the walker to keep.
 #pragma once
 
 #include "ik.hpp"
@@ -43,12 +46,72 @@ struct StretchFeet {
   double touchdown_time = 0.0;
 };
 
-// Fill out's rows at `times` (ascending, one stretch): com (at height com_z), com_velocity,
-// com_acceleration, the swing rows (when feet.swing >= 0), joint targets; preview and ik advance.
-// slack: CLOCK_SLACK [s]; the plan's ZMP breakpoints (times m, points m x 2 row-major).
-void walker_stretch(const std::vector<double>& times, double com_z, double slack, double touchdown_speed,
-                    const preview::Gains& gains, const std::vector<double>& plan_times,
-                    const std::vector<double>& plan_points, StretchPreview& preview, WholeBodyIK& engine,
-                    StretchIK& ik, const StretchFeet& feet, TrackingNominal& out);
+// Gait.adapt_due / Gait.adapt with FootstepPlanner.placement_shift and StepLimits.clamp on the plan
+// made at touchdown (Gait._unadapted_plan), and the shifted plan's ZMP breakpoints
+// (FootstepPlan._breakpoints): the plan's stance foot (x, y, yaw), its steps (x, y; the first is
+// the swing's target) and its timing. The state: the last adaptation's time and the swing's
+// target; each adaptation is recorded for the walker to replay.
+struct StretchAdaptation {
+  double gain = 0.0, until = 0.0, period = 0.0, omega = 0.0;  // adapt_gain, adapt_until, preview_dt, ω
+  double max_forward = 0.0, max_backward = 0.0, min_width = 0.0, max_width = 0.0;
+  double side_sign = 1.0;  // lateral_sign of the swinging side
+  double stance[3] = {0.0, 0.0, 0.0};
+  std::vector<double> steps;  // n x 2
+  double zmp_start[2] = {0.0, 0.0};
+  double start_time = 0.0, step_duration = 0.0, double_support = 0.0;
+  bool stop = false;
+  double adapt_time = 0.0, target[2] = {0.0, 0.0};
+  struct Record {
+    double t;
+    double shift[2];
+    bool retargeted;
+    double target[2];  // what the swing was retargeted to
+  };
+  std::vector<Record> records;
+};
+
+class WalkerStretch {
+ public:
+  // slack: CLOCK_SLACK [s]; the plan's ZMP breakpoints (times m, points m x 2 row-major). engine
+  // and gains must outlive this object.
+  WalkerStretch(double com_z, double slack, double touchdown_speed, const preview::Gains& gains,
+                std::vector<double> plan_times, std::vector<double> plan_points, StretchPreview preview,
+                WholeBodyIK& engine, StretchIK ik, StretchFeet feet);
+
+  // Adapt the swing target inside the stretch (without: the plan and the swing stay as they are).
+  void set_adaptation(StretchAdaptation adaptation);
+
+  // Row r of out at time t (rows in order): the preview samples due by t, C(t), the swing row, the
+  // IK where due, q_des extrapolated. out must have its rows allocated.
+  void row(int r, double t, TrackingNominal& out);
+
+  // At the physics step at time t (previous: the one before): the adaptation, where it falls due,
+  // read from the robot model as last updated (the walker reads it so between stretches).
+  void physics_step(double t, double previous, const RobotModel& robot);
+
+  // Allocate out's rows for k DBFC steps.
+  void allocate(int k, TrackingNominal& out) const;
+
+  const StretchPreview& preview() const { return preview_; }
+  const StretchIK& ik() const { return ik_; }
+  const StretchFeet& feet() const { return feet_; }
+  const StretchAdaptation& adaptation() const { return adapt_; }
+
+ private:
+  void start_samples(double t);  // PreviewTrack.advance(t): every sample that starts by t
+  void adapt(double t, const RobotModel& robot);
+  void shift_plan(double dx, double dy);
+
+  double com_z_, slack_, touchdown_speed_;
+  const preview::Gains* gains_;
+  std::vector<double> plan_times_, plan_points_;
+  StretchPreview preview_;
+  WholeBodyIK* engine_;
+  StretchIK ik_;
+  StretchFeet feet_;
+  bool adapts_ = false;
+  StretchAdaptation adapt_;
+  double swing_row_[12] = {0};
+};
 
 }  // namespace dbfc
