@@ -303,19 +303,23 @@ class Gait:
         shift = self.planner.placement_shift(
             plan, capture_point, planned_capture_point, omega, time_left, self.params.adapt_gain
         )
-        self.apply_shift(t, shift)
-
-    def apply_shift(self, t: float, shift: np.ndarray) -> None:
-        """:meth:`adapt`'s effect for a placement ``shift`` (x, y) [m] at ``t`` [s]: the swing retargets
-        to the shifted first step (and the plan shifts with it) unless that moves it by 2 mm or less.
-        The compiled stretch (``dbfc_native.WalkerStretch``) hands its adaptations back through it."""
-        self._adapt_time = t
-        plan = self._unadapted_plan
         target = plan.steps[0].position + shift
-        dx, dy = (target - self.swing.target[:2]).tolist()
+        dx, dy = (target - swing.target[:2]).tolist()
         if math.sqrt(dx * dx + dy * dy) > 2e-3:
-            self.swing.retarget(t, target)
+            swing.retarget(t, target)
             self._plan = plan.shifted(shift)
+
+    def take_adaptations(
+        self, t: float, shift: np.ndarray | None, corrections: tuple[np.ndarray, np.ndarray, np.ndarray]
+    ) -> None:
+        """The adaptations that the compiled stretch (``dbfc_native.WalkerStretch``: :meth:`adapt`'s
+        operations) took, the last at ``t`` [s]: the swing's ``corrections`` (starts, deltas, target;
+        :meth:`RetargetableSwing.set_corrections`) as they left it, the plan shifted by the last
+        retargeting ``shift`` (None: none retargeted)."""
+        self._adapt_time = t
+        self.swing.set_corrections(*corrections)
+        if shift is not None:
+            self._plan = self._unadapted_plan.shifted(shift)
 
     def adaptation_state(self) -> tuple[float, FootstepPlan]:
         """(the last adaptation's time [s], the plan made at touchdown that adaptations shift)."""

@@ -98,7 +98,7 @@ def begin_stretch(
 def finish_stretch(walker: WalkingController, stretch: object) -> None:
     """Hand ``stretch``'s state back to ``walker``: the preview controller's and the IK's, as
     :meth:`WalkingController.stretch` leaves them, and the adaptations it took
-    (:meth:`~dbfc_gym.walking.gait.Gait.apply_shift`)."""
+    (:meth:`~dbfc_gym.walking.gait.Gait.take_adaptations`)."""
     track, ik = walker.preview, walker.ik
     controller = track.controller
     out = stretch.state()
@@ -108,5 +108,7 @@ def finish_stretch(walker: WalkingController, stretch: object) -> None:
         walker._ik_solution = ik._solution(q, v, errors, iterations)
         walker._ik_q = walker._ik_solution.q
         walker._ik_time = ik_time
-    for t, shift, _, _ in stretch.adaptations:
-        walker.gait.apply_shift(t, shift)
+    adaptations = stretch.adaptations
+    if adaptations:
+        shifts = [shift for _, shift, retargeted, _ in adaptations if retargeted]
+        walker.gait.take_adaptations(adaptations[-1][0], shifts[-1] if shifts else None, stretch.swing_corrections)

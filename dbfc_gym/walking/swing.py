@@ -273,6 +273,12 @@ class RetargetableSwing:
             self._deltas = np.vstack([self._deltas, delta])
             self.target[:2] += delta
 
+    def set_corrections(self, starts: np.ndarray, deltas: np.ndarray, target_xy: np.ndarray) -> None:
+        """The corrections (start times (k,) [s], shifts (k, 2) [m]) and the target (x, y) [m] that
+        :meth:`retarget` calls leave, as a compiled stretch computed them."""
+        self._starts, self._deltas = np.asarray(starts, dtype=float), np.asarray(deltas, dtype=float).reshape(-1, 2)
+        self.target[:2] = target_xy
+
     def evaluate(self, t: float, touchdown_speed: float) -> SwingState:
         """The desired sole motion at ``t`` [s]; past the planned touchdown, descending at
         ``touchdown_speed`` [m/s] with zero acceleration (the search for the ground). Compiled as

@@ -1063,7 +1063,19 @@ NB_MODULE(_core, m) {
                                Eigen::Vector2d(r.target[0], r.target[1]));
             return out;
           },
-          "Each adaptation inside the stretch: (t, shift (2), retargeted, target (2)).");
+          "Each adaptation inside the stretch: (t, shift (2), retargeted, target (2)).")
+      .def_prop_ro(
+          "swing_corrections",
+          [](const WalkerStretch& w) {
+            const StretchFeet& f = w.feet();
+            const size_t k = f.starts.size();
+            Eigen::Matrix<double, Eigen::Dynamic, 2, Eigen::RowMajor> deltas(static_cast<Eigen::Index>(k), 2);
+            std::copy(f.deltas.begin(), f.deltas.end(), deltas.data());
+            const double* target = w.adaptation().target;
+            return nb::make_tuple(Eigen::VectorXd(Eigen::Map<const Eigen::VectorXd>(f.starts.data(), static_cast<Eigen::Index>(k))),
+                                  deltas, Eigen::Vector2d(target[0], target[1]));
+          },
+          "The swing's retargeting corrections (starts (k,), deltas (k, 2)) and target (x, y) as the stretch left them.");
 
   nb::class_<BalanceNominal>(m, "BalanceNominal",
                              "The standing law (dbfc_gym.laws.balance.balance_command, C_des above the centre of\n"
