@@ -63,6 +63,9 @@ from dbfc_gym.walking.stretch import begin_stretch, compiles, finish_stretch
 from dbfc_gym.walking.walker import WalkingController, WalkingParameters
 from envs.base import DBFCEnv
 
+CONTACT_FORCE = 20.0
+"""F_z [N] above which the plant reports a foot on the ground (the walker's touchdown search)."""
+
 
 class WalkEnv(DBFCEnv):
     """Walk at a commanded velocity with the preview-control / DBFC-VMC walker of Section V-E."""
@@ -128,16 +131,20 @@ class WalkEnv(DBFCEnv):
             # Lift-off / touchdown read the state: refresh the model (in torque/pd modes it is
             # otherwise only updated once per policy step).
             self.update_model()
-            contact = dict(zip(("left", "right"), self.plant.foot_normal_forces() > 20.0, strict=True))
+            loaded = self.plant.foot_normal_forces() > CONTACT_FORCE
+            contact = dict(zip(("left", "right"), loaded, strict=True))
         self.walker.advance(t, self.robot, contact, t - self._timestep)
 
     def _steady_steps(self, limit: int) -> int:
-        """Up to the next push change, lift-off, touchdown or foot adaptation (which the closed loop's
-        compiled stretch takes inside it)."""
+        """Up to the next push change, lift-off, touchdown or foot adaptation (the closed loop's
+        compiled stretch takes the adaptations and watches for the touchdown itself)."""
         t = float(self.data.time)
         pushes = self.pushes.steady_steps(t, self._timestep, limit)
-        loop = getattr(self.actions, "closed_loop", None)
-        return self.walker.steady_steps(t, self._timestep, pushes, adapts=loop is None or not compiles(self.walker))
+        return self.walker.steady_steps(t, self._timestep, pushes, self._compiled_stretch())
+
+    def _compiled_stretch(self) -> bool:
+        """Whether the stretches run in the closed loop's compiled stretch (dbfc modes, native)."""
+        return getattr(self.actions, "closed_loop", None) is not None and compiles(self.walker)
 
     def tracking_command(
         self, values: dict[str, np.ndarray], rows: list[int], residual: bool, loop: ClosedLoop, steps: int
@@ -174,7 +181,8 @@ class WalkEnv(DBFCEnv):
             stretch.normal_force_limits,
         )  # fmt: skip
         if compiled:
-            self._live_stretch = begin_stretch(walker, times, tracking, np.array(step_times))
+            foot = None if stretch.swing is None else self.plant.foot_bodies[("left", "right").index(stretch.swing)]
+            self._live_stretch = begin_stretch(walker, times, tracking, np.array(step_times), (foot, CONTACT_FORCE))
         return command, tracking
 
     def _loop_command(self, values: dict[str, np.ndarray], contacts: tuple[str, ...]) -> Command:

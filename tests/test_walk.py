@@ -152,8 +152,10 @@ def test_observation_carries_command_phase_and_footstep() -> None:
 
 
 @pytest.mark.parametrize(
-    "fields", [{"step_duration": -0.5}, {"double_support_duration": 0.7}, {"load_transfer": 0.5}, {"apex_height": -1}]
-)
+    "fields",
+    [{"step_duration": -0.5}, {"double_support_duration": 0.7}, {"load_transfer": 0.5}, {"apex_height": -1},
+     {"adapt_until": 1.0}, {"adapt_until": -0.1}],
+)  # fmt: skip
 def test_bad_walking_parameters_raise(fields: dict) -> None:
     with pytest.raises(ConfigurationError):
         WalkingParameters(**fields)

@@ -107,6 +107,8 @@ class WalkingParameters:
             positive(getattr(self, name), name)
         if self.load_transfer and self.load_transfer < 1.0:
             raise ConfigurationError(f"load_transfer must be 0 or >= 1, got {self.load_transfer}")
+        if not 0.0 <= self.adapt_until < 1.0:  # the swing target freezes before the touchdown search
+            raise ConfigurationError(f"adapt_until must lie in [0, 1), got {self.adapt_until}")
         for name in ("start_delay", "apex_height", "adapt_gain", "load_transfer", "touchdown_search"):
             if not math.isfinite(getattr(self, name)) or getattr(self, name) < 0.0:
                 raise ConfigurationError(f"{name} must be >= 0, got {getattr(self, name)}")

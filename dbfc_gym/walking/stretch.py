@@ -43,16 +43,23 @@ def compiles(walker: WalkingController) -> bool:
 
 
 def begin_stretch(
-    walker: WalkingController, times: np.ndarray, nominal: object, step_times: np.ndarray | None = None
+    walker: WalkingController,
+    times: np.ndarray,
+    nominal: object,
+    step_times: np.ndarray | None = None,
+    touchdown: tuple[int | None, float] = (None, 0.0),
 ) -> object:
     """The compiled stretch (a ``dbfc_native.WalkerStretch``) writing the rows of the tracking
     ``nominal`` (a ``dbfc_native.TrackingNominal`` built from a ``stretch_frame``: its gains, torso and
     swing settings and force limits, no rows) for the DBFC steps at ``times`` [s], from ``walker``'s
     state. With ``step_times`` (every physics step's time of the closed loop's run) the loop writes
     each row as it reaches it, after the capture-point adaptations due at the physics steps before
-    it (as :meth:`WalkingController.advance` takes them: single support, ``adapt_gain`` > 0);
-    without, every row now, as :meth:`WalkingController.stretch` computes them. Either way
-    :func:`finish_stretch` hands its state back to the walker afterwards."""
+    it (as :meth:`WalkingController.advance` takes them: single support, ``adapt_gain`` > 0), and
+    ``touchdown`` = (the swing foot's MjModel body, the F_z [N] above which the plant reports it
+    down) has the loop stop after the physics step at whose end the due touchdown is found
+    (:meth:`~dbfc_gym.walking.gait.Gait.touchdown_found`); without, every row now, as
+    :meth:`WalkingController.stretch` computes them. Either way :func:`finish_stretch` hands its
+    state back to the walker afterwards."""
     track, gait, ik = walker.preview, walker.gait, walker.ik
     controller, swing, held = track.controller, gait.swing, walker._ik_solution
     if swing is None:
@@ -89,6 +96,8 @@ def begin_stretch(
                 np.asarray(plan.zmp_start, dtype=float), plan.start_time, plan.step_duration,
                 plan.double_support_duration, plan.stop, adapt_time, swing.target[:2].copy(),
             )  # fmt: skip
+        if swing is not None and not gait.double_support and touchdown[0] is not None:
+            stretch.set_touchdown(touchdown[0], p.touchdown_search, touchdown[1])
         stretch.drive(nominal, times, step_times)
     except ValueError as error:  # non-finite IK targets or walker state: the error WholeBodyIK.solve_level raises
         raise InvalidCommandError(f"walker stretch: {error}") from None

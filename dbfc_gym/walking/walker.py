@@ -261,17 +261,17 @@ class WalkingController:
             gait.adapt(t, xi, xi_plan, self.omega)
         self.preview.advance(t, self.plan)
 
-    def steady_steps(self, t: float, timestep: float, limit: int, adapts: bool = True) -> int:
+    def steady_steps(self, t: float, timestep: float, limit: int, compiled: bool = False) -> int:
         """How many physics steps from ``t`` [s] on (the one at ``t`` included), at most ``limit``,
         pass without :meth:`advance` reading the state after any but the last: no lift-off,
-        touchdown or capture-point adaptation (with ``adapts``; else the compiled stretch takes
-        them, :mod:`dbfc_gym.walking.stretch`) falls due, the clock advanced as MuJoCo advances it.
+        touchdown or capture-point adaptation (the ``compiled`` stretch takes these two itself,
+        :mod:`dbfc_gym.walking.stretch`) falls due, the clock advanced as MuJoCo advances it.
         Over them the command depends on the state only through the feedback laws (:meth:`stretch`);
         preview samples may start inside (each the same whenever it is taken)."""
         gait, steps = self.gait, 1
         while steps < limit:
             t += timestep
-            if gait.event_due(t) or (adapts and gait.adapt_due(t)):
+            if (gait.double_support and gait.event_due(t)) if compiled else (gait.event_due(t) or gait.adapt_due(t)):
                 break
             steps += 1
         return steps

@@ -1021,6 +1021,15 @@ NB_MODULE(_core, m) {
           "the swinging side's lateral sign), the plan made at touchdown (stance x, y, yaw; steps (n, 2); its ZMP\n"
           "start and timing), the last adaptation's time and the swing's target (x, y).")
       .def(
+          "set_touchdown",
+          [](WalkerStretch& w, int foot_body, double search, double threshold) {
+            w.set_touchdown(StretchTouchdown{foot_body, search, threshold});
+          },
+          "foot_body"_a, "search"_a, "threshold"_a,
+          "Watch for the swing's touchdown (Gait.touchdown_found): the swing foot's MjModel body, the search\n"
+          "time [s] (touchdown_search) and the F_z [N] above which it is down; Controller.run then stops after\n"
+          "the physics step at whose end it is found (triggered).")
+      .def(
           "fill",
           [](WalkerStretch& w, TrackingNominal& nominal, const StretchVector& times) {
             const int k = static_cast<int>(times.shape(0));

@@ -96,7 +96,13 @@ LoopResult run_closed_loop(Controller& controller, const StepCommand& command, M
   }
   for (int i = 0; i < n; ++i) {
     // The walker's adaptation at this step reads the model as the last DBFC step left it.
-    if (live != nullptr && i > 0) live->physics_step(tracking->step_times[i], tracking->step_times[i - 1], robot);
+    if (live != nullptr && i > 0) {
+      if (live->touchdown_found(tracking->step_times[i], link)) {  // the walker takes it, in Python
+        out.triggered = true;
+        break;
+      }
+      live->physics_step(tracking->step_times[i], tracking->step_times[i - 1], robot);
+    }
     if (!have_result || (phase + i) % every == 0) {
       // MuJoCo resets a diverging state itself, so a non-finite one means its arrays were edited.
       if (!all_finite(link.qpos, nq) || !all_finite(link.qvel, nv))

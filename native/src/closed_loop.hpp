@@ -85,7 +85,8 @@ struct LoopResult {
   int steps = 0;          // physics steps taken
   bool diverged = false;  // stopped after a step that raised a divergence warning
   int solves = 0;         // controller steps taken (model update + solve)
-  bool triggered = false;  // stopped after the step a recover nominal's step_trigger asked for
+  bool triggered = false;  // stopped for the task: after the step a recover nominal's step_trigger asked
+                           // for, or after the step at whose end a live stretch's swing foot touched down
 };
 
 struct RecoverNominal;
@@ -103,7 +104,8 @@ bool physics_step(MujocoLink& link, CopFeedback* feedback, LoopResult& out);
 // step. nominal: the command's C̈_des and L̇_des are residuals on it (null: absolute). tracking:
 // the walker's command, row k at the k-th DBFC step of the loop (it needs a row per DBFC step; null:
 // none; not with nominal); with a live stretch (walker.hpp), each row is written as the loop
-// reaches it, after the capture-point adaptations due at the physics steps before it. recover: Recover-v0's command with its stepper standing (recover.hpp;
+// reaches it, after the capture-point adaptations due at the physics steps before it, and the loop
+// stops after the physics step at whose end the swing foot is found down (triggered). recover: Recover-v0's command with its stepper standing (recover.hpp;
 // not with the others): the loop stops after the physics step that follows a DBFC step whose
 // step_trigger is > 0, and its values hold what the last DBFC step executed. feedback: Lift-v0's COP
 // integral, updated after each physics step (cop_feedback.hpp; null: none). Stops early after a

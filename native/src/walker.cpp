@@ -38,6 +38,25 @@ void WalkerStretch::set_adaptation(StretchAdaptation adaptation) {
   adapts_ = true;
 }
 
+void WalkerStretch::set_touchdown(StretchTouchdown touchdown) {
+  if (feet_.swing < 0) throw std::invalid_argument("a touchdown needs a swing");
+  if (touchdown.foot_body < 0 || !(touchdown.search >= 0.0)) throw std::invalid_argument("bad touchdown search");
+  touchdown_ = touchdown;
+  watches_ = true;
+}
+
+bool WalkerStretch::touchdown_found(double t, MujocoLink& link) const {
+  // Gait.event_due in single support, then Gait.touchdown_found.
+  if (!watches_ || !(t >= feet_.touchdown_time - slack_)) return false;
+  if (touchdown_.search == 0.0 || t >= feet_.touchdown_time + touchdown_.search) return true;
+  if (link.rne_post == nullptr || link.cfrc_ext == nullptr || link.xfrc_applied == nullptr ||
+      touchdown_.foot_body >= link.nbody)
+    throw std::invalid_argument("the touchdown search reads the feet's loads: the link needs mj_rnePostConstraint");
+  link.rne_post(link.model, link.data);  // Plant.foot_normal_forces
+  const int b = touchdown_.foot_body;
+  return link.cfrc_ext[6 * b + 5] - link.xfrc_applied[6 * b + 2] > touchdown_.threshold;
+}
+
 void WalkerStretch::allocate(int k, TrackingNominal& out) const {
   const size_t rows = static_cast<size_t>(k), na = static_cast<size_t>(engine_->nv() - 6);
   out.rows = k;

@@ -9,6 +9,7 @@
 // controller's and the IK's states and the adaptations come back for the walker to keep.
 #pragma once
 
+#include "closed_loop.hpp"
 #include "ik.hpp"
 #include "preview.hpp"
 #include "swing.hpp"
@@ -70,6 +71,15 @@ struct StretchAdaptation {
   std::vector<Record> records;
 };
 
+// The touchdown search (Gait.touchdown_found with the plant's contact flags, envs.walk.WalkEnv
+// ._after_physics_step): past the planned touchdown, the swing foot (its MjModel body) is down when
+// its normal force (MjData.cfrc_ext's F_z less a push's, after mj_rnePostConstraint) exceeds
+// threshold [N], or the search (search [s], 0: none) is over.
+struct StretchTouchdown {
+  int foot_body = -1;
+  double search = 0.0, threshold = 0.0;
+};
+
 class WalkerStretch {
  public:
   // slack: CLOCK_SLACK [s]; the plan's ZMP breakpoints (times m, points m x 2 row-major). engine
@@ -88,6 +98,12 @@ class WalkerStretch {
   // At the physics step at time t (previous: the one before): the adaptation, where it falls due,
   // read from the robot model as last updated (the walker reads it so between stretches).
   void physics_step(double t, double previous, const RobotModel& robot);
+
+  // Watch for the swing's touchdown (without: the stretch holds no touchdown).
+  void set_touchdown(StretchTouchdown touchdown);
+  // Whether the due touchdown is found at the physics step at time t, MjData as the step before
+  // left it (the loop then stops: the walker takes the touchdown).
+  bool touchdown_found(double t, MujocoLink& link) const;
 
   // Allocate out's rows for k DBFC steps.
   void allocate(int k, TrackingNominal& out) const;
@@ -109,8 +125,9 @@ class WalkerStretch {
   WholeBodyIK* engine_;
   StretchIK ik_;
   StretchFeet feet_;
-  bool adapts_ = false;
+  bool adapts_ = false, watches_ = false;
   StretchAdaptation adapt_;
+  StretchTouchdown touchdown_;
   double swing_row_[12] = {0};
 };
 
