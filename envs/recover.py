@@ -153,8 +153,8 @@ class RecoverEnv(BalanceEnv):
 
     def _after_physics_step(self) -> None:
         t = float(self.data.time)
-        values = self.last_command_values
-        if values is not None:
+        values = self.last_command_values  # standing with no step asked for: nothing to retarget
+        if values is not None and (self.stepper.busy or values["step_trigger"][0] > 0.0):
             self.update_model()
             target = self.capture_point() + values["step_target"]
             if not self.stepper.busy and values["step_trigger"][0] > 0.0:
@@ -379,15 +379,15 @@ class RecoverEnv(BalanceEnv):
         """C̈_des and L̇_des with the stepper's contacts, swing acceleration (35) and F_z bounds, and
         the torso posture torque of eq (26) holding the torso upright (as the walker does)."""
         fields = self.stepper.command_fields(float(self.data.time), self.robot)
-        return Command(
-            values["com_acceleration"], values["angular_momentum_rate"], tasks=(self._torso_task(),), **fields
-        )
+        # Standing, the closed loop's RecoverNominal writes the torso torque at each DBFC step.
+        loop = self._compiles_command() and getattr(self.actions, "closed_loop", None) is not None
+        torso = TaskWrench(self.robot.spec.torso_frame) if loop else self._torso_task()
+        return Command(values["com_acceleration"], values["angular_momentum_rate"], tasks=(torso,), **fields)
 
     def _torso_task(self) -> TaskWrench:
         robot, spec = self.robot, self.robot.spec
         frame = self.dbfc.task_frame(spec.torso_frame)
-        yaws = [yaw_of(robot.frame_rotation(f)) for f in self.sole_frames]
-        upright = yaw_rotation(mean_angle(*yaws))
+        upright = yaw_rotation(mean_angle(*[yaw_of(robot.frame_rotation(f)) for f in self.sole_frames]))
         omega = robot.frame_velocity(frame)[3:6]
         torque = torso_posture_pd(robot.frame_rotation(frame), omega, upright, spec.posture_kp, spec.posture_kd)
         return TaskWrench(spec.torso_frame, torque=torque)
