@@ -8,12 +8,14 @@ IK joint targets in the joint PD (25). The walker's clock is the simulation time
 every physics step in every action mode (so the observation's gait phase is always meaningful).
 
 Action (``action_mode``, see :mod:`envs.base`): the Balance fields C̈_des [m/s²] and L̇_des [N·m].
-On the native backend the dbfc modes run in the compiled closed loop: between two walker events
-(lift-off, touchdown, foot adaptation: ``WalkingController.steady_steps``) the walker's references
-depend on time only and are sampled in Python for the stretch, its preview samples started inside
-(:meth:`WalkingController.stretch`), and eq (34), L̇_des = -K L, eq (26) and eq (35)'s PD run in
+On the native backend the dbfc modes run in the compiled closed loop: from one lift-off or
+touchdown to the next (``WalkingController.steady_steps``) a compiled stretch
+(:mod:`dbfc_gym.walking.stretch`) writes the walker's references as the loop reaches each DBFC
+step, its preview samples and IK solves started inside, takes the capture-point adaptations due
+inside and watches for the touchdown, and eq (34), L̇_des = -K L, eq (26) and eq (35)'s PD run in
 C++ at every DBFC step (``dbfc_native.TrackingNominal``); ``tests/test_closed_loop.py`` checks it
-against the walker's command built in Python at every physics step.
+against the walker's command built in Python at every physics step. The torque and pd modes run
+a policy step's physics in one call between walker events too.
 
 - ``dbfc_residual``: added to the walker's eq (34) and L̇_des = -K L; a zero action is the
   scripted walker, re-evaluated every physics step.
