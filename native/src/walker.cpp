@@ -45,9 +45,11 @@ void WalkerStretch::set_touchdown(StretchTouchdown touchdown) {
   watches_ = true;
 }
 
+bool WalkerStretch::touchdown_due(double t) const { return watches_ && t >= feet_.touchdown_time - slack_; }
+
 bool WalkerStretch::touchdown_found(double t, MujocoLink& link) const {
-  // Gait.event_due in single support, then Gait.touchdown_found.
-  if (!watches_ || !(t >= feet_.touchdown_time - slack_)) return false;
+  // Gait.touchdown_found, once due.
+  if (!touchdown_due(t)) return false;
   if (touchdown_.search == 0.0 || t >= feet_.touchdown_time + touchdown_.search) return true;
   if (link.rne_post == nullptr || link.cfrc_ext == nullptr || link.xfrc_applied == nullptr ||
       touchdown_.foot_body >= link.nbody)

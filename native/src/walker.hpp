@@ -101,8 +101,10 @@ class WalkerStretch {
 
   // Watch for the swing's touchdown (without: the stretch holds no touchdown).
   void set_touchdown(StretchTouchdown touchdown);
-  // Whether the due touchdown is found at the physics step at time t, MjData as the step before
+  // Whether the touchdown falls due at the physics step at time t (Gait.event_due: the walker reads
+  // the state then, the model updated from it), and whether it is found, MjData as the step before
   // left it (the loop then stops: the walker takes the touchdown).
+  bool touchdown_due(double t) const;
   bool touchdown_found(double t, MujocoLink& link) const;
 
   // Allocate out's rows for k DBFC steps.
