@@ -93,8 +93,7 @@ def begin_stretch(
                 p.adapt_gain, p.adapt_until, p.preview_dt, walker.omega, limits.max_forward, limits.max_backward,
                 limits.min_width, limits.max_width, lateral_sign(plan.steps[0].side),
                 np.array([stance.x, stance.y, stance.yaw]), np.array([(s.x, s.y) for s in plan.steps]),
-                np.asarray(plan.zmp_start, dtype=float), plan.start_time, plan.step_duration,
-                plan.double_support_duration, plan.stop, adapt_time, swing.target[:2].copy(),
+                np.asarray(plan.zmp_start, dtype=float), plan.stop, adapt_time, swing.target[:2].copy(),
             )  # fmt: skip
         if swing is not None and not gait.double_support and touchdown[0] is not None:
             stretch.set_touchdown(touchdown[0], p.touchdown_search, touchdown[1])

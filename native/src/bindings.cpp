@@ -998,8 +998,8 @@ NB_MODULE(_core, m) {
           "set_adaptation",
           [](WalkerStretch& w, double gain, double until, double period, double omega, double max_forward,
              double max_backward, double min_width, double max_width, double side_sign, const Eigen::Vector3d& stance,
-             const StretchRows& steps, const Eigen::Vector2d& zmp_start, double start_time, double step_duration,
-             double double_support, bool stop, double adapt_time, const Eigen::Vector2d& target) {
+             const StretchRows& steps, const Eigen::Vector2d& zmp_start, bool stop, double adapt_time,
+             const Eigen::Vector2d& target) {
             if (steps.shape(1) != 2) throw std::invalid_argument("steps must be (n, 2)");
             StretchAdaptation a;
             a.gain = gain, a.until = until, a.period = period, a.omega = omega;
@@ -1008,18 +1008,16 @@ NB_MODULE(_core, m) {
             std::copy(stance.data(), stance.data() + 3, a.stance);
             a.steps.assign(steps.data(), steps.data() + steps.size());
             std::copy(zmp_start.data(), zmp_start.data() + 2, a.zmp_start);
-            a.start_time = start_time, a.step_duration = step_duration, a.double_support = double_support;
             a.stop = stop;
             a.adapt_time = adapt_time;
             std::copy(target.data(), target.data() + 2, a.target);
             w.set_adaptation(std::move(a));
           },
           "gain"_a, "until"_a, "period"_a, "omega"_a, "max_forward"_a, "max_backward"_a, "min_width"_a, "max_width"_a,
-          "side_sign"_a, "stance"_a, "steps"_a, "zmp_start"_a, "start_time"_a, "step_duration"_a, "double_support"_a,
-          "stop"_a, "adapt_time"_a, "target"_a,
+          "side_sign"_a, "stance"_a, "steps"_a, "zmp_start"_a, "stop"_a, "adapt_time"_a, "target"_a,
           "Gait.adapt inside the stretch: its parameters (adapt_gain, adapt_until, preview_dt, ω, the StepLimits,\n"
           "the swinging side's lateral sign), the plan made at touchdown (stance x, y, yaw; steps (n, 2); its ZMP\n"
-          "start and timing), the last adaptation's time and the swing's target (x, y).")
+          "start; whether it stops), the last adaptation's time and the swing's target (x, y).")
       .def(
           "set_touchdown",
           [](WalkerStretch& w, int foot_body, double search, double threshold) {

@@ -49,9 +49,9 @@ struct StretchFeet {
 
 // Gait.adapt_due / Gait.adapt with FootstepPlanner.placement_shift and StepLimits.clamp on the plan
 // made at touchdown (Gait._unadapted_plan), and the shifted plan's ZMP breakpoints
-// (FootstepPlan._breakpoints): the plan's stance foot (x, y, yaw), its steps (x, y; the first is
-// the swing's target) and its timing. The state: the last adaptation's time and the swing's
-// target; each adaptation is recorded for the walker to replay.
+// (FootstepPlan._breakpoints, whose times a shift leaves as they are): the plan's stance foot (x, y,
+// yaw), its steps (x, y; the first is the swing's target), its ZMP start and whether it stops. The
+// state: the last adaptation's time and the swing's target; each adaptation is recorded.
 struct StretchAdaptation {
   double gain = 0.0, until = 0.0, period = 0.0, omega = 0.0;  // adapt_gain, adapt_until, preview_dt, ω
   double max_forward = 0.0, max_backward = 0.0, min_width = 0.0, max_width = 0.0;
@@ -59,7 +59,6 @@ struct StretchAdaptation {
   double stance[3] = {0.0, 0.0, 0.0};
   std::vector<double> steps;  // n x 2
   double zmp_start[2] = {0.0, 0.0};
-  double start_time = 0.0, step_duration = 0.0, double_support = 0.0;
   bool stop = false;
   double adapt_time = 0.0, target[2] = {0.0, 0.0};
   struct Record {
