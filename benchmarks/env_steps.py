@@ -222,9 +222,11 @@ def main() -> None:
                     print(
                         f"  {mode:<15}{seconds * 1e6:>9.0f}{1 / seconds:>9.0f}{physics:>7.2f}{physics / torque:>10.2f}"
                     )
+                # What else runs between the mj_steps of the loop, in the layer's figure.
+                extra = {"Walk-v0": " and the walker's stretch", "Lift-v0": " and eq (32)'s update"}.get(name, "")
                 for mode, (seconds, ratio) in layer.items():
-                    print(f"  {mode} closed loop: the DBFC layer {seconds * 1e6:.1f} µs a physics step, x{ratio:.2f} "
-                          "its mj_step")  # fmt: skip
+                    print(f"  {mode} closed loop: the DBFC layer{extra} {seconds * 1e6:.1f} µs a physics step, "
+                          f"x{ratio:.2f} its mj_step")  # fmt: skip
                 for processes in args.processes:
                     rates = {
                         m: vector_rate(env_id, robot, backend, m, processes, args.steps) for m in ("dbfc", "torque")
