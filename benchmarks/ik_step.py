@@ -2,7 +2,7 @@
 
     python benchmarks/ik_step.py [--robots humanoid g1] [--steps 400] [--rounds 5]
 
-Walk-v0 runs its scripted walker (``dbfc_residual``, zero action) for ``--steps`` policy steps and
+Walk-v0 runs its scripted walker (``dbfc_residual``, zero action, the Python loop) for ``--steps`` policy steps and
 records every call of the walker's :meth:`~dbfc_gym.walking.ik.WholeBodyIK.solve_level` (its
 warm start and targets: twice a policy step). The recorded calls are then replayed ``--rounds``
 times on a python-backend and a native-backend IK of the same robot, and the env's ``mj_step`` is
@@ -28,6 +28,9 @@ from dbfc_gym.walking.ik import WholeBodyIK
 def recorded_calls(robot: str, steps: int) -> tuple[list[tuple], list[tuple[np.ndarray, np.ndarray]], gym.Env]:
     """The walker's solve_level arguments over ``steps`` policy steps, and the states visited."""
     env = gym.make("dbfc_gym/Walk-v0", robot=robot, action_mode="dbfc_residual", random_pushes=False)
+    # The Python loop: its walker calls solve_level from Python (the closed loop's compiled stretch
+    # calls the IK in C++, where it cannot be recorded); the same calls, bit for bit.
+    env.unwrapped.actions.closed_loop = None
     env.reset(seed=0)
     ik = env.unwrapped.walker.ik
     calls, states = [], []
