@@ -103,8 +103,12 @@ class WalkEnv(DBFCEnv):
         self._controller_kwargs = {"joint_kp": joint_kp, "joint_kd": joint_kd, "residual_weights": residual_weights}
         self._held_command: tuple[dict, tuple[str, ...], Command] | None = None
         self._heading_cache: tuple[tuple, np.ndarray, np.ndarray] | None = None
-        self._live_stretch: object | None = None
-        """The compiled stretch the closed loop ran last, until its state is back in the walker."""
+        self._live_stretch: tuple[object, object, tuple[str, ...]] | None = None
+        """The compiled stretch the closed loop ran last (with its tracking nominal and contacts),
+        until its state is back in the walker."""
+        self._continued: tuple | None = None
+        """(the swing, that stretch, nominal, contacts) where it took the walker's step after its
+        loop (no event then): the next stretch of the same swing goes on in it."""
         super().__init__(random_pushes=random_pushes, **kwargs)
 
     # ------------------------------------------------------------------------------ the walker
@@ -118,14 +122,18 @@ class WalkEnv(DBFCEnv):
         self.walker.reset(float(self.data.time), self.robot)
 
     def _reset_task(self) -> None:
-        self._live_stretch = None
+        self._live_stretch = self._continued = None
         self.robot.update_from_mujoco(*self.robot_state())
         self.walker.set_velocity(*self.velocity_command)
         self.walker.reset(float(self.data.time), self.robot)
 
     def _after_physics_step(self) -> None:
+        self._continued = None
         if self._live_stretch is not None:  # the closed loop's compiled stretch: its state back first
-            finish_stretch(self.walker, self._live_stretch)
+            live = self._live_stretch[0]
+            finish_stretch(self.walker, live)
+            if live.continued:  # it took the walker's step at this time: the next stretch can go on in it
+                self._continued = (self.walker.gait.swing, *self._live_stretch)
             self._live_stretch = None
         t = float(self.data.time)
         contact = None
@@ -157,7 +165,7 @@ class WalkEnv(DBFCEnv):
         :meth:`_steady_steps`, ``steps`` physics steps)."""
         walker, p = self.walker, self.walking_params
         t, times, wanted, step_times = float(self.data.time), [], set(rows), []
-        for i in range(steps):  # the clock as MuJoCo advances it
+        for i in range(steps + 1):  # the clock as MuJoCo advances it, to the time after the stretch
             if i in wanted:
                 times.append(t)
             step_times.append(t)
@@ -165,6 +173,12 @@ class WalkEnv(DBFCEnv):
         if not times:  # no DBFC step in this stretch: its torques are held, no command is read
             return self._loop_command(values, walker.phase(float(self.data.time)).contacts), None
         times = np.array(times)
+        held = self._continued
+        if held is not None and held[0] is walker.gait.swing:  # the last stretch goes on, in C++
+            _, live, tracking, contacts = held
+            live.drive(tracking, times, np.array(step_times), np.full((len(times), len(contacts)), np.nan))
+            self._live_stretch = (live, tracking, contacts)
+            return self._loop_command(values, contacts), tracking
         compiled = compiles(walker)  # the rows written in C++ as the loop runs, else the Python stretch's
         stretch = walker.stretch_frame(times) if compiled else walker.stretch(times)
         command = self._loop_command(values, stretch.contacts)
@@ -184,7 +198,8 @@ class WalkEnv(DBFCEnv):
         )  # fmt: skip
         if compiled:
             foot = None if stretch.swing is None else self.plant.foot_bodies[("left", "right").index(stretch.swing)]
-            self._live_stretch = begin_stretch(walker, times, tracking, np.array(step_times), (foot, CONTACT_FORCE))
+            live = begin_stretch(walker, times, tracking, np.array(step_times), (foot, CONTACT_FORCE))
+            self._live_stretch = (live, tracking, stretch.contacts)
         return command, tracking
 
     def _loop_command(self, values: dict[str, np.ndarray], contacts: tuple[str, ...]) -> Command:

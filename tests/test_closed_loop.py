@@ -214,16 +214,24 @@ def _count_dbfc_steps(env) -> list[int]:
 )
 def test_walking_closed_loop_is_the_python_loop_bit_for_bit(mode: str, robot: str, kwargs: dict, monkeypatch) -> None:
     """Walk-v0 through a lift-off, a swing, a push and a touchdown: the closed loop (the walker's references
-    sampled per stretch, the capture-point adaptations inside it, its feedback laws in C++) against
+    sampled per stretch, the capture-point adaptations inside it, the touchdown watched, a swing's
+    stretches going on from one loop to the next, its feedback laws in C++) against
     the walker's command built in Python at every physics step, bit for bit (log(R_des Rᵀ) of
     :func:`~dbfc_gym.spatial.rotation_error` rounds as Eigen's product does); the same DBFC steps
     and footsteps."""
     runs = []
-    adapted = []  # retargeted or not, each adaptation the compiled stretches took
+    adapted = [0, 0, 0]  # the compiled stretches' adaptations, those that retargeted, stretches continued
     finish = walk_env.finish_stretch
-    monkeypatch.setattr(
-        walk_env, "finish_stretch", lambda w, s: adapted.extend(a[2] for a in s.adaptations) or finish(w, s)
-    )
+
+    def counted_finish(walker, stretch):
+        adapted[2] += stretch.continued
+        taken = stretch.take_adaptations()  # what finish_stretch hands back, then again for it
+        if taken is not None:
+            adapted[0], adapted[1] = adapted[0] + taken[0], adapted[1] + taken[1]
+            walker.gait.take_adaptations(taken[2], taken[3], stretch.swing_corrections)
+        finish(walker, stretch)
+
+    monkeypatch.setattr(walk_env, "finish_stretch", counted_finish)
     for closed in (True, False):
         env = _env(mode, robot, closed, env_id="dbfc_gym/Walk-v0", **kwargs)
         assert env.actions.spans_physics == closed
@@ -244,7 +252,8 @@ def test_walking_closed_loop_is_the_python_loop_bit_for_bit(mode: str, robot: st
     (closed_q, closed_solves, closed_steps), (python_q, python_solves, python_steps) = runs
     assert closed_steps == python_steps and sum(closed_steps.values()) >= 1
     assert closed_solves == python_solves == 80 * env.n_substeps // env.dbfc_every
-    assert len(adapted) >= 5 and any(adapted)  # inside the compiled stretches, some retargeting the swing
+    assert adapted[0] >= 5 and adapted[1] >= 1  # inside the compiled stretches, some retargeting the swing
+    assert adapted[2] >= 5  # stretches that took the walker's step after them and went on
     np.testing.assert_array_equal(closed_q, python_q)
 
 

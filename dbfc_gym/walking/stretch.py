@@ -117,7 +117,7 @@ def finish_stretch(walker: WalkingController, stretch: object) -> None:
         walker._ik_solution = ik._solution(q, v, errors, iterations)
         walker._ik_q = walker._ik_solution.q
         walker._ik_time = ik_time
-    adaptations = stretch.adaptations
-    if adaptations:
-        shifts = [shift for _, shift, retargeted, _ in adaptations if retargeted]
-        walker.gait.take_adaptations(adaptations[-1][0], shifts[-1] if shifts else None, stretch.swing_corrections)
+    taken = stretch.take_adaptations()
+    if taken is not None:
+        _, _, t, shift = taken
+        walker.gait.take_adaptations(t, shift, stretch.swing_corrections)

@@ -24,6 +24,7 @@
 #include <nanobind/nanobind.h>
 #include <nanobind/ndarray.h>
 #include <nanobind/stl/array.h>
+#include <nanobind/stl/optional.h>
 #include <nanobind/stl/pair.h>
 #include <nanobind/stl/shared_ptr.h>
 #include <nanobind/stl/string.h>
@@ -1037,15 +1038,21 @@ NB_MODULE(_core, m) {
           "nominal"_a, "times"_a, "Every row of nominal at times (no adaptation inside): the stretch at once.")
       .def(
           "drive",
-          [](WalkerStretch& w, TrackingNominal& nominal, const StretchVector& times, const StretchVector& step_times) {
+          [](WalkerStretch& w, TrackingNominal& nominal, const StretchVector& times, const StretchVector& step_times,
+             std::optional<StretchRows> force_limits) {
             w.allocate(static_cast<int>(times.shape(0)), nominal);
+            if (force_limits) nominal.force_limits.assign(force_limits->data(), force_limits->data() + force_limits->size());
             nominal.times.assign(times.data(), times.data() + times.shape(0));
             nominal.step_times.assign(step_times.data(), step_times.data() + step_times.shape(0));
             nominal.live = &w;
           },
-          nb::keep_alive<2, 1>(), "nominal"_a, "times"_a, "step_times"_a,
+          nb::keep_alive<2, 1>(), "nominal"_a, "times"_a, "step_times"_a, "force_limits"_a.none() = nb::none(),
           "nominal's rows at times (its DBFC steps) written by Controller.run as it reaches each, after the\n"
-          "adaptations due at the physics steps at step_times (one per physics step of the run).")
+          "adaptations due at the physics steps at step_times (one per physics step of the run, and the time\n"
+          "after the last: the walker's step there, where the stretch takes it: continued); force_limits:\n"
+          "nominal's F_z bound rows anew (rows, supports), for a stretch driven again.")
+      .def_prop_ro("continued", &WalkerStretch::continued,
+                   "The stretch took the walker's step after its last loop: it can be driven on.")
       .def(
           "state",
           [](const WalkerStretch& w) {
@@ -1061,16 +1068,22 @@ NB_MODULE(_core, m) {
           },
           "The preview's (t, X, u, controller X, X_prev, jerk) and the IK's (solves, time, q, v, errors,\n"
           "iterations) of its last solve.")
-      .def_prop_ro(
-          "adaptations",
-          [](const WalkerStretch& w) {
-            std::vector<std::tuple<double, Eigen::Vector2d, bool, Eigen::Vector2d>> out;
-            for (const auto& r : w.adaptation().records)
-              out.emplace_back(r.t, Eigen::Vector2d(r.shift[0], r.shift[1]), r.retargeted,
-                               Eigen::Vector2d(r.target[0], r.target[1]));
-            return out;
+      .def(
+          "take_adaptations",
+          [](WalkerStretch& w) -> nb::object {
+            const auto records = w.take_records();
+            if (records.empty()) return nb::none();
+            int retargeted = 0;
+            nb::object shift = nb::none();
+            for (const auto& r : records)
+              if (r.retargeted) {
+                ++retargeted;
+                shift = nb::cast(Eigen::Vector2d(r.shift[0], r.shift[1]));
+              }
+            return nb::make_tuple(static_cast<int>(records.size()), retargeted, records.back().t, shift);
           },
-          "Each adaptation inside the stretch: (t, shift (2), retargeted, target (2)).")
+          "The adaptations since the last call, forgotten here: None, or (how many, how many retargeted the\n"
+          "swing, the last one's time, the last retargeting shift (2) or None).")
       .def_prop_ro(
           "swing_corrections",
           [](const WalkerStretch& w) {

@@ -166,6 +166,10 @@ LoopResult run_closed_loop(Controller& controller, const StepCommand& command, M
       break;
     }
   }
+  // The walker's step after the last physics step, where the stretch can take it (walker.hpp).
+  if (live != nullptr && out.steps == n && n > 0 && !out.diverged && !out.triggered &&
+      tracking->step_times.size() > static_cast<size_t>(n))
+    live->boundary(tracking->step_times[n], tracking->step_times[n - 1], link, robot);
   return out;
 }
 

@@ -59,6 +59,19 @@ bool WalkerStretch::touchdown_found(double t, MujocoLink& link) const {
   return link.cfrc_ext[6 * b + 5] - link.xfrc_applied[6 * b + 2] > touchdown_.threshold;
 }
 
+bool WalkerStretch::boundary(double t, double previous, MujocoLink& link, RobotModel& robot) {
+  continued_ = false;
+  if (!watches_) return false;  // double support: the lift-off and its adaptation are the walker's
+  if (touchdown_due(t)) {
+    if (touchdown_found(t, link)) return false;
+    robot.update_from_mujoco(link.qpos, link.qvel);  // as WalkEnv._after_physics_step does then
+  }
+  physics_step(t, previous, robot);
+  start_samples(t);
+  continued_ = true;
+  return true;
+}
+
 void WalkerStretch::allocate(int k, TrackingNominal& out) const {
   const size_t rows = static_cast<size_t>(k), na = static_cast<size_t>(engine_->nv() - 6);
   out.rows = k;

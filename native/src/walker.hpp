@@ -15,6 +15,7 @@
 #include "swing.hpp"
 #include "tracking.hpp"
 
+#include <utility>
 #include <vector>
 
 namespace dbfc {
@@ -106,6 +107,14 @@ class WalkerStretch {
   bool touchdown_due(double t) const;
   bool touchdown_found(double t, MujocoLink& link) const;
 
+  // The walker's step at time t after the stretch's last physics step (previous: that step's time),
+  // taken here where no event falls due then: WalkingController.advance's adaptation and preview
+  // samples, so that the walker's own step at t finds nothing left to do and the stretch can go on
+  // in the next loop (continued). In double support, or where the touchdown is found at t, it is
+  // the walker's (false).
+  bool boundary(double t, double previous, MujocoLink& link, RobotModel& robot);
+  bool continued() const { return continued_; }
+
   // Allocate out's rows for k DBFC steps.
   void allocate(int k, TrackingNominal& out) const;
 
@@ -113,6 +122,8 @@ class WalkerStretch {
   const StretchIK& ik() const { return ik_; }
   const StretchFeet& feet() const { return feet_; }
   const StretchAdaptation& adaptation() const { return adapt_; }
+  // The adaptations recorded since the last call, forgotten here.
+  std::vector<StretchAdaptation::Record> take_records() { return std::exchange(adapt_.records, {}); }
 
  private:
   void start_samples(double t);  // PreviewTrack.advance(t): every sample that starts by t
@@ -126,7 +137,7 @@ class WalkerStretch {
   WholeBodyIK* engine_;
   StretchIK ik_;
   StretchFeet feet_;
-  bool adapts_ = false, watches_ = false;
+  bool adapts_ = false, watches_ = false, continued_ = false;
   StretchAdaptation adapt_;
   StretchTouchdown touchdown_;
   double swing_row_[12] = {0};
