@@ -12,7 +12,9 @@ due inside the stretch (:meth:`Gait.adapt <dbfc_gym.walking.gait.Gait.adapt>` on
 last DBFC step left it, as :meth:`WalkingController.advance` takes them between stretches; for
 that :meth:`StepLimits.clamp <dbfc_gym.walking.footsteps.StepLimits.clamp>` is plain floats), and
 watches for the touchdown (the loop stops after the physics step at whose end the swing foot is
-down), so that a stretch runs from one lift-off or touchdown to the next. The state it advances (the preview track's
+down), so that a stretch runs from one lift-off or touchdown to the next: where no event falls due
+after a loop it takes the walker's step there (``continued``) and the env drives it again in the
+next loop (``envs.walk.WalkEnv.tracking_command``). The state it advances (the preview track's
 sample, its controller's X, X_prev and jerk, the IK's last solution, the adaptations) is the
 walking package's own: it is read from those objects here and written back after the loop
 (:func:`finish_stretch`), so that the walker is left where its Python stretches would have left
