@@ -88,8 +88,8 @@ def begin_stretch(
         if step_times is None:
             stretch.fill(nominal, times)
             return stretch
-        p = walker.params
-        if swing is not None and not gait.double_support and p.adapt_gain > 0.0:
+        p, single = walker.params, swing is not None and not gait.double_support
+        if single and p.adapt_gain > 0.0:
             adapt_time, plan = gait.adaptation_state()
             stance, limits = plan.foot(plan.stance), gait.planner.limits
             stretch.set_adaptation(
@@ -98,7 +98,7 @@ def begin_stretch(
                 np.array([stance.x, stance.y, stance.yaw]), np.array([(s.x, s.y) for s in plan.steps]),
                 np.asarray(plan.zmp_start, dtype=float), plan.stop, adapt_time, swing.target[:2].copy(),
             )  # fmt: skip
-        if swing is not None and not gait.double_support and touchdown[0] is not None:
+        if single and touchdown[0] is not None:
             stretch.set_touchdown(touchdown[0], p.touchdown_search, touchdown[1])
         stretch.drive(nominal, times, step_times)
     except ValueError as error:  # non-finite IK targets or walker state: the error WholeBodyIK.solve_level raises

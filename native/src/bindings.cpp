@@ -852,7 +852,7 @@ NB_MODULE(_core, m) {
         const int nu = static_cast<int>(sim.ctrl.shape(0));
         const double* target = nullptr;
         if (pd != nullptr) {
-          pd->validate(sim.link, static_cast<int>(sim.qpos.shape(0)), static_cast<int>(sim.qvel.shape(0)), nu);
+          pd->validate(static_cast<int>(sim.qpos.shape(0)), static_cast<int>(sim.qvel.shape(0)), nu);
           if (!targets.is_valid() || targets.shape(0) != static_cast<size_t>(nu))
             throw std::invalid_argument("the PD law needs one target per actuator");
           target = targets.data();

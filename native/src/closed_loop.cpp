@@ -96,16 +96,10 @@ LoopResult run_closed_loop(Controller& controller, const StepCommand& command, M
   }
   for (int i = 0; i < n; ++i) {
     // The walker's adaptation at this step reads the model as the last DBFC step left it.
-    if (live != nullptr && i > 0) {
-      const double t = tracking->step_times[i];
-      if (live->touchdown_due(t)) {  // WalkEnv._after_physics_step reads the state
-        if (live->touchdown_found(t, link)) {  // the walker takes it, in Python
-          out.triggered = true;
-          break;
-        }
-        robot.update_from_mujoco(link.qpos, link.qvel);  // update_model(): what an adaptation now reads
-      }
-      live->physics_step(t, tracking->step_times[i - 1], robot);
+    if (live != nullptr && i > 0 &&
+        !live->walker_step(tracking->step_times[i], tracking->step_times[i - 1], link, robot)) {
+      out.triggered = true;  // the touchdown is found: the walker takes it, in Python
+      break;
     }
     if (!have_result || (phase + i) % every == 0) {
       // MuJoCo resets a diverging state itself, so a non-finite one means its arrays were edited.

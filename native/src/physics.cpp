@@ -6,7 +6,7 @@
 
 namespace dbfc {
 
-void PdLaw::validate(const MujocoLink&, int nq, int nv, int nu) const {
+void PdLaw::validate(int nq, int nv, int nu) const {
   const size_t n = static_cast<size_t>(nu);
   if (static_cast<size_t>(kp.size()) != n || static_cast<size_t>(kd.size()) != n ||
       static_cast<size_t>(limit.size()) != n || qpos_index.size() != n || qvel_index.size() != n)

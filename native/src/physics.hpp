@@ -17,7 +17,7 @@ struct PdLaw {
   Eigen::VectorXd kp, kd, limit;  // [N·m/rad], [N·m·s/rad], [N·m]
   std::vector<int> qpos_index, qvel_index;
 
-  void validate(const MujocoLink& link, int nq, int nv, int nu) const;
+  void validate(int nq, int nv, int nu) const;
   void control(const MujocoLink& link, const double* targets, double* ctrl) const;
 };
 

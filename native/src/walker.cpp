@@ -45,11 +45,8 @@ void WalkerStretch::set_touchdown(StretchTouchdown touchdown) {
   watches_ = true;
 }
 
-bool WalkerStretch::touchdown_due(double t) const { return watches_ && t >= feet_.touchdown_time - slack_; }
-
 bool WalkerStretch::touchdown_found(double t, MujocoLink& link) const {
   // Gait.touchdown_found, once due.
-  if (!touchdown_due(t)) return false;
   if (touchdown_.search == 0.0 || t >= feet_.touchdown_time + touchdown_.search) return true;
   if (link.rne_post == nullptr || link.cfrc_ext == nullptr || link.xfrc_applied == nullptr ||
       touchdown_.foot_body >= link.nbody)
@@ -59,17 +56,24 @@ bool WalkerStretch::touchdown_found(double t, MujocoLink& link) const {
   return link.cfrc_ext[6 * b + 5] - link.xfrc_applied[6 * b + 2] > touchdown_.threshold;
 }
 
-bool WalkerStretch::boundary(double t, double previous, MujocoLink& link, RobotModel& robot) {
-  continued_ = false;
-  if (!watches_) return false;  // double support: the lift-off and its adaptation are the walker's
-  if (touchdown_due(t)) {
+bool WalkerStretch::walker_step(double t, double previous, MujocoLink& link, RobotModel& robot) {
+  if (watches_ && t >= feet_.touchdown_time - slack_) {  // Gait.event_due in single support
     if (touchdown_found(t, link)) return false;
-    robot.update_from_mujoco(link.qpos, link.qvel);  // as WalkEnv._after_physics_step does then
+    robot.update_from_mujoco(link.qpos, link.qvel);  // update_model(): what an adaptation now reads
   }
-  physics_step(t, previous, robot);
-  start_samples(t);
-  continued_ = true;
+  if (!adapts_) return true;
+  // Gait.adapt_due (single support with its swing is the stretch's phase).
+  const StretchAdaptation& a = adapt_;
+  if (a.gain <= 0.0 || t - feet_.trajectory.start_time > a.until * feet_.trajectory.duration) return true;
+  if (!(t - a.adapt_time >= a.period - slack_)) return true;
+  start_samples(previous);  // WalkingController.advance(previous=): before t's adaptation
+  adapt(t, robot);
   return true;
+}
+
+void WalkerStretch::boundary(double t, double previous, MujocoLink& link, RobotModel& robot) {
+  continued_ = watches_ && walker_step(t, previous, link, robot);  // double support: the walker's
+  if (continued_) start_samples(t);
 }
 
 void WalkerStretch::allocate(int k, TrackingNominal& out) const {
@@ -156,16 +160,6 @@ void WalkerStretch::row(int r, double t, TrackingNominal& out) {
   }
 }
 
-void WalkerStretch::physics_step(double t, double previous, const RobotModel& robot) {
-  if (!adapts_) return;
-  // Gait.adapt_due (single support with its swing is the stretch's phase).
-  const StretchAdaptation& a = adapt_;
-  if (a.gain <= 0.0 || t - feet_.trajectory.start_time > a.until * feet_.trajectory.duration) return;
-  if (!(t - a.adapt_time >= a.period - slack_)) return;
-  start_samples(previous);  // WalkingController.advance(previous=): before t's adaptation
-  adapt(t, robot);
-}
-
 void WalkerStretch::adapt(double t, const RobotModel& robot) {
   StretchAdaptation& a = adapt_;
   // The planned ξ from C(t), Ċ(t) (reference_com: the current sample), the measured from the model.
@@ -194,7 +188,7 @@ void WalkerStretch::adapt(double t, const RobotModel& robot) {
   const double shift[2] = {moved[0] - first[0], moved[1] - first[1]};
   const double target[2] = {first[0] + shift[0], first[1] + shift[1]};
   const double ex = target[0] - a.target[0], ey = target[1] - a.target[1];
-  StretchAdaptation::Record record{t, {shift[0], shift[1]}, false, {target[0], target[1]}};
+  StretchAdaptation::Record record{t, {shift[0], shift[1]}, false};
   if (std::sqrt(ex * ex + ey * ey) > 2e-3) {
     // RetargetableSwing.retarget(t, target), then the plan shifted.
     if (feet_.touchdown_time - t > 1e-3 && (ex != 0.0 || ey != 0.0)) {

@@ -66,7 +66,6 @@ struct StretchAdaptation {
     double t;
     double shift[2];
     bool retargeted;
-    double target[2];  // what the swing was retargeted to
   };
   std::vector<Record> records;
 };
@@ -95,24 +94,20 @@ class WalkerStretch {
   // IK where due, q_des extrapolated. out must have its rows allocated.
   void row(int r, double t, TrackingNominal& out);
 
-  // At the physics step at time t (previous: the one before): the adaptation, where it falls due,
-  // read from the robot model as last updated (the walker reads it so between stretches).
-  void physics_step(double t, double previous, const RobotModel& robot);
-
   // Watch for the swing's touchdown (without: the stretch holds no touchdown).
   void set_touchdown(StretchTouchdown touchdown);
-  // Whether the touchdown falls due at the physics step at time t (Gait.event_due: the walker reads
-  // the state then, the model updated from it), and whether it is found, MjData as the step before
-  // left it (the loop then stops: the walker takes the touchdown).
-  bool touchdown_due(double t) const;
-  bool touchdown_found(double t, MujocoLink& link) const;
 
-  // The walker's step at time t after the stretch's last physics step (previous: that step's time),
-  // taken here where no event falls due then: WalkingController.advance's adaptation and preview
-  // samples, so that the walker's own step at t finds nothing left to do and the stretch can go on
-  // in the next loop (continued). In double support, or where the touchdown is found at t, it is
-  // the walker's (false).
-  bool boundary(double t, double previous, MujocoLink& link, RobotModel& robot);
+  // The walker's step at the physics step at time t (previous: the one before), MjData as that
+  // step left it (WalkEnv._after_physics_step, WalkingController.advance): once the touchdown is
+  // due, its search (the model updated from MjData, as the walker does then), then the
+  // adaptation where it falls due, on the robot model as last updated. False where the touchdown
+  // is found: the loop stops and the walker takes it.
+  bool walker_step(double t, double previous, MujocoLink& link, RobotModel& robot);
+
+  // The walker's step at time t after the stretch's last physics step, taken here in single
+  // support with its preview samples, unless the touchdown is found then: the walker's own step at
+  // t finds nothing left to do and the stretch can go on in the next loop (continued).
+  void boundary(double t, double previous, MujocoLink& link, RobotModel& robot);
   bool continued() const { return continued_; }
 
   // Allocate out's rows for k DBFC steps.
@@ -127,6 +122,7 @@ class WalkerStretch {
 
  private:
   void start_samples(double t);  // PreviewTrack.advance(t): every sample that starts by t
+  bool touchdown_found(double t, MujocoLink& link) const;
   void adapt(double t, const RobotModel& robot);
   void shift_plan(double dx, double dy);
 
