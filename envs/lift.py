@@ -71,6 +71,7 @@ from dbfc_gym.laws.lift import CopIntegrator, lift_force, lift_task_wrenches
 from dbfc_gym.model.native import native_module
 from dbfc_gym.model.robots import RobotSpec, robot_spec
 from dbfc_gym.sim.plant import mujoco_function_address, total_center_of_pressure
+from dbfc_gym.sim.pushes import steps_until
 from envs.base import CommandField, DBFCEnv
 from envs.lift_scene import LiftScene, add_bucket_and_masses
 
@@ -185,9 +186,7 @@ class LiftEnv(DBFCEnv):
         if self._compiled_cop is not None:  # the physics steps have integrated it
             self.cop_feedback.shift[:] = self._compiled_cop.shift
         elif self.cop_feedback.ki:
-            self.cop_feedback.update(
-                self.plant.sole_positions().mean(axis=0), self.plant.total_cop(), self.model.opt.timestep
-            )
+            self.cop_feedback.update(self.cop_target(), self.plant.total_cop(), self.model.opt.timestep)
 
     def _physics_feedback(self) -> object | None:
         """Eq (32)'s integral in C++ (``dbfc_native.CopFeedback``), loaded with its state here."""
@@ -205,12 +204,7 @@ class LiftEnv(DBFCEnv):
         limit = super()._steady_steps(limit)
         if self._n_dropped >= self.n_masses:
             return limit
-        t, due, dt = self.data.time, self._drop_times[self._n_dropped], self.model.opt.timestep
-        for steps in range(1, limit):
-            t += dt
-            if t >= due:
-                return steps
-        return limit
+        return steps_until(self.data.time, self.model.opt.timestep, limit, self._drop_times[self._n_dropped])
 
     # ----------------------------------------------------------------------------- measurements
     def bucket_height(self) -> float:

@@ -11,6 +11,20 @@ import numpy as np
 from dbfc_gym.errors import InvalidCommandError
 
 
+def steps_until(t: float, timestep: float, limit: int, due: float) -> int:
+    """How many physics steps from ``t`` [s] on, at most ``limit``, run before the clock reaches
+    ``due`` [s]: the first step after which ``t`` (advanced as MuJoCo advances ``data.time``) is
+    >= ``due``, so that a task event there falls on the same physics step as when it is checked
+    after every one."""
+    steps = 1
+    while steps < limit:
+        t += timestep
+        if t >= due:
+            break
+        steps += 1
+    return steps
+
+
 @dataclass
 class Push:
     """A world-frame force [N] on ``body`` from ``start`` for ``duration`` [s] of simulated time."""
@@ -124,10 +138,4 @@ class PushSchedule:
         at ``t``), at most ``limit``, leave ``xfrc_applied`` as it is: the simulated clock is
         advanced exactly as MuJoCo advances ``data.time``, so a push starts and ends on the same
         physics step as when :meth:`apply` runs before every one."""
-        steps = 1
-        while steps < limit:
-            t += timestep
-            if t >= self._next_change:
-                break
-            steps += 1
-        return steps
+        return steps_until(t, timestep, limit, self._next_change)
