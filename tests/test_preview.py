@@ -232,3 +232,45 @@ def test_compiled_step_and_sample_are_the_python_reference(plan) -> None:
             np.testing.assert_allclose(got, want, rtol=0, atol=1e-14)
         # One time in floats (the walker's C(t)): the compiled sample's numbers exactly.
         assert [track.evaluate(float(s)) for s in times] == [tuple(r) for r in np.hstack(sampled).tolist()]
+
+
+@pytest.mark.skipif(compiled_core() is None, reason="dbfc_native is not installed")
+def test_compiled_advance_is_the_samples_one_by_one(plan) -> None:
+    """PreviewTrack.advance over several samples in one compiled call (written into the track's
+    arrays in place): the state of the samples started one by one through ``_start`` (the compiled
+    step) exactly, and of the python track to round-off, at irregular advance times (0 to 4
+    samples at once, times off the sample grid); a call with no sample due changes nothing."""
+    tracks = [PreviewTrack(PreviewController(Z_C)) for _ in range(3)]
+    tracks[2].controller._kernel = None  # the python reference
+    for track in tracks:
+        track.reset(0.9, plan, [0.03, 0.0], [0.05, -0.02])
+    rng = np.random.default_rng(7)
+    t, batches = 0.9, 0
+    while t < 9.5:
+        t += rng.choice([0.0, 0.004, 0.01, 0.02, 0.035])
+        due = tracks[0].sample_due(t)
+        batches += due and t - tracks[0]._t >= 0.02
+        tracks[0].advance(t, plan)
+        while tracks[1].sample_due(t):
+            tracks[1]._start(tracks[1]._t + tracks[1].dt, plan)
+        tracks[2].advance(t, plan)
+        batched, single, python = tracks
+        assert batched._t == single._t == python._t
+        for name in ("_X", "_u"):
+            np.testing.assert_array_equal(getattr(batched, name), getattr(single, name))
+            np.testing.assert_allclose(getattr(batched, name), getattr(python, name), rtol=0, atol=1e-9)
+        for name in ("_X", "_X_prev", "_jerk"):
+            np.testing.assert_array_equal(getattr(batched.controller, name), getattr(single.controller, name))
+    assert batches > 50
+    kernel, c = tracks[0].controller._kernel, tracks[0].controller
+    times, points = plan.zmp_breakpoints()
+    with pytest.raises(ValueError, match="no preview sample is due"):
+        kernel.advance(
+            points, times, tracks[0]._t, 1e-9, tracks[0]._t, c.dt, tracks[0]._X, tracks[0]._u, c._X, c._X_prev, c._jerk
+        )
+    with pytest.raises(TypeError):  # a read-only (or converted) state array would lose the result
+        frozen = c._X.copy()
+        frozen.flags.writeable = False
+        kernel.advance(
+            points, times, 20.0, 1e-9, tracks[0]._t, c.dt, tracks[0]._X, tracks[0]._u, frozen, c._X_prev, c._jerk
+        )

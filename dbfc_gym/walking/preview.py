@@ -326,9 +326,21 @@ class PreviewTrack:
         self._start(t, plan)
 
     def advance(self, t: float, plan) -> None:
-        """Step the preview controller through every sample that starts before ``t`` [s]."""
-        while self.sample_due(t):
-            self._start(self._t + self.dt, plan)
+        """Step the preview controller through every sample that starts before ``t`` [s] (where
+        ``dbfc_native`` loads, all of them in one compiled call: the same steps as :meth:`_start`
+        takes one by one, on ``plan.zmp_breakpoints()``)."""
+        if not self.sample_due(t):
+            return
+        c = self.controller
+        if c._kernel is None:
+            while self.sample_due(t):
+                self._start(self._t + self.dt, plan)
+            return
+        times, points = plan.zmp_breakpoints()
+        # In place: the kernel writes the sample's and the controller's state into their arrays.
+        self._t = c._kernel.advance(
+            points, times, t, CLOCK_SLACK, self._t, self.dt, self._X, self._u, c._X, c._X_prev, c._jerk
+        )
 
     def sample_due(self, t: float) -> bool:
         """Whether :meth:`advance` to ``t`` [s] starts a new sample."""

@@ -444,6 +444,8 @@ NB_MODULE(_core, m) {
       "acceleration (3 each), yaw, yaw rate, yaw acceleration].");
 
   using Matrix32 = Eigen::Matrix<double, 3, 2, Eigen::RowMajor>;
+  using State32 = nb::ndarray<double, nb::shape<3, 2>, nb::c_contig, nb::device::cpu>;
+  using State2 = nb::ndarray<double, nb::shape<2>, nb::c_contig, nb::device::cpu>;
   nb::class_<preview::Gains>(m, "PreviewKernel",
                              "The constants of dbfc_gym.walking.preview.PreviewController, for its compiled step.")
       .def(
@@ -476,7 +478,36 @@ NB_MODULE(_core, m) {
           },
           "points"_a, "times"_a, "t_start"_a, "dt"_a, "X"_a, "X_prev"_a, "jerk"_a,
           "PreviewController.step on the reference p_ref(t_start + k dt), k = 0..N, interpolated between the\n"
-          "breakpoints (FootstepPlan.zmp_breakpoints): the next state X (3, 2) and its jerk u (2,).");
+          "breakpoints (FootstepPlan.zmp_breakpoints): the next state X (3, 2) and its jerk u (2,).")
+      .def(
+          "advance",
+          [corners](const preview::Gains& self, const Polygon& points, const Vector& times, double t, double slack,
+                    double sample_time, double dt, State32 X_sample, State2 u, State32 X, State32 X_prev, State2 jerk) {
+            const int m = corners(points, "points");
+            if (m < 1 || static_cast<int>(times.shape(0)) != m)
+              throw std::invalid_argument("need one breakpoint time per point, at least one");
+            if (!(dt > 0.0)) throw std::invalid_argument("the sample time dt must be > 0");
+            if (!(t >= sample_time + dt - slack)) throw std::invalid_argument("no preview sample is due by t");
+            preview::Track track;
+            track.t = sample_time;
+            track.dt = dt;
+            std::copy(X.data(), X.data() + 6, track.controller_X);
+            std::copy(X_prev.data(), X_prev.data() + 6, track.controller_X_prev);
+            std::copy(jerk.data(), jerk.data() + 2, track.controller_jerk);
+            preview::advance(self, times.data(), points.data(), m, slack, t, track);
+            std::copy(track.X, track.X + 6, X_sample.data());
+            std::copy(track.u, track.u + 2, u.data());
+            std::copy(track.controller_X, track.controller_X + 6, X.data());
+            std::copy(track.controller_X_prev, track.controller_X_prev + 6, X_prev.data());
+            std::copy(track.controller_jerk, track.controller_jerk + 2, jerk.data());
+            return track.t;
+          },
+          "points"_a, "times"_a, "t"_a, "slack"_a, "sample_time"_a, "dt"_a, "X_sample"_a.noconvert(),
+          "u"_a.noconvert(), "X"_a.noconvert(), "X_prev"_a.noconvert(), "jerk"_a.noconvert(),
+          "PreviewTrack.advance to t: every sample due (t >= its start + dt - slack) from the one that\n"
+          "started at sample_time, each a step on the breakpoints' reference (at least one must be due).\n"
+          "Writes the last sample's X_k (3, 2) and jerk u_k (2,) and the controller's X, X_prev and jerk in\n"
+          "place (C-contiguous float64 arrays, not copied in) and returns that sample's start [s].");
   m.def(
       "constant_jerk",
       [](const Matrix32& X, const Eigen::Vector2d& u, const Vector& tau) {
@@ -948,7 +979,7 @@ NB_MODULE(_core, m) {
             if (plan_points.shape(0) != plan_times.shape(0) || plan_points.shape(1) != 2)
               throw std::invalid_argument("plan_points must be (m, 2) for m plan_times");
             if (swing_side < -1 || swing_side > 1) throw std::invalid_argument("swing_side must be -1, 0 or 1");
-            StretchPreview preview;
+            preview::Track preview;
             preview.t = preview_t;
             preview.dt = preview_dt;
             std::copy(X.data(), X.data() + 6, preview.X);
@@ -1056,7 +1087,7 @@ NB_MODULE(_core, m) {
       .def(
           "state",
           [](const WalkerStretch& w) {
-            const StretchPreview& p = w.preview();
+            const preview::Track& p = w.preview();
             const StretchIK& ik = w.ik();
             Matrix32R x, x_ctrl, x_prev;
             std::copy(p.X, p.X + 6, x.data());

@@ -67,6 +67,16 @@ void step(const Gains& g, const double* times, const double* points, int m, doub
   jerk[1] = u[1];
 }
 
+void advance(const Gains& gains, const double* times, const double* points, int m, double slack, double t,
+             Track& p) {
+  while (t >= p.t + p.dt - slack) {
+    p.t = p.t + p.dt;
+    std::copy(p.controller_X, p.controller_X + 6, p.X);
+    step(gains, times, points, m, p.t, p.dt, p.controller_X, p.controller_X_prev, p.controller_jerk);
+    std::copy(p.controller_jerk, p.controller_jerk + 2, p.u);
+  }
+}
+
 void constant_jerk(const double* X, const double* u, const double* tau, int k, double* out) {
   for (int i = 0; i < k; ++i) {
     const double t = tau[i];

@@ -27,6 +27,19 @@ struct Gains {
 void step(const Gains& gains, const double* times, const double* points, int m, double t_start, double dt,
           double* X, double* X_prev, double* jerk);
 
+// PreviewTrack's state: the current sample's start t [s] and length dt, its X_k (3 x 2 row-major)
+// and jerk u_k (2), and the controller's X, X_prev and jerk (PreviewController._X, _X_prev, _jerk).
+struct Track {
+  double t = 0.0, dt = 0.0;
+  double X[6] = {0}, u[2] = {0};
+  double controller_X[6] = {0}, controller_X_prev[6] = {0}, controller_jerk[2] = {0};
+};
+
+// PreviewTrack.advance to t [s]: every sample due (t >= its start + dt - slack) started in turn, as
+// _start(_t + dt) starts it (X_k, then the step's jerk u_k), on the breakpoints' reference.
+void advance(const Gains& gains, const double* times, const double* points, int m, double slack, double t,
+             Track& track);
+
 // PreviewTrack._at: C(τ), Ċ(τ), C̈(τ) of the sample X (3 x 2) with jerk u (2) at k offsets τ [s]
 // into it, rows of out (k x 6 row-major): position, velocity, acceleration (x, y each).
 void constant_jerk(const double* X, const double* u, const double* tau, int k, double* out);

@@ -13,7 +13,7 @@
 namespace dbfc {
 
 WalkerStretch::WalkerStretch(double com_z, double slack, double touchdown_speed, const preview::Gains& gains,
-                             std::vector<double> plan_times, std::vector<double> plan_points, StretchPreview preview,
+                             std::vector<double> plan_times, std::vector<double> plan_points, preview::Track preview,
                              WholeBodyIK& engine, StretchIK ik, StretchFeet feet)
     : com_z_(com_z), slack_(slack), touchdown_speed_(touchdown_speed), gains_(&gains),
       plan_times_(std::move(plan_times)), plan_points_(std::move(plan_points)), preview_(preview), engine_(&engine),
@@ -95,14 +95,8 @@ void WalkerStretch::allocate(int k, TrackingNominal& out) const {
 }
 
 void WalkerStretch::start_samples(double t) {
-  StretchPreview& p = preview_;
-  while (t >= p.t + p.dt - slack_) {  // PreviewTrack.sample_due, _start(_t + dt): X_k, then the step's jerk u_k
-    p.t = p.t + p.dt;
-    std::copy(p.controller_X, p.controller_X + 6, p.X);
-    preview::step(*gains_, plan_times_.data(), plan_points_.data(), static_cast<int>(plan_times_.size()), p.t, p.dt,
-                  p.controller_X, p.controller_X_prev, p.controller_jerk);
-    std::copy(p.controller_jerk, p.controller_jerk + 2, p.u);
-  }
+  preview::advance(*gains_, plan_times_.data(), plan_points_.data(), static_cast<int>(plan_times_.size()), slack_, t,
+                   preview_);
 }
 
 void WalkerStretch::row(int r, double t, TrackingNominal& out) {

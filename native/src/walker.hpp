@@ -20,14 +20,6 @@
 
 namespace dbfc {
 
-// PreviewTrack: the current sample (start time t [s], state X 3 x 2 row-major, jerk u) and its
-// PreviewController's state (X, X_prev, jerk), updated as the stretch starts samples.
-struct StretchPreview {
-  double t = 0.0, dt = 0.0;
-  double X[6] = {0}, u[2] = {0};
-  double controller_X[6] = {0}, controller_X_prev[6] = {0}, controller_jerk[2] = {0};
-};
-
 // The walker's IK: the held solution (solved: one is held; its time [s], q and q_des, q̇_des) and
 // its period [s]; solves counts the IK solves of the stretch, last holds the latest.
 struct StretchIK {
@@ -84,7 +76,7 @@ class WalkerStretch {
   // slack: CLOCK_SLACK [s]; the plan's ZMP breakpoints (times m, points m x 2 row-major). engine
   // and gains must outlive this object.
   WalkerStretch(double com_z, double slack, double touchdown_speed, const preview::Gains& gains,
-                std::vector<double> plan_times, std::vector<double> plan_points, StretchPreview preview,
+                std::vector<double> plan_times, std::vector<double> plan_points, preview::Track preview,
                 WholeBodyIK& engine, StretchIK ik, StretchFeet feet);
 
   // Adapt the swing target inside the stretch (without: the plan and the swing stay as they are).
@@ -113,7 +105,7 @@ class WalkerStretch {
   // Allocate out's rows for k DBFC steps.
   void allocate(int k, TrackingNominal& out) const;
 
-  const StretchPreview& preview() const { return preview_; }
+  const preview::Track& preview() const { return preview_; }
   const StretchIK& ik() const { return ik_; }
   const StretchFeet& feet() const { return feet_; }
   const StretchAdaptation& adaptation() const { return adapt_; }
@@ -129,7 +121,7 @@ class WalkerStretch {
   double com_z_, slack_, touchdown_speed_;
   const preview::Gains* gains_;
   std::vector<double> plan_times_, plan_points_;
-  StretchPreview preview_;
+  preview::Track preview_;
   WholeBodyIK* engine_;
   StretchIK ik_;
   StretchFeet feet_;
