@@ -343,13 +343,17 @@ def test_compiled_stretch_leaves_the_walker_where_the_python_stretch_does(robot:
         (frame.swing, compiled.walker.sole_frame(frame.swing), swing, (1.0, 1.0, 1.0, 1.0)), r.joint_targets,
         r.joint_velocity_targets, frame.normal_force_limits,
     )  # fmt: skip
-    finish_stretch(compiled.walker, begin_stretch(compiled.walker, times, nominal))
+    live = begin_stretch(compiled.walker, times, nominal)
+    finish_stretch(compiled.walker, live)
     assert nominal.rows == len(times)
+    with pytest.raises(ValueError, match="q has the wrong size"):  # the state is written in place, never resized
+        live.ik_into(np.empty(3), np.empty(compiled.walker.ik.nv), np.empty(18))
     a, b = python.walker, compiled.walker
     assert a.preview._t == b.preview._t and a._ik_time == b._ik_time
     pa, pb = a.preview, b.preview
     for x, y in [(pa._X, pb._X), (pa._u, pb._u), (pa.controller._X, pb.controller._X), (a._ik_q, b._ik_q),
-                 (pa.controller._jerk, pb.controller._jerk), (a._ik_solution.v, b._ik_solution.v)]:  # fmt: skip
+                 (pa.controller._X_prev, pb.controller._X_prev), (pa.controller._jerk, pb.controller._jerk),
+                 (a._ik_solution.v, b._ik_solution.v)]:  # fmt: skip
         np.testing.assert_array_equal(x, y)
     assert a._ik_solution.iterations == b._ik_solution.iterations
     # A non-finite IK warm start: the same clear error as WholeBodyIK.solve_level, the walker untouched.

@@ -112,9 +112,10 @@ def finish_stretch(walker: WalkingController, stretch: object) -> None:
     (:meth:`~dbfc_gym.walking.gait.Gait.take_adaptations`)."""
     track, ik = walker.preview, walker.ik
     controller = track.controller
-    out = stretch.state()
-    track._t, track._X, track._u, controller._X, controller._X_prev, controller._jerk = out[:6]
-    solves, ik_time, q, v, errors, iterations = out[6:]
+    # In place (a returned array costs more than its copy): the track's and its controller's arrays.
+    track._t = stretch.preview_into(track._X, track._u, controller._X, controller._X_prev, controller._jerk)
+    q, v, errors = np.empty(ik.nq), np.empty(ik.nv), np.empty(18)
+    solves, ik_time, iterations = stretch.ik_into(q, v, errors)
     if solves:
         walker._ik_solution = ik._solution(q, v, errors, iterations)
         walker._ik_q = walker._ik_solution.q

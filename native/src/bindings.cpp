@@ -957,6 +957,7 @@ NB_MODULE(_core, m) {
 
   using StretchVector = nb::ndarray<const double, nb::ndim<1>, nb::c_contig, nb::device::cpu>;
   using StretchRows = nb::ndarray<const double, nb::ndim<2>, nb::c_contig, nb::device::cpu>;
+  using StretchOut = nb::ndarray<double, nb::ndim<1>, nb::c_contig, nb::device::cpu>;
   using Matrix32R = Eigen::Matrix<double, 3, 2, Eigen::RowMajor>;
   nb::class_<WalkerStretch>(m, "WalkerStretch",
                             "The walker's stretch (dbfc_gym.walking.walker.WalkingController.stretch) compiled\n"
@@ -1085,20 +1086,39 @@ NB_MODULE(_core, m) {
       .def_prop_ro("continued", &WalkerStretch::continued,
                    "The stretch took the walker's step after its last loop: it can be driven on.")
       .def(
-          "state",
-          [](const WalkerStretch& w) {
+          "preview_into",
+          [](const WalkerStretch& w, State32 X_sample, State2 u, State32 X, State32 X_prev, State2 jerk) {
             const preview::Track& p = w.preview();
-            const StretchIK& ik = w.ik();
-            Matrix32R x, x_ctrl, x_prev;
-            std::copy(p.X, p.X + 6, x.data());
-            std::copy(p.controller_X, p.controller_X + 6, x_ctrl.data());
-            std::copy(p.controller_X_prev, p.controller_X_prev + 6, x_prev.data());
-            return nb::make_tuple(p.t, x, Eigen::Vector2d(p.u[0], p.u[1]), x_ctrl, x_prev,
-                                  Eigen::Vector2d(p.controller_jerk[0], p.controller_jerk[1]), ik.solves, ik.time,
-                                  ik.last.q, ik.last.v, Vector18(ik.last.errors), ik.last.iterations);
+            std::copy(p.X, p.X + 6, X_sample.data());
+            std::copy(p.u, p.u + 2, u.data());
+            std::copy(p.controller_X, p.controller_X + 6, X.data());
+            std::copy(p.controller_X_prev, p.controller_X_prev + 6, X_prev.data());
+            std::copy(p.controller_jerk, p.controller_jerk + 2, jerk.data());
+            return p.t;
           },
-          "The preview's (t, X, u, controller X, X_prev, jerk) and the IK's (solves, time, q, v, errors,\n"
-          "iterations) of its last solve.")
+          "X_sample"_a.noconvert(), "u"_a.noconvert(), "X"_a.noconvert(), "X_prev"_a.noconvert(),
+          "jerk"_a.noconvert(),
+          "The preview's state written into the PreviewTrack's (X_sample, u) and its controller's (X, X_prev,\n"
+          "jerk) arrays in place (C-contiguous float64); returns the current sample's start [s].")
+      .def(
+          "ik_into",
+          [](const WalkerStretch& w, StretchOut q, StretchOut v, StretchOut errors) {
+            const StretchIK& ik = w.ik();
+            if (ik.solves > 0) {
+              const auto fill = [](const Eigen::VectorXd& from, StretchOut& to, const char* name) {
+                if (static_cast<Eigen::Index>(to.shape(0)) != from.size())
+                  throw std::invalid_argument(std::string(name) + " has the wrong size");
+                std::copy(from.data(), from.data() + from.size(), to.data());
+              };
+              fill(ik.last.q, q, "q");
+              fill(ik.last.v, v, "v");
+              fill(ik.last.errors, errors, "errors");
+            }
+            return std::make_tuple(ik.solves, ik.time, ik.last.iterations);
+          },
+          "q"_a.noconvert(), "v"_a.noconvert(), "errors"_a.noconvert(),
+          "The IK's last solve written into q (nq), v (nv) and errors (18) in place, where it solved; returns\n"
+          "(solves, the last solve's time [s], its iterations).")
       .def(
           "take_adaptations",
           [](WalkerStretch& w) -> nb::object {
