@@ -117,6 +117,30 @@ nb::ndarray<nb::numpy, double> copy_rowmajor(const Eigen::MatrixXd& m) {
   });
 }
 
+// PreviewTrack's state (dbfc_gym.walking.preview) from its arrays and back: the sample's X (3 x 2
+// row-major) and u (2), its controller's X, X_prev and jerk; C-contiguous, so plain copies.
+preview::Track preview_track(double t, double dt, const double* X, const double* u, const double* controller_X,
+                             const double* controller_X_prev, const double* controller_jerk) {
+  preview::Track track;
+  track.t = t;
+  track.dt = dt;
+  std::copy(X, X + 6, track.X);
+  std::copy(u, u + 2, track.u);
+  std::copy(controller_X, controller_X + 6, track.controller_X);
+  std::copy(controller_X_prev, controller_X_prev + 6, track.controller_X_prev);
+  std::copy(controller_jerk, controller_jerk + 2, track.controller_jerk);
+  return track;
+}
+
+void write_track(const preview::Track& track, double* X, double* u, double* controller_X, double* controller_X_prev,
+                 double* controller_jerk) {
+  std::copy(track.X, track.X + 6, X);
+  std::copy(track.u, track.u + 2, u);
+  std::copy(track.controller_X, track.controller_X + 6, controller_X);
+  std::copy(track.controller_X_prev, track.controller_X_prev + 6, controller_X_prev);
+  std::copy(track.controller_jerk, track.controller_jerk + 2, controller_jerk);
+}
+
 const char* path_name(ContactPath path) {
   switch (path) {
     case ContactPath::direct: return "single_support_direct";
@@ -488,18 +512,10 @@ NB_MODULE(_core, m) {
               throw std::invalid_argument("need one breakpoint time per point, at least one");
             if (!(dt > 0.0)) throw std::invalid_argument("the sample time dt must be > 0");
             if (!(t >= sample_time + dt - slack)) throw std::invalid_argument("no preview sample is due by t");
-            preview::Track track;
-            track.t = sample_time;
-            track.dt = dt;
-            std::copy(X.data(), X.data() + 6, track.controller_X);
-            std::copy(X_prev.data(), X_prev.data() + 6, track.controller_X_prev);
-            std::copy(jerk.data(), jerk.data() + 2, track.controller_jerk);
+            preview::Track track =
+                preview_track(sample_time, dt, X_sample.data(), u.data(), X.data(), X_prev.data(), jerk.data());
             preview::advance(self, times.data(), points.data(), m, slack, t, track);
-            std::copy(track.X, track.X + 6, X_sample.data());
-            std::copy(track.u, track.u + 2, u.data());
-            std::copy(track.controller_X, track.controller_X + 6, X.data());
-            std::copy(track.controller_X_prev, track.controller_X_prev + 6, X_prev.data());
-            std::copy(track.controller_jerk, track.controller_jerk + 2, jerk.data());
+            write_track(track, X_sample.data(), u.data(), X.data(), X_prev.data(), jerk.data());
             return track.t;
           },
           "points"_a, "times"_a, "t"_a, "slack"_a, "sample_time"_a, "dt"_a, "X_sample"_a.noconvert(),
@@ -980,14 +996,8 @@ NB_MODULE(_core, m) {
             if (plan_points.shape(0) != plan_times.shape(0) || plan_points.shape(1) != 2)
               throw std::invalid_argument("plan_points must be (m, 2) for m plan_times");
             if (swing_side < -1 || swing_side > 1) throw std::invalid_argument("swing_side must be -1, 0 or 1");
-            preview::Track preview;
-            preview.t = preview_t;
-            preview.dt = preview_dt;
-            std::copy(X.data(), X.data() + 6, preview.X);
-            std::copy(u.data(), u.data() + 2, preview.u);
-            std::copy(controller_X.data(), controller_X.data() + 6, preview.controller_X);
-            std::copy(controller_X_prev.data(), controller_X_prev.data() + 6, preview.controller_X_prev);
-            std::copy(controller_jerk.data(), controller_jerk.data() + 2, preview.controller_jerk);
+            const preview::Track preview = preview_track(preview_t, preview_dt, X.data(), u.data(), controller_X.data(),
+                                                         controller_X_prev.data(), controller_jerk.data());
             StretchIK ik;
             ik.solved = ik_solved;
             ik.time = ik_time;
@@ -1088,13 +1098,8 @@ NB_MODULE(_core, m) {
       .def(
           "preview_into",
           [](const WalkerStretch& w, State32 X_sample, State2 u, State32 X, State32 X_prev, State2 jerk) {
-            const preview::Track& p = w.preview();
-            std::copy(p.X, p.X + 6, X_sample.data());
-            std::copy(p.u, p.u + 2, u.data());
-            std::copy(p.controller_X, p.controller_X + 6, X.data());
-            std::copy(p.controller_X_prev, p.controller_X_prev + 6, X_prev.data());
-            std::copy(p.controller_jerk, p.controller_jerk + 2, jerk.data());
-            return p.t;
+            write_track(w.preview(), X_sample.data(), u.data(), X.data(), X_prev.data(), jerk.data());
+            return w.preview().t;
           },
           "X_sample"_a.noconvert(), "u"_a.noconvert(), "X"_a.noconvert(), "X_prev"_a.noconvert(),
           "jerk"_a.noconvert(),
