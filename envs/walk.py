@@ -107,8 +107,8 @@ class WalkEnv(DBFCEnv):
         """The compiled stretch the closed loop ran last (with its tracking nominal and contacts),
         until its state is back in the walker."""
         self._continued: tuple | None = None
-        """(the swing, that stretch, nominal, contacts) where it took the walker's step after its
-        loop (no event then): the next stretch of the same swing goes on in it."""
+        """(its phase's key, that stretch, nominal, contacts) where it took the walker's step after
+        its loop (no event then): the next stretch of the same phase goes on in it."""
         super().__init__(random_pushes=random_pushes, **kwargs)
 
     # ------------------------------------------------------------------------------ the walker
@@ -133,7 +133,7 @@ class WalkEnv(DBFCEnv):
             live = self._live_stretch[0]
             finish_stretch(self.walker, live)
             if live.continued:  # it took the walker's step at this time: the next stretch can go on in it
-                self._continued = (self.walker.gait.swing, *self._live_stretch)
+                self._continued = (self._phase_key(), *self._live_stretch)
             self._live_stretch = None
         t = float(self.data.time)
         contact = None
@@ -174,9 +174,10 @@ class WalkEnv(DBFCEnv):
             return self._loop_command(values, walker.phase(float(self.data.time)).contacts), None
         times = np.array(times)
         held = self._continued
-        if held is not None and held[0] is walker.gait.swing:  # the last stretch goes on, in C++
+        if held is not None and held[0] is self._phase_key():  # the last stretch goes on, in C++
             _, live, tracking, contacts = held
-            live.drive(tracking, times, np.array(step_times), np.full((len(times), len(contacts)), np.nan))
+            limits = walker.gait.normal_force_limit_rows(times, contacts, self.robot.mass, walker.gravity, walker.f_min)
+            live.drive(tracking, times, np.array(step_times), limits)
             self._live_stretch = (live, tracking, contacts)
             return self._loop_command(values, contacts), tracking
         compiled = compiles(walker)  # the rows written in C++ as the loop runs, else the Python stretch's
@@ -201,6 +202,12 @@ class WalkEnv(DBFCEnv):
             live = begin_stretch(walker, times, tracking, np.array(step_times), (foot, CONTACT_FORCE))
             self._live_stretch = (live, tracking, stretch.contacts)
         return command, tracking
+
+    def _phase_key(self) -> object:
+        """What a stretch goes on in: the swing in single support, the footstep plan in double
+        support (a touchdown makes a new one; a lift-off, a swing)."""
+        gait = self.walker.gait
+        return gait.plan if gait.swing is None else gait.swing
 
     def _loop_command(self, values: dict[str, np.ndarray], contacts: tuple[str, ...]) -> Command:
         """The action's C̈_des, L̇_des on ``contacts``: one Command while both stay (the closed loop

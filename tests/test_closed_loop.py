@@ -214,17 +214,19 @@ def _count_dbfc_steps(env) -> list[int]:
 )
 def test_walking_closed_loop_is_the_python_loop_bit_for_bit(mode: str, robot: str, kwargs: dict, monkeypatch) -> None:
     """Walk-v0 through a lift-off, a swing, a push and a touchdown: the closed loop (the walker's references
-    sampled per stretch, the capture-point adaptations inside it, the touchdown watched, a swing's
-    stretches going on from one loop to the next, its feedback laws in C++) against
+    sampled per stretch, the capture-point adaptations inside it, the touchdown watched, the stretches
+    of a swing or a double support going on from one loop to the next, its feedback laws in C++) against
     the walker's command built in Python at every physics step, bit for bit (log(R_des Rᵀ) of
     :func:`~dbfc_gym.spatial.rotation_error` rounds as Eigen's product does); the same DBFC steps
     and footsteps."""
     runs = []
-    adapted = [0, 0, 0]  # the compiled stretches' adaptations, those that retargeted, stretches continued
+    # The compiled stretches' adaptations, those that retargeted, stretches continued (in double support).
+    adapted = [0, 0, 0, 0]
     finish = walk_env.finish_stretch
 
     def counted_finish(walker, stretch):
         adapted[2] += stretch.continued
+        adapted[3] += stretch.continued and walker.gait.double_support
         taken = stretch.take_adaptations()  # what finish_stretch hands back, then again for it
         if taken is not None:
             adapted[0], adapted[1] = adapted[0] + taken[0], adapted[1] + taken[1]
@@ -254,6 +256,7 @@ def test_walking_closed_loop_is_the_python_loop_bit_for_bit(mode: str, robot: st
     assert closed_solves == python_solves == 80 * env.n_substeps // env.dbfc_every
     assert adapted[0] >= 5 and adapted[1] >= 1  # inside the compiled stretches, some retargeting the swing
     assert adapted[2] >= 5  # stretches that took the walker's step after them and went on
+    assert adapted[3] >= 5 and adapted[2] - adapted[3] >= 5  # in both phases
     np.testing.assert_array_equal(closed_q, python_q)
 
 
@@ -348,6 +351,8 @@ def test_compiled_stretch_leaves_the_walker_where_the_python_stretch_does(robot:
     assert nominal.rows == len(times)
     with pytest.raises(ValueError, match="q has the wrong size"):  # the state is written in place, never resized
         live.ik_into(np.empty(3), np.empty(compiled.walker.ik.nv), np.empty(18))
+    with pytest.raises(ValueError, match="lift-off ends a double support"):  # this stretch has a swing
+        live.set_lift_off(t + 1.0)
     a, b = python.walker, compiled.walker
     assert a.preview._t == b.preview._t and a._ik_time == b._ik_time
     pa, pb = a.preview, b.preview

@@ -60,7 +60,8 @@ def begin_stretch(
     it (as :meth:`WalkingController.advance` takes them: single support, ``adapt_gain`` > 0), and
     ``touchdown`` = (the swing foot's MjModel body, the F_z [N] above which the plant reports it
     down) has the loop stop after the physics step at whose end the due touchdown is found
-    (:meth:`~dbfc_gym.walking.gait.Gait.touchdown_found`); without, every row now, as
+    (:meth:`~dbfc_gym.walking.gait.Gait.touchdown_found`), and a double-support stretch can go on
+    up to its lift-off; without, every row now, as
     :meth:`WalkingController.stretch` computes them. Either way :func:`finish_stretch` hands its
     state back to the walker afterwards."""
     track, gait, ik = walker.preview, walker.gait, walker.ik
@@ -100,6 +101,8 @@ def begin_stretch(
             )  # fmt: skip
         if single and touchdown[0] is not None:
             stretch.set_touchdown(touchdown[0], p.touchdown_search, touchdown[1])
+        elif gait.double_support:
+            stretch.set_lift_off(gait.next_event_time())
         stretch.drive(nominal, times, step_times)
     except ValueError as error:  # non-finite IK targets or walker state: the error WholeBodyIK.solve_level raises
         raise InvalidCommandError(f"walker stretch: {error}") from None

@@ -1070,6 +1070,9 @@ NB_MODULE(_core, m) {
           "Watch for the swing's touchdown (Gait.touchdown_found): the swing foot's MjModel body, the search\n"
           "time [s] (touchdown_search) and the F_z [N] above which it is down; Controller.run then stops after\n"
           "the physics step at whose end it is found (triggered).")
+      .def("set_lift_off", &WalkerStretch::set_lift_off, "lift_off"_a,
+           "A double-support stretch: the lift-off time [s] (Gait.next_event_time) after which it cannot go on;\n"
+           "its boundary takes the walker's step (preview samples) where the lift-off is not due then.")
       .def(
           "fill",
           [](WalkerStretch& w, TrackingNominal& nominal, const StretchVector& times) {

@@ -71,8 +71,18 @@ bool WalkerStretch::walker_step(double t, double previous, MujocoLink& link, Rob
   return true;
 }
 
+void WalkerStretch::set_lift_off(double lift_off) {
+  if (feet_.swing >= 0) throw std::invalid_argument("a lift-off ends a double support: the stretch has a swing");
+  if (!std::isfinite(lift_off)) throw std::invalid_argument("the lift-off time must be finite");
+  lift_off_ = lift_off;
+  lifts_ = true;
+}
+
 void WalkerStretch::boundary(double t, double previous, MujocoLink& link, RobotModel& robot) {
-  continued_ = watches_ && walker_step(t, previous, link, robot);  // double support: the walker's
+  if (lifts_)
+    continued_ = !(t >= lift_off_ - slack_);  // Gait.event_due in double support: no adaptation there
+  else
+    continued_ = watches_ && walker_step(t, previous, link, robot);
   if (continued_) start_samples(t);
 }
 

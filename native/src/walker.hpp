@@ -96,9 +96,14 @@ class WalkerStretch {
   // is found: the loop stops and the walker takes it.
   bool walker_step(double t, double previous, MujocoLink& link, RobotModel& robot);
 
-  // The walker's step at time t after the stretch's last physics step, taken here in single
-  // support with its preview samples, unless the touchdown is found then: the walker's own step at
-  // t finds nothing left to do and the stretch can go on in the next loop (continued).
+  // A double-support stretch that ends before the lift-off at lift_off [s] (Gait.next_event_time):
+  // its boundary can go on (without: the stretch ends at its loop's last step).
+  void set_lift_off(double lift_off);
+
+  // The walker's step at time t after the stretch's last physics step, taken here with its preview
+  // samples in single support, unless the touchdown is found then, and in double support (set_lift_off),
+  // unless the lift-off falls due then: the walker's own step at t finds nothing left to do and the
+  // stretch can go on in the next loop (continued).
   void boundary(double t, double previous, MujocoLink& link, RobotModel& robot);
   bool continued() const { return continued_; }
 
@@ -125,7 +130,8 @@ class WalkerStretch {
   WholeBodyIK* engine_;
   StretchIK ik_;
   StretchFeet feet_;
-  bool adapts_ = false, watches_ = false, continued_ = false;
+  bool adapts_ = false, watches_ = false, lifts_ = false, continued_ = false;
+  double lift_off_ = 0.0;
   StretchAdaptation adapt_;
   StretchTouchdown touchdown_;
   double swing_row_[12] = {0};
