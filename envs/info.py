@@ -25,15 +25,18 @@ def step_info(env: DBFCEnv, push_force: np.ndarray, diverged: bool, fallen: bool
     out = env.last_output
     desired = np.zeros(measured.shape)
     contact = out.contact if out is not None else None  # built on each access by the native output
-    if out is not None:
+    if out is None:  # no desired load: each foot reports its sole centre
+        desired_cops = env.measurement.sites.copy()
+    else:
         names = list(env.dbfc.contacts)
         for name, wrench in zip(out.contact_names, contact.wrenches, strict=True):
             desired[names.index(name)] = wrench
+        desired_cops = env.plant.foot_cops(desired, sites=env.measurement.sites)
     return {
         "desired_wrenches": desired,
         "measured_wrenches": measured,
         "foot_contact": measured[:, 2] > 1.0,
-        "desired_cops": env.plant.foot_cops(desired, sites=env.measurement.sites),
+        "desired_cops": desired_cops,
         "measured_cops": env.measurement.cops,
         "qp_path": contact.path.value if out is not None else "none",
         "qp_status": contact.status if out is not None else "none",

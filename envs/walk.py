@@ -54,19 +54,31 @@ give (``benchmarks/walking.py``, 0.1 s lateral push of 150 N at t = 10 s, 5 seed
 from __future__ import annotations
 
 import math
-from typing import Any, ClassVar
+from typing import Any, ClassVar, NamedTuple
 
 import numpy as np
 
 from dbfc_gym.dbfc.command import Command
 from dbfc_gym.dbfc.native_step import ClosedLoop
 from dbfc_gym.model.robots import robot_spec
+from dbfc_gym.walking.gait import GaitPhase
 from dbfc_gym.walking.stretch import begin_stretch, compiles, finish_stretch
 from dbfc_gym.walking.walker import WalkingController, WalkingParameters
 from envs.base import DBFCEnv
 
 CONTACT_FORCE = 20.0
 """F_z [N] above which the plant reports a foot on the ground (the walker's touchdown search)."""
+
+
+class _WalkerNow(NamedTuple):
+    """The walker at one env step, in floats (what the observation, reward and info read)."""
+
+    phase: GaitPhase
+    com: tuple[float, float]  # C(t) (x, y) [m]
+    com_velocity: tuple[float, float]  # Ċ(t) (x, y) [m/s]
+    velocity_error: tuple[float, float]  # horizontal COM velocity minus the command, heading frame [m/s]
+    world_command: tuple[float, float]  # the commanded (v_x, v_y) in world axes [m/s]
+    next_footstep: tuple[float, float]  # the next footstep relative to the COM, heading frame [m]
 
 
 class WalkEnv(DBFCEnv):
@@ -102,7 +114,7 @@ class WalkEnv(DBFCEnv):
         self.walking_params = walking
         self._controller_kwargs = {"joint_kp": joint_kp, "joint_kd": joint_kd, "residual_weights": residual_weights}
         self._held_command: tuple[dict, tuple[str, ...], Command] | None = None
-        self._heading_cache: tuple[tuple, np.ndarray, np.ndarray] | None = None
+        self._now_cache: tuple[tuple, _WalkerNow] | None = None
         self._live_stretch: tuple[object, object, tuple[str, ...]] | None = None
         """The compiled stretch the closed loop ran last (with its tracking nominal and contacts),
         until its state is back in the walker."""
@@ -226,7 +238,7 @@ class WalkEnv(DBFCEnv):
     # --------------------------------------------------------------------------------- command
     def com_target(self) -> np.ndarray:
         """C(t) of the preview controller [m]."""
-        return self.walker.reference_com(float(self.data.time))[0]
+        return np.array([*self._now().com, self.walker.reference_height])
 
     def nominal_values(self) -> dict[str, np.ndarray]:
         """Eq (34) and L̇_des = -K L at the current model state and time."""
@@ -245,49 +257,56 @@ class WalkEnv(DBFCEnv):
         """Yaw of the heading frame: the walker's, the mean of the placed feet's yaws [rad]."""
         return self.walker.heading
 
-    def _heading_terms(self) -> tuple[np.ndarray, np.ndarray]:
-        """(the heading's 2 x 2 rotation, the horizontal COM velocity minus the commanded one in
-        the heading frame [m/s]) at the model's state: the reward and the observation both read
-        them, once an env step."""
-        key = (self.robot.updates, self.heading(), self.velocity_command)
-        cached = self._heading_cache
-        if cached is None or cached[0][:2] != key[:2] or cached[0][2] is not key[2]:
-            c, s = math.cos(key[1]), math.sin(key[1])
-            R = np.array([[c, -s], [s, c]])
-            cached = self._heading_cache = (key, R, R.T @ self.robot.com_velocity[:2] - self.velocity_command[:2])
-        return cached[1], cached[2]
+    def _now(self) -> _WalkerNow:
+        """What the observation, the reward and the info read of the walker at the model's state,
+        once an env step (cached on the model's update count, the time and the velocity command)."""
+        walker, robot, t = self.walker, self.robot, float(self.data.time)
+        key = (robot.updates, t, self.velocity_command)
+        cached = self._now_cache
+        if cached is not None and cached[0][:2] == key[:2] and cached[0][2] is key[2]:
+            return cached[1]
+        x, y, vx, vy, _, _ = walker.preview.evaluate(t)  # C(t), Ċ(t): reference_com's numbers
+        c, s = math.cos(walker.heading), math.sin(walker.heading)
+        com_x, com_y, _ = robot.com.tolist()
+        v_x, v_y, _ = robot.com_velocity.tolist()
+        cmd_x, cmd_y, _ = self.velocity_command.tolist()
+        step_x, step_y = walker.next_footstep().position.tolist()
+        dx, dy = step_x - com_x, step_y - com_y
+        now = _WalkerNow(
+            walker.phase(t), (x, y), (vx, vy),
+            (c * v_x + s * v_y - cmd_x, -s * v_x + c * v_y - cmd_y),  # Rᵀ v_xy - v_cmd, heading frame
+            (c * cmd_x - s * cmd_y, s * cmd_x + c * cmd_y),  # R v_cmd, world
+            (c * dx + s * dy, -s * dx + c * dy),
+        )  # fmt: skip
+        self._now_cache = (key, now)
+        return now
 
-    def _task_observation(self) -> dict[str, np.ndarray]:
-        walker = self.walker
-        t = float(self.data.time)
-        phase = walker.phase(t)
-        R, error = self._heading_terms()
-        step = walker.next_footstep()
+    def _task_observation(self) -> dict[str, object]:
+        now = self._now()
+        phase = now.phase
         return {
-            "commanded_velocity": self.velocity_command.copy(),
-            "velocity_error": error.copy(),
-            "gait_phase": np.array([math.sin(2 * math.pi * phase.phase), math.cos(2 * math.pi * phase.phase)]),
-            "stance": np.array([float("left" in phase.contacts), float("right" in phase.contacts)]),
-            "next_footstep": R.T @ (step.position - self.robot.com[:2]),
+            "commanded_velocity": self.velocity_command,
+            "velocity_error": now.velocity_error,
+            "gait_phase": (math.sin(2 * math.pi * phase.phase), math.cos(2 * math.pi * phase.phase)),
+            "stance": (float("left" in phase.contacts), float("right" in phase.contacts)),
+            "next_footstep": now.next_footstep,
         }
 
     def _motion_reward(self, info: dict[str, Any]) -> dict[str, float]:
         """Velocity tracking, in place of the standing tasks' COM over the support."""
-        error = math.hypot(*self._heading_terms()[1].tolist())
-        return {"velocity": float(np.exp(-((error / 0.25) ** 2)))}
+        error = math.hypot(*self._now().velocity_error)
+        return {"velocity": math.exp(-((error / 0.25) ** 2))}
 
     def _task_info(self) -> dict[str, Any]:
-        walker = self.walker
-        t = float(self.data.time)
-        com, vel, _ = walker.reference_com(t)
-        phase = walker.phase(t)
+        now = self._now()
+        phase, z = now.phase, self.walker.reference_height
         return {
-            "com_reference": com,
+            "com_reference": np.array([*now.com, z]),
             "com_velocity": self.robot.com_velocity.copy(),
-            "com_velocity_reference": vel,
-            "zmp_reference": walker.plan.zmp_at(t),
-            "velocity_command": self._heading_terms()[0] @ self.velocity_command[:2],
+            "com_velocity_reference": np.array([*now.com_velocity, 0.0]),
+            "zmp_reference": self.walker.plan.zmp_at(float(self.data.time)),
+            "velocity_command": np.array(now.world_command),
             "double_support": phase.double_support,
             "stance": phase.stance,
-            "steps_taken": dict(walker.n_steps_taken),
+            "steps_taken": dict(self.walker.n_steps_taken),
         }

@@ -9,7 +9,8 @@ import pytest
 from dbfc_gym.errors import ConfigurationError, InvalidCommandError
 from dbfc_gym.model.native import compiled_core
 from dbfc_gym.walking.footsteps import Footstep, FootstepPlanner
-from dbfc_gym.walking.preview import PreviewController, PreviewTrack
+from dbfc_gym.walking.preview import PreviewController
+from dbfc_gym.walking.preview_track import PreviewTrack
 
 Z_C = 0.92  # the bundled humanoid's standing COM height [m]
 VX = 0.3

@@ -78,8 +78,8 @@ def begin_stretch(
     no_joints = np.zeros(0)
     try:
         stretch = compiled_core().WalkerStretch(
-            walker._z, CLOCK_SLACK, walker.params.touchdown_speed, controller._kernel, plan_times, plan_points,
-            track._t, track.dt, track._X, track._u, controller._X, controller._X_prev, controller._jerk,
+            walker.reference_height, CLOCK_SLACK, walker.params.touchdown_speed, controller._kernel, plan_times,
+            plan_points, track._t, track.dt, track._X, track._u, controller._X, controller._X_prev, controller._jerk,
             ik._engine, held is not None, walker._ik_time if held is not None else 0.0, walker.params.ik_period,
             ik.nominal if walker._ik_q is None else walker._ik_q,
             no_joints if held is None else held.joint_positions, no_joints if held is None else held.joint_velocities,

@@ -9,7 +9,7 @@ Per physics step the controller turns the commanded walking velocity into a DBFC
   Ċ(t), C̈(t) that keeps the cart-table ZMP on the footstep plan's ZMP reference. It is
   re-initialised from the measured COM state at every touchdown (Φ maps the current C, Ċ and feet
   to the trajectory); between preview samples (``preview_dt``) C(t) follows the sample's constant
-  jerk exactly (:class:`~dbfc_gym.walking.preview.PreviewTrack`);
+  jerk exactly (:class:`~dbfc_gym.walking.preview_track.PreviewTrack`);
 - COM tracking, eq (34): C̈_des = C̈(t) + K_p (C(t) - C) + K_d (Ċ(t) - Ċ)
   (:func:`~dbfc_gym.laws.feedback.com_pd`), C_z(t) held at the initial COM height; L̇_des = -K L
   (section VI); a torso posture torque (26) keeps the torso upright, heading with the feet;
@@ -39,7 +39,8 @@ from dbfc_gym.spatial import yaw_of, yaw_rotation, yaw_rotations
 from dbfc_gym.walking.footsteps import Footstep, FootstepPlan, Side
 from dbfc_gym.walking.gait import Gait, GaitPhase, WalkingParameters, mean_angle
 from dbfc_gym.walking.ik import WholeBodyIK
-from dbfc_gym.walking.preview import CLOCK_SLACK, PreviewController, PreviewTrack
+from dbfc_gym.walking.preview import CLOCK_SLACK, PreviewController
+from dbfc_gym.walking.preview_track import PreviewTrack
 from dbfc_gym.walking.swing import swing_foot_acceleration
 
 __all__ = ["GaitPhase", "WalkStretch", "WalkingController", "WalkingParameters", "WalkingReference"]
@@ -188,7 +189,7 @@ class WalkingController:
     def reset(self, t: float, robot: RobotModel | None = None, first_swing: Side = "left") -> None:
         """Start from standing at time ``t`` [s] with the feet where ``robot`` has them."""
         robot = self.robot if robot is None else robot
-        self._z = float(robot.com[2])
+        self.reference_height = float(robot.com[2])  # C_z(t): the COM height at the reset, held [m]
         feet_z = {side: float(robot.frame_position(frame)[2]) for side, frame in self._frames.items()}
         self.gait.reset(t, self._measured_feet(robot, t), feet_z, first_swing)
         self.preview.reset(t, self.plan, robot.com[:2], np.zeros(2))
@@ -237,7 +238,7 @@ class WalkingController:
                 call): the preview samples due by then start first, as if advanced after each one.
         """
         robot, gait = self.robot if robot is None else robot, self.gait
-        if previous is not None:
+        if previous is not None and (gait.event_due(t) or gait.adapt_due(t)):  # else one advance to t is the same
             self.preview.advance(previous, self.plan)
         while gait.event_due(t):
             if gait.double_support:
@@ -286,7 +287,7 @@ class WalkingController:
         k = len(times)
         frame = self.stretch_frame(times, robot)
         com, vel, acc = np.zeros((k, 3)), np.zeros((k, 3)), np.zeros((k, 3))
-        com[:, 2] = self._z
+        com[:, 2] = self.reference_height
         swing = gait.swing
         if swing is None:
             s_pos, s_vel, s_acc = np.zeros((k, 3)), np.zeros((k, 3)), np.zeros((k, 3))
@@ -326,10 +327,9 @@ class WalkingController:
 
     # ------------------------------------------------------------------------------ reference
     def reference_com(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """C(t), Ċ(t), C̈(t) (3,) each: the preview's cart-table state inside the current sample
-        (constant jerk), the height held at the initial COM height."""
+        """C(t), Ċ(t), C̈(t) (3,) each: the preview's state in its sample, at :attr:`reference_height`."""
         x, y, vx, vy, ax, ay = self.preview.evaluate(t)
-        return np.array([x, y, self._z]), np.array([vx, vy, 0.0]), np.array([ax, ay, 0.0])
+        return np.array([x, y, self.reference_height]), np.array([vx, vy, 0.0]), np.array([ax, ay, 0.0])
 
     def reference(self, t: float) -> WalkingReference:
         """The desired COM and feet at time ``t`` (between two calls of :meth:`advance`)."""
