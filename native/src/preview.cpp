@@ -9,42 +9,63 @@ namespace dbfc::preview {
 
 namespace {
 
-// np.interp(x, times, points[:, a]) for both columns: the left / right end value outside the
-// breakpoints, else slope (x - t_j) + p_j on the segment with t_j <= x < t_{j+1}.
-void interp(const double* times, const double* points, int m, double x, double* out) {
-  if (x < times[0]) {
-    out[0] = points[0];
-    out[1] = points[1];
-    return;
-  }
-  if (x >= times[m - 1]) {
-    out[0] = points[2 * (m - 1)];
-    out[1] = points[2 * (m - 1) + 1];
-    return;
-  }
-  const int j = static_cast<int>(std::upper_bound(times, times + m, x) - times) - 1;
-  for (int a = 0; a < 2; ++a) {
-    const double y0 = points[2 * j + a], y1 = points[2 * (j + 1) + a];
-    const double slope = (y1 - y0) / (times[j + 1] - times[j]);
-    double y = slope * (x - times[j]) + y0;
-    if (std::isnan(y)) {  // numpy's retry from the right end, then the flat segment
-      y = slope * (x - times[j + 1]) + y1;
-      if (std::isnan(y) && y0 == y1) y = y0;
+// np.interp(x, times, points[:, a]) for both columns at increasing x: the left / right end value
+// outside the breakpoints, else slope (x - t_j) + p_j on the segment with t_j <= x < t_{j+1}. The
+// segment is found by walking on from the last one (upper_bound's j at increasing x) and its slope
+// is computed once per segment: np.interp's numbers, without a search and a division per point.
+class Interpolator {
+ public:
+  Interpolator(const double* times, const double* points, int m) : times_(times), points_(points), m_(m) {}
+
+  void operator()(double x, double* out) {
+    if (x < times_[0]) {
+      out[0] = points_[0];
+      out[1] = points_[1];
+      return;
     }
-    out[a] = y;
+    if (x >= times_[m_ - 1]) {
+      out[0] = points_[2 * (m_ - 1)];
+      out[1] = points_[2 * (m_ - 1) + 1];
+      return;
+    }
+    if (j_ < 0 || x < times_[j_])
+      j_ = static_cast<int>(std::upper_bound(times_, times_ + m_, x) - times_) - 1;
+    else
+      while (times_[j_ + 1] <= x) ++j_;
+    if (j_ != slope_j_) {
+      for (int a = 0; a < 2; ++a)
+        slope_[a] = (points_[2 * (j_ + 1) + a] - points_[2 * j_ + a]) / (times_[j_ + 1] - times_[j_]);
+      slope_j_ = j_;
+    }
+    for (int a = 0; a < 2; ++a) {
+      const double y0 = points_[2 * j_ + a], y1 = points_[2 * (j_ + 1) + a];
+      double y = slope_[a] * (x - times_[j_]) + y0;
+      if (std::isnan(y)) {  // numpy's retry from the right end, then the flat segment
+        y = slope_[a] * (x - times_[j_ + 1]) + y1;
+        if (std::isnan(y) && y0 == y1) y = y0;
+      }
+      out[a] = y;
+    }
   }
-}
+
+ private:
+  const double* times_;
+  const double* points_;
+  int m_, j_ = -1, slope_j_ = -1;
+  double slope_[2] = {0.0, 0.0};
+};
 
 }  // namespace
 
 void step(const Gains& g, const double* times, const double* points, int m, double t_start, double dt, double* X,
           double* X_prev, double* jerk) {
   const int n = static_cast<int>(g.preview.size());
+  Interpolator interp(times, points, m);
   double ref[2], next[2], preview[2] = {0.0, 0.0};
-  interp(times, points, m, t_start, ref);
+  interp(t_start, ref);
   const double ref0[2] = {ref[0], ref[1]};
   for (int j = 0; j < n; ++j) {  // Σ_j G_p(j) (p_ref(k+j+1) - p_ref(k+j))
-    interp(times, points, m, t_start + dt * static_cast<double>(j + 1), next);
+    interp(t_start + dt * static_cast<double>(j + 1), next);
     for (int a = 0; a < 2; ++a) {
       preview[a] += g.preview[j] * (next[a] - ref[a]);
       ref[a] = next[a];
