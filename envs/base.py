@@ -346,7 +346,7 @@ class DBFCEnv(TaskHooks, gym.Env):
         # One dot product is NaN/inf iff an entry is (or it overflows: the exact check then).
         if not math.isfinite(action @ action) and not np.isfinite(action).all():
             raise InvalidCommandError(f"action must be finite, got {action}")
-        action = np.clip(action, -1.0, 1.0)
+        action = action.clip(-1.0, 1.0)
         values = self.values_from_action(action)
         diverged = False
         push_force = np.zeros(3)

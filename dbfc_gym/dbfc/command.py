@@ -89,15 +89,17 @@ class Command:
         set_(self, "tasks", tuple(self.tasks))
         if self.contacts is not None:
             set_(self, "contacts", tuple(self.contacts))
+        # Copies, validated (a Command is made every policy step: an empty one without a comprehension).
+        swing, limits = self.swing_accelerations, self.normal_force_limits
         set_(
             self,
             "swing_accelerations",
-            {k: finite_vector(a, 6, f"swing acceleration of {k}") for k, a in self.swing_accelerations.items()},
+            {k: finite_vector(a, 6, f"swing acceleration of {k}") for k, a in swing.items()} if swing else {},
         )
         set_(
             self,
             "normal_force_limits",
-            {k: finite_scalar(f, f"normal force limit of {k}") for k, f in self.normal_force_limits.items()},
+            {k: finite_scalar(f, f"normal force limit of {k}") for k, f in limits.items()} if limits else {},
         )
         for name in ("joint_targets", "joint_velocity_targets"):
             value = getattr(self, name)
