@@ -146,7 +146,9 @@ class DBFCMode(ActionMode):
     def __init__(self, env: DBFCEnv) -> None:
         super().__init__(env)
         self.last_output: ControlOutput | None = None
-        self.last_values: dict[str, np.ndarray] | None = None
+        self._last_values: dict[str, np.ndarray] | None = None
+        self._loop_values: tuple[object, object] | None = None
+        """The closed loop's (run, nominal) whose executed fields :attr:`last_values` reads, when asked."""
         self._values_in: dict[str, np.ndarray] | None = None
         self._last_command: Command | None = None
         self.closed_loop: ClosedLoop | None = None
@@ -185,6 +187,23 @@ class DBFCMode(ActionMode):
         values.update({name: value.copy() for name, value in self._held.items()})
         return values
 
+    @property
+    def last_values(self) -> dict[str, np.ndarray] | None:
+        """The command fields the last control step executed."""
+        if self._loop_values is not None:  # read from the loop's result once asked (few steps ask)
+            run, nominal = self._loop_values
+            self._loop_values = None
+            self._last_values = {
+                "com_acceleration": run.com_acceleration,
+                "angular_momentum_rate": run.angular_momentum_rate,
+                **self.env._closed_loop_task_values(nominal),
+            }
+        return self._last_values
+
+    @last_values.setter
+    def last_values(self, values: dict[str, np.ndarray] | None) -> None:
+        self._last_values, self._loop_values = values, None
+
     def reset(self) -> None:
         self.last_output = None
         self.last_values = None
@@ -222,11 +241,7 @@ class DBFCMode(ActionMode):
         run = loop.run(command, n, env.dbfc_every, substep, self.last_output, applied, nominal, env._physics_feedback())
         self.last_output = run.output
         if self._residual or (env.tracks_in_closed_loop and nominal is not None):  # what the loop executed last
-            self.last_values = {
-                "com_acceleration": run.com_acceleration,
-                "angular_momentum_rate": run.angular_momentum_rate,
-                **env._closed_loop_task_values(nominal),
-            }
+            self._loop_values = (run, nominal)  # both stay as the loop left them until its next run
         if run.diverged:
             env.plant.check_divergence()
         return run.steps
