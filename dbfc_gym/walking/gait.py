@@ -358,15 +358,16 @@ class Gait:
         """:meth:`normal_force_limits` at ``times`` [s] between two events (the phase fixed), one
         row per time and a column per name in ``contacts``, NaN where a foot has no bound (the
         same numbers, in one pass)."""
-        rows = np.full((len(times), len(contacts)), np.nan)
+        rows = np.empty((len(times), len(contacts)))
+        rows.fill(np.nan)
         plan, beta = self.plan, self.params.load_transfer
         if not (self._double and beta):
             return rows
-        due = times >= plan.start_time
-        s = np.minimum((times[due] - plan.start_time) / plan.double_support_duration, 1.0)
-        rows[due, contacts.index(other_side(plan.stance))] = transfer_bound(1.0 - s, mass, gravity, beta, f_min)
+        due = int(np.searchsorted(times, plan.start_time))  # the times ascend: from it on, t >= t_0
+        s = np.minimum((times[due:] - plan.start_time) / plan.double_support_duration, 1.0)
+        rows[due:, contacts.index(other_side(plan.stance))] = transfer_bound(1.0 - s, mass, gravity, beta, f_min)
         if self._landed:
-            rows[due, contacts.index(plan.stance)] = transfer_bound(s, mass, gravity, beta, f_min)
+            rows[due:, contacts.index(plan.stance)] = transfer_bound(s, mass, gravity, beta, f_min)
         return rows
 
 
