@@ -266,13 +266,13 @@ class WalkingController:
         """How many physics steps from ``t`` [s] on (the one at ``t`` included), at most ``limit``,
         pass without :meth:`advance` reading the state after any but the last: no lift-off,
         touchdown or capture-point adaptation (the ``compiled`` stretch takes these two itself,
-        :mod:`dbfc_gym.walking.stretch`) falls due, the clock advanced as MuJoCo advances it.
-        Over them the command depends on the state only through the feedback laws (:meth:`stretch`);
-        preview samples may start inside (each the same whenever it is taken)."""
+        :mod:`dbfc_gym.walking.stretch`) falls due, the clock advanced as MuJoCo advances it; the
+        command reads the state only through the feedback laws (preview samples may start inside)."""
         gait, steps = self.gait, 1
+        event, watch = gait.next_event_time() - CLOCK_SLACK, gait.double_support or not compiled  # event_due(t)
         while steps < limit:
             t += timestep
-            if (gait.double_support and gait.event_due(t)) if compiled else (gait.event_due(t) or gait.adapt_due(t)):
+            if (watch and t >= event) or (not compiled and gait.adapt_due(t)):
                 break
             steps += 1
         return steps
