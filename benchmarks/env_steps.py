@@ -15,7 +15,9 @@ also reported as a multiple of its own physics (``x mj``: an env step over the m
 Printed: median µs per step, steps/s, ``x mj``, and each mode's ``x mj`` over the torque mode's:
 the cost of a step relative to a torque step at equal physics (the modes' trajectories differ: a
 falling robot has more contacts and costlier mj_steps, which the raw times would count against the
-mode that stands).
+mode that stands). For the closed loop: the DBFC layer's time a physics step, as a multiple L of its
+mj_step, and the least ``/ torque`` a dbfc step could have with no Python beyond the torque step's,
+(x_torque + L) / x_torque (the layer's share no Python change can take away).
 
 ``--processes``: steps/s of ``gym.make_vec(..., vectorization_mode="async")`` with that many
 worker processes (dbfc and torque modes, zero actions). ``--memory N``: RSS growth over N dbfc-mode
@@ -224,9 +226,12 @@ def main() -> None:
                     )
                 # What else runs between the mj_steps of the loop, in the layer's figure.
                 extra = {"Walk-v0": " and the walker's stretch", "Lift-v0": " and eq (32)'s update"}.get(name, "")
+                # A step of this mode costs at least its physics, its layer and the torque step's Python:
+                # (torque's x mj + layer) / torque's x mj over the torque step, what Python alone cannot lower.
                 for mode, (seconds, ratio) in layer.items():
                     print(f"  {mode} closed loop: the DBFC layer{extra} {seconds * 1e6:.1f} µs a physics step, "
-                          f"x{ratio:.2f} its mj_step")  # fmt: skip
+                          f"x{ratio:.2f} its mj_step; / torque >= {(torque + ratio) / torque:.2f} with no Python "
+                          f"beyond the torque step's")  # fmt: skip
                 for processes in args.processes:
                     rates = {
                         m: vector_rate(env_id, robot, backend, m, processes, args.steps) for m in ("dbfc", "torque")
