@@ -151,6 +151,36 @@ def test_observation_carries_command_phase_and_footstep() -> None:
     env.close()
 
 
+def test_observation_and_info_are_the_heading_frame_terms() -> None:
+    """Turning (the heading frame rotates with the feet): the observation's velocity error and
+    next footstep are R(heading)ᵀ (v_xy - ...) and R(heading)ᵀ (footstep - C_xy), the info's
+    velocity command R(heading) v_cmd and its references the walker's C(t), Ċ(t), against numpy."""
+    env = gym.make("dbfc_gym/Walk-v0", target_velocity=0.3, turn_rate=0.4)
+    obs, _ = env.reset(seed=0)
+    policy, walk_env = scripted_policy(env), env.unwrapped
+    layout, walker, command = walk_env.observation_layout, walk_env.walker, walk_env.velocity_command
+    headings = []
+    for _ in range(150):
+        obs, _, terminated, _, info = env.step(policy.predict(obs)[0])
+        assert not terminated
+        c, s = np.cos(walker.heading), np.sin(walker.heading)
+        R = np.array([[c, -s], [s, c]])
+        robot, t = walk_env.robot, float(walk_env.data.time)
+        np.testing.assert_allclose(obs[layout["velocity_error"]], R.T @ robot.com_velocity[:2] - command[:2], atol=1e-6)
+        step = walker.next_footstep().position - robot.com[:2]
+        np.testing.assert_allclose(obs[layout["next_footstep"]], R.T @ step, atol=1e-6)
+        np.testing.assert_allclose(info["velocity_command"], R @ command[:2], rtol=0, atol=1e-15)
+        com, velocity, _ = walker.reference_com(t)
+        np.testing.assert_array_equal(info["com_reference"], com)
+        np.testing.assert_array_equal(info["com_target"], com)
+        np.testing.assert_array_equal(info["com_velocity_reference"], velocity)
+        phase = walker.phase(t)
+        np.testing.assert_array_equal(obs[layout["stance"]], [float(f in phase.contacts) for f in ("left", "right")])
+        headings.append(walker.heading)
+    assert max(np.abs(headings)) > 0.1  # the frame did turn
+    env.close()
+
+
 @pytest.mark.parametrize(
     "fields",
     [{"step_duration": -0.5}, {"double_support_duration": 0.7}, {"load_transfer": 0.5}, {"apex_height": -1},
