@@ -295,6 +295,40 @@ def test_native_model_has_mujocos_dimensions() -> None:
 
 
 @needs_native
+@pytest.mark.parametrize("name", sorted(ROBOTS))
+def test_native_model_computes_the_dynamics_when_first_read(name: str) -> None:
+    """An update with ``dynamics=False`` (the Python-side updates) gives the kinematic terms of a full
+    one at once and M, N and J̇q̇ bit for bit when first read, never a previous state's."""
+    spec = ROBOTS[name]
+    model = mujoco.MjModel.from_xml_path(str(spec.xml_path))
+    data = mujoco.MjData(model)
+    full, lazy = (native.native_module().RobotModel(str(spec.xml_path)) for _ in range(2))
+    rng = np.random.default_rng(5)
+    frames = [f for f in range(full.nframes) if f % 7 == 0]
+    for _ in range(6):
+        mujoco.mj_resetDataKeyframe(model, data, 0)
+        data.qpos[7:] += rng.normal(scale=0.2, size=model.nq - 7)
+        data.qvel[:] = rng.normal(scale=0.5, size=model.nv)
+        mujoco.mj_normalizeQuat(model, data.qpos)
+        full.update_from_mujoco(data.qpos, data.qvel)
+        lazy.update_from_mujoco(data.qpos, data.qvel, False)
+        for term in ("q", "v", "com", "com_velocity", "angular_momentum"):
+            np.testing.assert_array_equal(getattr(lazy, term), getattr(full, term))
+        for f in frames:
+            for term in ("frame_position", "frame_rotation", "frame_velocity", "frame_jacobian"):
+                np.testing.assert_array_equal(getattr(lazy, term)(f), getattr(full, term)(f))
+        dynamic_terms = {
+            "M": lambda r: r.M,
+            "N": lambda r: r.N,
+            "J̇q̇": lambda r: r.frame_bias_acceleration(frames[-1]),
+            "point J̇q̇": lambda r: r.point_bias_acceleration(frames[-1], np.array([0.1, 0.0, 0.0])),
+        }
+        for term, read in dynamic_terms.items():  # each the first read after a kinematic update
+            lazy.update_from_mujoco(data.qpos, data.qvel, False)
+            np.testing.assert_array_equal(read(lazy), read(full), err_msg=term)
+
+
+@needs_native
 @pytest.mark.parametrize(("env_id", "robot"), [*(("Balance-v0", r) for r in sorted(ROBOTS)), ("Lift-v0", "humanoid")])
 def test_native_sensors_equal_the_python_measurement(env_id: str, robot: str) -> None:
     """The compiled sensors give the reference's foot wrenches, COPs and observation terms on states

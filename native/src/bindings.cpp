@@ -604,26 +604,28 @@ NB_MODULE(_core, m) {
       .def_prop_ro("joint_names", &RobotModel::joint_names, "actuated joints in Pinocchio order")
       .def(
           "update_from_mujoco",
-          [](RobotModel& r, const DArray& qpos, const DArray& qvel) {
+          [](RobotModel& r, const DArray& qpos, const DArray& qvel, bool dynamics) {
             const double* p = vector_arg(qpos, static_cast<size_t>(r.nq()), "qpos");
             const double* v = vector_arg(qvel, static_cast<size_t>(r.nv()), "qvel");
             check_finite(p, static_cast<size_t>(r.nq()), "qpos");
             check_finite(v, static_cast<size_t>(r.nv()), "qvel");
-            r.update_from_mujoco(p, v);
+            r.update_from_mujoco(p, v, dynamics);
           },
-          "qpos"_a, "qvel"_a,
+          "qpos"_a, "qvel"_a, "dynamics"_a = true,
           "Convert a MuJoCo state (quaternion w,x,y,z; free-joint linear velocity in world axes) to\n"
-          "Pinocchio's (q, v) and compute M, N, COM, Ċ, L, Jacobians and J̇q̇.")
+          "Pinocchio's (q, v) and compute M, N, COM, Ċ, L, Jacobians and J̇q̇ (dynamics False: the\n"
+          "kinematic terms now, M, N and J̇q̇ when first read).")
       .def(
           "update",
-          [](RobotModel& r, const DArray& q, const DArray& v) {
+          [](RobotModel& r, const DArray& q, const DArray& v, bool dynamics) {
             const double* qp = vector_arg(q, static_cast<size_t>(r.nq()), "q");
             const double* vp = vector_arg(v, static_cast<size_t>(r.nv()), "v");
             check_finite(qp, static_cast<size_t>(r.nq()), "q");
             check_finite(vp, static_cast<size_t>(r.nv()), "v");
-            r.update(qp, vp);
+            r.update(qp, vp, dynamics);
           },
-          "q"_a, "v"_a, "Compute every term at the Pinocchio state (q, v).")
+          "q"_a, "v"_a, "dynamics"_a = true,
+          "Compute every term at the Pinocchio state (q, v) (dynamics False: M, N and J̇q̇ when first read).")
       .def_prop_ro("q", [](nb::handle self) {
         const RobotModel& r = nb::cast<const RobotModel&>(self);
         return view(r.q().data(), {static_cast<size_t>(r.nq())}, self);

@@ -42,14 +42,17 @@ struct WorldSweep {
   pin::Force h;  // Σ oI_i v_i
 };
 
+// dynamics false: the kinematic terms alone (placements, Jacobian columns, velocities, inertias and
+// momentum), each computed as in the full step.
 struct WorldForwardStep : public pin::fusion::JointUnaryVisitorBase<WorldForwardStep> {
-  typedef boost::fusion::vector<const Model&, Data&, WorldSweep&, const Eigen::VectorXd&, const Eigen::VectorXd&>
+  typedef boost::fusion::vector<const Model&, Data&, WorldSweep&, const Eigen::VectorXd&, const Eigen::VectorXd&,
+                                bool>
       ArgsType;
 
   template <typename JointModel>
   static void algo(const pin::JointModelBase<JointModel>& jmodel,
                    pin::JointDataBase<typename JointModel::JointDataDerived>& jdata, const Model& model,
-                   Data& data, WorldSweep& world, const Eigen::VectorXd& q, const Eigen::VectorXd& v) {
+                   Data& data, WorldSweep& world, const Eigen::VectorXd& q, const Eigen::VectorXd& v, bool dynamics) {
     typedef typename pin::SizeDepType<JointModel::NV>::template ColsReturn<Data::Matrix6x>::Type ColsBlock;
     const JointIndex i = jmodel.id();
     const JointIndex parent = model.parents[i];
@@ -63,12 +66,13 @@ struct WorldForwardStep : public pin::fusion::JointUnaryVisitorBase<WorldForward
     J_cols = X.act(jdata.S());
     const pin::Motion vJ(J_cols * jmodel.jointVelocitySelector(v));  // X v_J = (X S) q̇
     world.v[i] = world.v[parent] + vJ;
-    world.a[i] = world.a[parent] + world.v[i].cross(vJ);
-    world.a[i] += X.act(jdata.c());
 
     data.oYcrb[i] = X.act(model.inertias[i]);
     const pin::Force h = data.oYcrb[i] * world.v[i];
     world.h += h;
+    if (!dynamics) return;
+    world.a[i] = world.a[parent] + world.v[i].cross(vJ);
+    world.a[i] += X.act(jdata.c());
     world.f[i] = data.oYcrb[i] * (world.a[i] - model.gravity) + world.v[i].cross(h);
   }
 };
@@ -146,7 +150,7 @@ std::vector<std::string> RobotModel::joint_names() const {
   return std::vector<std::string>(model.names.begin() + 2, model.names.end());
 }
 
-void RobotModel::update_from_mujoco(const double* qpos, const double* qvel) {
+void RobotModel::update_from_mujoco(const double* qpos, const double* qvel, bool dynamics) {
   // mju_quat2Mat of qpos[3:7] = (w, x, y, z), written out term by term as MuJoCo does.
   const double w = qpos[3], x = qpos[4], y = qpos[5], z = qpos[6];
   Matrix3 R;
@@ -170,10 +174,10 @@ void RobotModel::update_from_mujoco(const double* qpos, const double* qvel) {
   // The free joint's linear velocity is in world axes in MuJoCo, in pelvis axes in Pinocchio.
   const Vector3 lin(qvel[0], qvel[1], qvel[2]);
   v.head<3>().noalias() = R.transpose() * lin;
-  update(q.data(), v.data());
+  update(q.data(), v.data(), dynamics);
 }
 
-void RobotModel::update(const double* q_in, const double* v_in) {
+void RobotModel::update(const double* q_in, const double* v_in, bool dynamics) {
   const Model& model = impl_->model;
   Data& data = impl_->data;
   Eigen::VectorXd& q = impl_->q;
@@ -186,26 +190,46 @@ void RobotModel::update(const double* q_in, const double* v_in) {
   world.f[0].setZero();
   data.oYcrb[0].setZero();
   for (JointIndex i = 1; i < static_cast<JointIndex>(model.njoints); ++i)
-    WorldForwardStep::run(model.joints[i], data.joints[i], WorldForwardStep::ArgsType(model, data, world, q, v));
-  for (JointIndex i = static_cast<JointIndex>(model.njoints - 1); i > 0; --i)
-    WorldBackwardStep::run(model.joints[i], data.joints[i], WorldBackwardStep::ArgsType(model, data, world));
+    WorldForwardStep::run(model.joints[i], data.joints[i],
+                          WorldForwardStep::ArgsType(model, data, world, q, v, dynamics));
+  if (dynamics) {
+    for (JointIndex i = static_cast<JointIndex>(model.njoints - 1); i > 0; --i)
+      WorldBackwardStep::run(model.joints[i], data.joints[i], WorldBackwardStep::ArgsType(model, data, world));
+  } else {  // the subtree inertias alone, summed in the same order (the COM)
+    for (JointIndex i = static_cast<JointIndex>(model.njoints - 1); i > 0; --i)
+      data.oYcrb[model.parents[i]] += data.oYcrb[i];
+  }
 
   data.mass[0] = data.oYcrb[0].mass();
   data.com[0] = data.oYcrb[0].lever();
   data.vcom[0] = world.h.linear() / data.mass[0];
   data.hg = world.h;
   data.hg.angular() += data.hg.linear().cross(data.com[0]);
+  q_ = q;
+  v_ = v;
+  angular_momentum_ = data.hg.angular();
+  dynamics_current_ = dynamics;
+  if (!dynamics) return;
   data.M.diagonal() += model.armature;
   // The reference's M is symmetric (the Python binding mirrors the upper triangle).
   data.M.triangularView<Eigen::StrictlyLower>() = data.M.transpose();
-
-  q_ = q;
-  v_ = v;
   N_ = data.nle + damping_.cwiseProduct(v);
-  angular_momentum_ = data.hg.angular();
 }
 
-const Eigen::MatrixXd& RobotModel::M() const { return impl_->data.M; }
+void RobotModel::ensure_dynamics() const {
+  // The same sweep at the same state: the terms a full update would have given.
+  if (!dynamics_current_) const_cast<RobotModel*>(this)->update(q_.data(), v_.data(), true);
+}
+
+const Eigen::MatrixXd& RobotModel::M() const {
+  ensure_dynamics();
+  return impl_->data.M;
+}
+
+const Eigen::VectorXd& RobotModel::N() const {
+  ensure_dynamics();
+  return N_;
+}
 const Vector3& RobotModel::com() const { return impl_->data.com[0]; }
 const Vector3& RobotModel::com_velocity() const { return impl_->data.vcom[0]; }
 
@@ -239,6 +263,7 @@ void RobotModel::frame_jacobian(int fid, Matrix6xRef J) const {
 // The body's world velocity (v_O, ω) and q̈ = 0 acceleration (a_O, α) at the world origin, at the
 // frame's origin p: v_p = v_O + ω × p, and the classical acceleration a_O + α × p + ω × v_p.
 Vector6 RobotModel::frame_bias_acceleration(int fid) const {
+  ensure_dynamics();
   const pin::Frame& frame = impl_->model.frames[static_cast<size_t>(fid)];
   const pin::Motion& v = impl_->world.v[frame.parentJoint];
   const pin::Motion& a = impl_->world.a[frame.parentJoint];

@@ -45,14 +45,16 @@ class RobotModel {
 
   // MuJoCo state (quaternion w, x, y, z; free-joint linear velocity in world axes) -> Pinocchio
   // (q, v), exactly as dbfc_gym.robot.mujoco_to_pinocchio, then update(). Sizes nq and nv.
-  void update_from_mujoco(const double* qpos, const double* qvel);
-  // Every term at Pinocchio state (q, v): M, N, COM, Ċ, L, joint Jacobians, J̇q̇ (q̈ = 0).
-  void update(const double* q, const double* v);
+  void update_from_mujoco(const double* qpos, const double* qvel, bool dynamics = true);
+  // Every term at Pinocchio state (q, v): M, N, COM, Ċ, L, joint Jacobians, J̇q̇ (q̈ = 0). With
+  // dynamics false the kinematic terms only (placements, Jacobians, velocities, COM, Ċ, L); M, N
+  // and J̇q̇ are then computed when first read (the same numbers): an observation needs no more.
+  void update(const double* q, const double* v, bool dynamics = true);
 
   const Eigen::VectorXd& q() const { return q_; }
   const Eigen::VectorXd& v() const { return v_; }
-  const Eigen::MatrixXd& M() const;          // eq (16), full symmetric nv x nv
-  const Eigen::VectorXd& N() const { return N_; }  // eq (16): nle + damping q̇
+  const Eigen::MatrixXd& M() const;  // eq (16), full symmetric nv x nv
+  const Eigen::VectorXd& N() const;  // eq (16): nle + damping q̇
   const Vector3& com() const;
   const Vector3& com_velocity() const;
   const Vector3& angular_momentum() const { return angular_momentum_; }
@@ -74,6 +76,8 @@ class RobotModel {
   Vector6 point_bias_acceleration(int fid, const Vector3& point) const;
 
  private:
+  void ensure_dynamics() const;  // M, N and the drifts at the last update's state
+
   struct Impl;
   std::unique_ptr<Impl> impl_;
   std::string xml_path_;
@@ -84,6 +88,7 @@ class RobotModel {
   Eigen::VectorXd damping_;
   Eigen::VectorXd q_, v_, N_;
   Vector3 angular_momentum_ = Vector3::Zero();
+  bool dynamics_current_ = false;
 };
 
 }  // namespace dbfc

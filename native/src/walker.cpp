@@ -59,7 +59,7 @@ bool WalkerStretch::touchdown_found(double t, MujocoLink& link) const {
 bool WalkerStretch::walker_step(double t, double previous, MujocoLink& link, RobotModel& robot) {
   if (watches_ && t >= feet_.touchdown_time - slack_) {  // Gait.event_due in single support
     if (touchdown_found(t, link)) return false;
-    robot.update_from_mujoco(link.qpos, link.qvel);  // update_model(): what an adaptation now reads
+    robot.update_from_mujoco(link.qpos, link.qvel, false);  // update_model(): the COM an adaptation reads
   }
   if (!adapts_) return true;
   // Gait.adapt_due (single support with its swing is the stretch's phase).
