@@ -216,7 +216,7 @@ class DBFCMode(ActionMode):
         env = self.env
         if substep % env.dbfc_every and self.last_output is not None:
             return self.last_output.ctrl  # held between DBFC solves (dbfc_frequency)
-        env.update_model()
+        env.update_model(dynamics=True)
         self.last_output = env.dbfc.solve(self._command(values))
         return self.last_output.ctrl
 

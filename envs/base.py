@@ -249,8 +249,7 @@ class DBFCEnv(TaskHooks, gym.Env):
         return self.measurement.wrenches
 
     def robot_state(self) -> tuple[np.ndarray, np.ndarray]:
-        """The humanoid's own (qpos, qvel): the first entries, before any task object's joints
-        (views into MjData, valid until the next physics step)."""
+        """The humanoid's own (qpos, qvel), before any task object's joints (views into MjData)."""
         return self._robot_state
 
     def action_from_values(self, values: dict[str, np.ndarray]) -> np.ndarray:
@@ -269,8 +268,7 @@ class DBFCEnv(TaskHooks, gym.Env):
         return self.pushes.steady_steps(self.data.time, self._timestep, limit)
 
     def _advances_every_physics_step(self) -> bool:
-        """Whether the task's state moves after every physics step (its ``_after_physics_step``
-        acts), so that no two physics steps may run in one call."""
+        """Whether the task's ``_after_physics_step`` acts (then no two physics steps run in one call)."""
         return type(self)._after_physics_step is not TaskHooks._after_physics_step
 
     def com_target(self) -> np.ndarray:
@@ -389,12 +387,14 @@ class DBFCEnv(TaskHooks, gym.Env):
         cos_tilt = float(self.data.xmat[self.torso_body, 8])  # R[2, 2]: z of the torso's z axis
         return math.acos(min(1.0, max(-1.0, cos_tilt)))
 
-    def update_model(self) -> None:
-        """Bring the controller's model to MjData's current state (the robot's qpos, qvel), unless it
-        is there already: after a physics step the task's hooks, the next control step and the
-        observation all read the model at the same state (cleared whenever physics runs)."""
+    def update_model(self, dynamics: bool = False) -> None:
+        """Bring the controller's model to MjData's current state unless it is there already (the
+        task's hooks, the next control step and the observation read it at one state; cleared
+        whenever physics runs). ``dynamics``: M, N, J̇q̇ now (else a compiled model computes them
+        when first read)."""
         if not self._model_current:
-            self.robot.update_from_mujoco(*self.robot_state())
+            update = self.robot.update_from_mujoco if dynamics else self.robot.update_kinematics_from_mujoco
+            update(*self.robot_state())
             self._model_current = True
 
     def _sense(self) -> None:

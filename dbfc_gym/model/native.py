@@ -99,21 +99,25 @@ class NativeRobotModel(RobotModel):
             raise ConfigurationError(f"the compiled model of {self.xml_path} differs from Pinocchio's")
         self.engine.update(self._q, self._v)
 
-    # The updates from Python compute the kinematic terms (what an observation reads) and leave M,
-    # N and J̇q̇ to the first read of any of them: the same numbers, ~2.5 µs less a step that reads
-    # none (the closed loop's own updates compute everything at once).
     def _compute(self, q: np.ndarray, v: np.ndarray) -> None:
-        self.engine.update(q, v, False)
+        self.engine.update(q, v)
         self.updates += 1
 
     def update_from_mujoco(self, qpos: np.ndarray, qvel: np.ndarray) -> None:
+        self._update_from_mujoco(qpos, qvel, True)
+
+    def update_kinematics_from_mujoco(self, qpos: np.ndarray, qvel: np.ndarray) -> None:
+        # M, N and J̇q̇ on their first read: ~2.5 µs less where nothing reads them (an observation).
+        self._update_from_mujoco(qpos, qvel, False)
+
+    def _update_from_mujoco(self, qpos: np.ndarray, qvel: np.ndarray, dynamics: bool) -> None:
         # The compiled model checks shapes and finiteness itself (every physics step, so not twice);
         # anything it refuses goes through the Python checks for the same error as the reference.
         try:
-            self.engine.update_from_mujoco(qpos, qvel, False)
+            self.engine.update_from_mujoco(qpos, qvel, dynamics)
         except (TypeError, ValueError):
             qpos, qvel = finite_vector(qpos, self.nq, "qpos"), finite_vector(qvel, self.nv, "qvel")
-            self.engine.update_from_mujoco(qpos, qvel, False)
+            self.engine.update_from_mujoco(qpos, qvel, dynamics)
         self.updates += 1
 
     q = property(lambda self: self.engine.q, doc=RobotModel.q.__doc__)

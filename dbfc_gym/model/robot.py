@@ -146,6 +146,11 @@ class RobotModel:
         qvel = finite_vector(qvel, self.nv, "qvel")
         self._compute(*mujoco_to_pinocchio(qpos, qvel))
 
+    def update_kinematics_from_mujoco(self, qpos: np.ndarray, qvel: np.ndarray) -> None:
+        """:meth:`update_from_mujoco` for a reader of the kinematic terms (frames, Jacobians, COM,
+        L): the compiled model leaves M, N and J̇q̇ until they are first read (the same numbers)."""
+        self.update_from_mujoco(qpos, qvel)
+
     def _compute(self, q: np.ndarray, v: np.ndarray) -> None:
         self._q, self._v = q, v
         self.updates += 1
