@@ -86,7 +86,9 @@ class NativeRobotModel(RobotModel):
     The Pinocchio model of the base class is still built (the IK, keyframes and limits use it);
     :meth:`update_from_mujoco` and every accessor of the terms run in C++ on a model built from the
     same MJCF, with the same frame ids. ``data`` (Pinocchio's, from the base class) is not updated
-    after construction: read the terms through the accessors.
+    after construction: read the terms through the accessors. After
+    :meth:`update_kinematics_from_mujoco` the compiled model computes M, N and J̇q̇ on their first
+    read (the same numbers as a full update).
     """
 
     backend = "native"
