@@ -74,8 +74,8 @@ class _WalkerNow(NamedTuple):
     """The walker at one env step, in floats (what the observation, reward and info read)."""
 
     phase: GaitPhase
-    com: tuple[float, float]  # C(t) (x, y) [m]
-    com_velocity: tuple[float, float]  # Ċ(t) (x, y) [m/s]
+    com: np.ndarray  # C(t) [m] (reference_com's: copy before handing out)
+    com_velocity: np.ndarray  # Ċ(t) [m/s]
     velocity_error: tuple[float, float]  # horizontal COM velocity minus the command, heading frame [m/s]
     world_command: tuple[float, float]  # the commanded (v_x, v_y) in world axes [m/s]
     next_footstep: tuple[float, float]  # the next footstep relative to the COM, heading frame [m]
@@ -238,7 +238,7 @@ class WalkEnv(DBFCEnv):
     # --------------------------------------------------------------------------------- command
     def com_target(self) -> np.ndarray:
         """C(t) of the preview controller [m]."""
-        return np.array([*self._now().com, self.walker.reference_height])
+        return self._now().com.copy()
 
     def nominal_values(self) -> dict[str, np.ndarray]:
         """Eq (34) and L̇_des = -K L at the current model state and time."""
@@ -265,7 +265,7 @@ class WalkEnv(DBFCEnv):
         cached = self._now_cache
         if cached is not None and cached[0][:2] == key[:2] and cached[0][2] is key[2]:
             return cached[1]
-        x, y, vx, vy, _, _ = walker.preview.evaluate(t)  # C(t), Ċ(t): reference_com's numbers
+        com, com_velocity, _ = walker.reference_com(t)
         c, s = math.cos(walker.heading), math.sin(walker.heading)
         com_x, com_y, _ = robot.com.tolist()
         v_x, v_y, _ = robot.com_velocity.tolist()
@@ -273,7 +273,7 @@ class WalkEnv(DBFCEnv):
         step_x, step_y = walker.next_footstep().position.tolist()
         dx, dy = step_x - com_x, step_y - com_y
         now = _WalkerNow(
-            walker.phase(t), (x, y), (vx, vy),
+            walker.phase(t), com, com_velocity,
             (c * v_x + s * v_y - cmd_x, -s * v_x + c * v_y - cmd_y),  # Rᵀ v_xy - v_cmd, heading frame
             (c * cmd_x - s * cmd_y, s * cmd_x + c * cmd_y),  # R v_cmd, world
             (c * dx + s * dy, -s * dx + c * dy),
@@ -299,11 +299,11 @@ class WalkEnv(DBFCEnv):
 
     def _task_info(self) -> dict[str, Any]:
         now = self._now()
-        phase, z = now.phase, self.walker.reference_height
+        phase = now.phase
         return {
-            "com_reference": np.array([*now.com, z]),
+            "com_reference": now.com.copy(),
             "com_velocity": self.robot.com_velocity.copy(),
-            "com_velocity_reference": np.array([*now.com_velocity, 0.0]),
+            "com_velocity_reference": now.com_velocity.copy(),
             "zmp_reference": self.walker.plan.zmp_at(float(self.data.time)),
             "velocity_command": np.array(now.world_command),
             "double_support": phase.double_support,
