@@ -61,8 +61,8 @@ def begin_stretch(
     ``touchdown`` = (the swing foot's MjModel body, the F_z [N] above which the plant reports it
     down) has the loop stop after the physics step at whose end the due touchdown is found
     (:meth:`~dbfc_gym.walking.gait.Gait.touchdown_found`), and a double-support stretch can go on
-    up to its lift-off; without, every row now, as
-    :meth:`WalkingController.stretch` computes them. Either way :func:`finish_stretch` hands its
+    up to its lift-off; without ``step_times``, every row now, as :meth:`WalkingController.stretch`
+    computes them. Either way :func:`finish_stretch` hands its
     state back to the walker afterwards."""
     track, gait, ik = walker.preview, walker.gait, walker.ik
     controller, swing, held = track.controller, gait.swing, walker._ik_solution
