@@ -17,10 +17,13 @@ the cost of a step relative to a torque step at equal physics (the modes' trajec
 falling robot has more contacts and costlier mj_steps, which the raw times would count against the
 mode that stands). For the closed loop: the DBFC layer's time a physics step, as a multiple L of its
 mj_step, and the least ``/ torque`` a dbfc step could have with no Python beyond the torque step's,
-(x_torque + L) / x_torque (the layer's share no Python change can take away).
+(x_torque + L) / x_torque (the layer's share no Python change can take away). On the native
+backend two more rows: ``dbfc, py loop`` (the same mode with its physics steps driven from Python)
+and ``dbfc, overlap`` (``overlap_physics=True``: each DBFC step on a second thread beside its
+physics step's mj_step1; its L is what the loop takes beyond its physics).
 
 ``--processes``: steps/s of ``gym.make_vec(..., vectorization_mode="async")`` with that many
-worker processes (dbfc and torque modes, zero actions). ``--memory N``: RSS growth over N dbfc-mode
+worker processes (dbfc, torque and dbfc overlap, zero actions). ``--memory N``: RSS growth over N dbfc-mode
 env steps (the memory of the compiled step and the env must stay flat).
 """
 
@@ -45,6 +48,9 @@ from envs.actions import ACTION_MODES
 
 PYTHON_LOOP = "dbfc, py loop"
 """The dbfc mode on the native backend without its closed loop (controller and mj_step in C++)."""
+OVERLAP = "dbfc, overlap"
+"""The dbfc mode with each DBFC step on a second thread beside its physics step's mj_step1
+(``overlap_physics=True``; the same trajectory)."""
 
 _physics = [0.0]
 """Seconds spent in mj_step since the last reset of the counter."""
@@ -117,6 +123,7 @@ def step_costs(
         # The same mode with its physics steps driven from Python: what the closed loop saves.
         envs[PYTHON_LOOP] = gym.make(env_id, action_mode="dbfc", **kwargs)
         envs[PYTHON_LOOP].unwrapped.actions.closed_loop = None
+        envs[OVERLAP] = gym.make(env_id, action_mode="dbfc", overlap_physics=True, **kwargs)
     seeds = {mode: ACTION_MODES.index(mode) if mode in ACTION_MODES else 0 for mode in envs}
     recorded = {mode: recorded_actions(env, steps, seeds[mode], actions) for mode, env in envs.items()}
     links = {mode: getattr(env.unwrapped.actions, "closed_loop", None) for mode, env in envs.items()}
@@ -153,9 +160,11 @@ def step_costs(
 
 
 def vector_rate(env_id: str, robot: str, backend: str, mode: str, processes: int, steps: int) -> float:
-    """Env steps per second of an async vector env with ``processes`` workers."""
+    """Env steps per second of an async vector env with ``processes`` workers (``mode`` OVERLAP:
+    dbfc with ``overlap_physics``)."""
+    kwargs = {"action_mode": "dbfc", "overlap_physics": True} if mode == OVERLAP else {"action_mode": mode}
     vec = gym.make_vec(f"dbfc_gym:{env_id}", num_envs=processes, vectorization_mode="async",
-                       robot=robot, backend=backend, action_mode=mode)  # fmt: skip
+                       robot=robot, backend=backend, **kwargs)  # fmt: skip
     vec.reset(seed=0)
     action = np.zeros(vec.action_space.shape, dtype=np.float32)
     for _ in range(10):
@@ -229,15 +238,17 @@ def main() -> None:
                 # A step of this mode costs at least its physics, its layer and the torque step's Python:
                 # (torque's x mj + layer) / torque's x mj over the torque step, what Python alone cannot lower.
                 for mode, (seconds, ratio) in layer.items():
-                    print(f"  {mode} closed loop: the DBFC layer{extra} {seconds * 1e6:.1f} µs a physics step, "
+                    # Overlapped, the loop's time beyond its physics is what the DBFC step adds to it.
+                    what = f"the DBFC layer{extra}" if mode != OVERLAP else f"the loop beyond its physics{extra}"
+                    print(f"  {mode} closed loop: {what} {seconds * 1e6:.1f} µs a physics step, "
                           f"x{ratio:.2f} its mj_step; / torque >= {(torque + ratio) / torque:.2f} with no Python "
                           f"beyond the torque step's")  # fmt: skip
+                vector_modes = ("dbfc", "torque", OVERLAP) if OVERLAP in costs else ("dbfc", "torque")
                 for processes in args.processes:
-                    rates = {
-                        m: vector_rate(env_id, robot, backend, m, processes, args.steps) for m in ("dbfc", "torque")
-                    }
+                    rates = {m: vector_rate(env_id, robot, backend, m, processes, args.steps) for m in vector_modes}
+                    overlapped = f", dbfc overlap {rates[OVERLAP]:.0f}" if OVERLAP in rates else ""
                     print(f"  {processes} process(es), async vector env: dbfc {rates['dbfc']:.0f} steps/s, "
-                          f"torque {rates['torque']:.0f} steps/s")  # fmt: skip
+                          f"torque {rates['torque']:.0f} steps/s{overlapped}")  # fmt: skip
                 if args.memory:
                     before, growth = memory_growth(env_id, robot, backend, args.memory)
                     print(f"  RSS {before:.0f} MB, +{growth:.1f} MB over {args.memory} dbfc steps")

@@ -18,6 +18,7 @@ controller looks like in that action space (used by :mod:`agents.scripted`).
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, ClassVar
 
@@ -155,11 +156,14 @@ class DBFCMode(ActionMode):
         address = mujoco_function_address()
         if env.dbfc.backend == "native" and address is not None:
             plant = env.plant
+            halves = (mujoco_function_address("mj_step1"), mujoco_function_address("mj_step2"))
             self.closed_loop = ClosedLoop(
                 env.dbfc, plant.model, plant.data, *env.robot_state(), address, DIVERGENCE_WARNINGS,
                 mujoco_function_address("mj_rnePostConstraint") or 0,
-                mujoco_function_address("mju_transformSpatial") or 0,
+                mujoco_function_address("mju_transformSpatial") or 0, halves if env.overlap_physics else None,
             )  # fmt: skip
+        elif env.overlap_physics:
+            warnings.warn("overlap_physics runs in the native backend's closed loop: off here", stacklevel=2)
 
     def _layout(self) -> dict[str, ActionField]:
         fields = self.env.command_fields()

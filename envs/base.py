@@ -64,6 +64,8 @@ class DBFCEnv(TaskHooks, gym.Env):
         physics_frequency: physics and DBFC rate [Hz] (500); a multiple of control_frequency.
         dbfc_frequency: rate of the DBFC layer in the dbfc modes [Hz] (the physics rate); a
             divisor of it, the torques held in between (250: half the layer's cost per step).
+        overlap_physics: each DBFC step on a second thread beside its physics step's first half
+            (the native closed loop's ``overlap_addresses``: bit for bit the same; False).
         random_pushes: apply random horizontal pushes; their size, duration, interval and body
             are set by ``push_force`` (min, max) [N] (the robot's by default: 50-150 N on the
             humanoid, the same fraction of its weight on the G1), ``push_duration`` [s],
@@ -100,6 +102,7 @@ class DBFCEnv(TaskHooks, gym.Env):
         control_frequency: float = 50.0,
         physics_frequency: float = 500.0,
         dbfc_frequency: float | None = None,
+        overlap_physics: bool = False,
         random_pushes: bool = True,
         push_force: tuple[float, float] | None = None,
         push_duration: float = 0.1,
@@ -138,6 +141,7 @@ class DBFCEnv(TaskHooks, gym.Env):
             raise ConfigurationError("dbfc_frequency must divide physics_frequency, and its period the policy's")
         self.dbfc_every = round(every)
         """Physics steps per DBFC solve (the torques are held in between)."""
+        self.overlap_physics = bool(overlap_physics)
         self.dt = 1.0 / control_frequency
         self.reset_noise_scale = float(reset_noise_scale)
         self.tilt_limit = float(tilt_limit)
@@ -200,10 +204,8 @@ class DBFCEnv(TaskHooks, gym.Env):
 
         self._renderer = None
         if render_mode is not None:
-            root = self.plant.model.body(spec.root_body).id
-            self._renderer = PlantRenderer(
-                self.model, self.data, render_mode, root, width, height, spec.camera_distance
-            )
+            root, distance = self.plant.model.body(spec.root_body).id, spec.camera_distance
+            self._renderer = PlantRenderer(self.model, self.data, render_mode, root, width, height, distance)
         self._sensors = make_sensors(self)
         self.measurement: Measurement = self._sensors(self)  # at the keyframe; reset() measures again
         """The plant's foot wrenches and COPs and the shared observation terms at the last
@@ -346,9 +348,7 @@ class DBFCEnv(TaskHooks, gym.Env):
             raise InvalidCommandError(f"action must be finite, got {action}")
         action = action.clip(-1.0, 1.0)
         values = self.values_from_action(action)
-        diverged = False
-        push_force = np.zeros(3)
-        applied = self._applied_ctrl
+        diverged, push_force, applied = False, np.zeros(3), self._applied_ctrl
         applied[:] = 0.0
         # Only what must happen every physics step is in this loop (it dominates a torque step).
         # Where Python computes nothing between physics steps (torque mode, the dbfc modes' closed

@@ -26,11 +26,12 @@ find_package(nanobind CONFIG REQUIRED)
 # EXACT: a module built against one Pinocchio and loaded with another can abort in buildModel.
 find_package(pinocchio 4.1.0 EXACT CONFIG REQUIRED)
 find_package(eiquadprog CONFIG REQUIRED)
+find_package(Threads REQUIRED)
 
 # NOMINSIZE: keep the build type's -O3 (nanobind would add -Os). No -march=native: it changes
 # Eigen's alignment in Pinocchio's Model/Data against the prebuilt libpinocchio (heap corruption).
 nanobind_add_module(_core NB_STATIC NOMINSIZE
-  src/bindings.cpp src/capture_point.cpp src/robot_model.cpp src/controller.cpp src/closed_loop.cpp src/cop_feedback.cpp src/physics.cpp src/dense.cpp src/ik.cpp src/tracking.cpp src/recover.cpp src/walker.cpp src/sensors.cpp src/geometry.cpp src/swing.cpp src/preview.cpp)
+  src/bindings.cpp src/capture_point.cpp src/robot_model.cpp src/controller.cpp src/closed_loop.cpp src/cop_feedback.cpp src/physics.cpp src/dense.cpp src/ik.cpp src/tracking.cpp src/recover.cpp src/walker.cpp src/sensors.cpp src/geometry.cpp src/swing.cpp src/preview.cpp src/overlap.cpp)
 
 # The dense kernels of eq (20) (src/dense.hpp): one object per instruction set, the variant picked
 # at load time by the CPU. The file includes no header, so -mavx2 reaches nothing but its loops.
@@ -50,7 +51,7 @@ if(CMAKE_SYSTEM_PROCESSOR MATCHES "^(x86_64|AMD64|amd64)$" AND DBFC_COMPILER_HAS
   target_compile_definitions(_core PRIVATE DBFC_HAVE_AVX2_KERNELS)
 endif()
 target_link_libraries(_core PRIVATE
-  pinocchio::pinocchio_default pinocchio::pinocchio_parsers eiquadprog::eiquadprog)
+  pinocchio::pinocchio_default pinocchio::pinocchio_parsers eiquadprog::eiquadprog Threads::Threads)
 target_compile_definitions(_core PRIVATE DBFC_PINOCCHIO_VERSION="${pinocchio_VERSION}")
 # The libraries are found at run time in the cmeel prefix next to the installed package.
 set_target_properties(_core PROPERTIES INSTALL_RPATH "$ORIGIN/../cmeel.prefix/lib")

@@ -14,6 +14,7 @@ from collections.abc import Sequence
 from types import ModuleType
 from typing import TYPE_CHECKING, NamedTuple
 
+import mujoco
 import numpy as np
 
 from dbfc_gym.dbfc.command import Command
@@ -23,8 +24,6 @@ from dbfc_gym.dbfc.output import ControlOutput
 from dbfc_gym.errors import ConfigurationError, DBFCError, InvalidCommandError
 
 if TYPE_CHECKING:
-    import mujoco
-
     from dbfc_gym.dbfc.controller import DBFCController
 
 
@@ -132,6 +131,13 @@ class ClosedLoop:
             to read the feet's loads (``cfrc_ext``) in C++.
         transform_address: that of ``mju_transformSpatial`` (0: none; needs ``rne_post_address``),
             for a ``cop_feedback`` of :meth:`run` to move the feet's loads to their soles.
+        overlap_addresses: those of ``mj_step1`` and ``mj_step2`` (None: no overlap): each DBFC step
+            then runs on a helper thread while the calling thread runs its physics step's
+            ``mj_step1`` (positions, contacts, M, velocities: it reads neither the torques nor
+            anything the step writes), then ``mj_step2`` with the torques; ``mj_step`` bit for bit
+            (``native/src/overlap.hpp``). A DBFC step that reads more of MjData than qpos and qvel
+            (a lift's or torso's body, the feet's loads) runs before its physics step as without.
+            It takes a second core: one process per core (a vector env) loses by it.
 
     Attributes:
         link: the ``dbfc_native.MujocoLink`` (``link.timed = True`` adds the seconds inside mj_step
@@ -149,6 +155,7 @@ class ClosedLoop:
         divergence: Sequence[int],
         rne_post_address: int = 0,
         transform_address: int = 0,
+        overlap_addresses: tuple[int, int] | None = None,
     ) -> None:
         step = controller.native_step
         if step is None:
@@ -157,6 +164,10 @@ class ClosedLoop:
         self.link = step.module.MujocoLink(
             mj_step_address, model, data, qpos, qvel, [int(w) for w in divergence], rne_post_address, transform_address
         )
+        if overlap_addresses is not None:
+            if model.opt.integrator == mujoco.mjtIntegrator.mjINT_RK4:
+                raise ConfigurationError("mj_step1 / mj_step2 (the overlap) do not run the RK4 integrator")
+            self.link.set_overlap(*overlap_addresses)
         self._held: tuple[Command, tuple[str, ...], object] | None = None
         module = step.module
         self._nominal_slot = {module.BalanceNominal: 0, module.TrackingNominal: 1, module.RecoverNominal: 2}

@@ -35,6 +35,7 @@
 #include <algorithm>
 #include <cmath>
 #include <memory>
+#include <optional>
 #include <stdexcept>
 #include <string>
 
@@ -220,6 +221,20 @@ struct PyMujocoLink {
   PointRows subtree_com, xipos, site_xpos, xpos;
   nb::ndarray<const double, nb::shape<-1, 9>, nb::c_contig, nb::device::cpu> xmat;
   Counts warnings;
+  std::unique_ptr<PhysicsOverlap> overlap;
+
+  void set_overlap(uintptr_t step1_address, uintptr_t step2_address) {
+    if ((step1_address == 0) != (step2_address == 0))
+      throw std::invalid_argument("the overlap needs both mj_step1's and mj_step2's addresses (or neither)");
+    link.overlap = nullptr;
+    link.step1 = link.step2 = nullptr;
+    overlap.reset();
+    if (step1_address == 0) return;
+    overlap = std::make_unique<PhysicsOverlap>();
+    link.step1 = reinterpret_cast<MujocoLink::StepFn>(step1_address);
+    link.step2 = reinterpret_cast<MujocoLink::StepFn>(step2_address);
+    link.overlap = overlap.get();
+  }
 
   PyMujocoLink(uintptr_t step_address, nb::object model_, nb::object data_, Doubles qpos_, Doubles qvel_,
                std::vector<int> divergence, uintptr_t rne_post_address, uintptr_t transform_address)
@@ -814,7 +829,14 @@ NB_MODULE(_core, m) {
           "time every mj_step of Controller.run into physics_seconds")
       .def_prop_rw(
           "physics_seconds", [](const PyMujocoLink& l) { return l.link.physics_seconds; },
-          [](PyMujocoLink& l, double s) { l.link.physics_seconds = s; }, "wall-clock seconds inside mj_step (when timed)");
+          [](PyMujocoLink& l, double s) { l.link.physics_seconds = s; }, "wall-clock seconds inside mj_step (when timed)")
+      .def("set_overlap", &PyMujocoLink::set_overlap, "mj_step1_address"_a, "mj_step2_address"_a,
+           "Run each DBFC step of Controller.run on a helper thread while this one runs its physics step's\n"
+           "mj_step1, then mj_step2 with its torques (mj_step bit for bit with the Euler and implicit\n"
+           "integrators; not RK4); not where the step reads more of MjData than qpos and qvel. 0, 0 stops it.")
+      .def_prop_ro(
+          "overlapped", [](const PyMujocoLink& l) { return l.link.overlap != nullptr; },
+          "whether DBFC steps run beside mj_step1 (set_overlap)");
 
   controller.def(
       "run",
@@ -835,9 +857,15 @@ NB_MODULE(_core, m) {
         }
         auto result = std::make_unique<StepResult>();
         if (previous != nullptr) *result = *previous;  // its ctrl is held until the next solve
-        const LoopResult done =
-            run_closed_loop(ctl, command.cmd, sim.link, n, every, phase, previous != nullptr, full_qp, nominal, tracking,
-                            recover, feedback, rows, *result);
+        LoopResult done;
+        {
+          // The DBFC step on the helper thread touches no Python object; what other Python threads do
+          // meanwhile cannot wait on this one.
+          std::optional<nb::gil_scoped_release> unlocked;
+          if (sim.link.overlap != nullptr) unlocked.emplace();
+          done = run_closed_loop(ctl, command.cmd, sim.link, n, every, phase, previous != nullptr, full_qp, nominal,
+                                 tracking, recover, feedback, rows, *result);
+        }
         return std::make_tuple(done.steps, done.diverged, done.solves, std::move(result), done.triggered);
       },
       "command"_a, "link"_a, "n"_a, "every"_a = 1, "phase"_a = 0, "previous"_a.none() = nb::none(),

@@ -20,6 +20,14 @@ bool all_finite(const double* x, int n) {
   return true;
 }
 
+// Whether mj_step1 leaves qpos and qvel as they are: MuJoCo's checks reset a state past 1e10
+// (mjMAXVAL) or NaN, which must not happen while the DBFC step reads it.
+bool within_bounds(const double* x, int n) {
+  for (int i = 0; i < n; ++i)
+    if (!(std::abs(x[i]) < 1e10)) return false;
+  return true;
+}
+
 bool diverged(const MujocoLink& link) {
   for (int w : link.divergence)
     if (link.warning_count[w * link.warning_stride] > 0) return true;
@@ -28,13 +36,15 @@ bool diverged(const MujocoLink& link) {
 
 }  // namespace
 
-bool physics_step(MujocoLink& link, CopFeedback* feedback, LoopResult& out) {
+bool physics_step(MujocoLink& link, CopFeedback* feedback, LoopResult& out, double first_half) {
+  const MujocoLink::StepFn step = first_half >= 0.0 ? link.step2 : link.step;
   if (link.timed) {
     const auto start = std::chrono::steady_clock::now();
-    link.step(link.model, link.data);
-    link.physics_seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    step(link.model, link.data);
+    const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    link.physics_seconds += seconds + std::max(first_half, 0.0);
   } else {
-    link.step(link.model, link.data);
+    step(link.model, link.data);
   }
   ++out.steps;
   if (diverged(link)) {
@@ -89,6 +99,11 @@ LoopResult run_closed_loop(Controller& controller, const StepCommand& command, M
       throw std::invalid_argument("the live stretch needs a time per row and per physics step");
   }
   WalkerStretch* live = tracking != nullptr ? tracking->live : nullptr;
+  if (link.overlap != nullptr && (link.step1 == nullptr || link.step2 == nullptr))
+    throw std::invalid_argument("the link's overlap needs mj_step1 and mj_step2");
+  // A DBFC step that reads MjData beyond qpos and qvel (the lift's and torso's bodies, the feet's
+  // loads through mj_rnePostConstraint) runs before its physics step, not beside mj_step1.
+  const bool reads_data = recover != nullptr || (nominal != nullptr && (nominal->lift.body >= 0 || nominal->torso_body >= 0));
   if (feedback != nullptr) feedback->validate(link);
   if (recover != nullptr) {
     recover->validate(controller, link);
@@ -101,60 +116,73 @@ LoopResult run_closed_loop(Controller& controller, const StepCommand& command, M
       out.triggered = true;  // the touchdown is found: the walker takes it, in Python
       break;
     }
+    double first_half = -1.0;  // mj_step1's seconds where it has run with the DBFC step
     if (!have_result || (phase + i) % every == 0) {
       // MuJoCo resets a diverging state itself, so a non-finite one means its arrays were edited.
       if (!all_finite(link.qpos, nq) || !all_finite(link.qvel, nv))
         throw std::invalid_argument("the MuJoCo state (qpos, qvel) must be finite");
-      robot.update_from_mujoco(link.qpos, link.qvel);
-      if (nominal != nullptr) {
-        Vector3 target = robot.frame_position(nominal->frames[0]);
-        for (size_t k = 1; k < nominal->frames.size(); ++k) target += robot.frame_position(nominal->frames[k]);
-        target /= static_cast<double>(nominal->frames.size());
-        target.z() = nominal->com_height;
-        if (nominal->cop_shift) {
-          target.x() += feedback->shift[0];
-          target.y() += feedback->shift[1];
+      auto dbfc_step = [&] {
+        robot.update_from_mujoco(link.qpos, link.qvel);
+        if (nominal != nullptr) {
+          Vector3 target = robot.frame_position(nominal->frames[0]);
+          for (size_t k = 1; k < nominal->frames.size(); ++k) target += robot.frame_position(nominal->frames[k]);
+          target /= static_cast<double>(nominal->frames.size());
+          target.z() = nominal->com_height;
+          if (nominal->cop_shift) {
+            target.x() += feedback->shift[0];
+            target.y() += feedback->shift[1];
+          }
+          const Vector3 pd = nominal->com_kp * (target - robot.com()) - nominal->com_kd * robot.com_velocity();
+          acceleration = pd + Eigen::Map<const Vector3>(command.com_acceleration);
+          rate = -nominal->angular_gain * robot.angular_momentum() + Eigen::Map<const Vector3>(command.angular_momentum_rate);
+          if (nominal->lift.body >= 0) {
+            BalanceNominal::Lift& lift = nominal->lift;
+            const double height = link.xpos[3 * lift.body + 2], velocity = link.qvel_all[lift.velocity_dof];
+            const double law = lift.kp * (lift.target - height) - lift.kd * velocity + lift.mass * lift.gravity;
+            lift.force = law + lift.residual;
+            const double share = lift.force / command.n_tasks;
+            std::fill(lift_wrenches.begin(), lift_wrenches.end(), 0.0);
+            for (int t = 0; t < command.n_tasks; ++t) lift_wrenches[6 * t + 2] = share;
+            cmd.task_wrenches = lift_wrenches.data();
+          }
+          if (nominal->torso_body >= 0) {
+            const Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>> R(link.xmat + 9 * nominal->torso_body);
+            const Eigen::Map<const Vector3> omega(link.cvel + 6 * nominal->torso_body);
+            const Vector3 torque = torso_posture_pd(R, omega, nominal->torso_target, nominal->torso_kp, nominal->torso_kd);
+            task_wrench = Eigen::Map<const Vector6>(command.task_wrenches);
+            task_wrench.tail<3>() = torque + task_wrench.tail<3>();
+            nominal->torso_torque = task_wrench.tail<3>();
+            cmd.task_wrenches = task_wrench.data();
+          }
         }
-        const Vector3 pd = nominal->com_kp * (target - robot.com()) - nominal->com_kd * robot.com_velocity();
-        acceleration = pd + Eigen::Map<const Vector3>(command.com_acceleration);
-        rate = -nominal->angular_gain * robot.angular_momentum() + Eigen::Map<const Vector3>(command.angular_momentum_rate);
-        if (nominal->lift.body >= 0) {
-          BalanceNominal::Lift& lift = nominal->lift;
-          const double height = link.xpos[3 * lift.body + 2], velocity = link.qvel_all[lift.velocity_dof];
-          const double law = lift.kp * (lift.target - height) - lift.kd * velocity + lift.mass * lift.gravity;
-          lift.force = law + lift.residual;
-          const double share = lift.force / command.n_tasks;
-          std::fill(lift_wrenches.begin(), lift_wrenches.end(), 0.0);
-          for (int t = 0; t < command.n_tasks; ++t) lift_wrenches[6 * t + 2] = share;
-          cmd.task_wrenches = lift_wrenches.data();
+        if (tracking != nullptr) {
+          if (out.solves >= tracking->rows) throw std::invalid_argument("the tracking nominal has a row per DBFC step: too few");
+          if (live != nullptr) live->row(out.solves, tracking->times[out.solves], *tracking);
+          tracking->apply(out.solves, robot, command.com_acceleration, command.angular_momentum_rate, cmd, buffers);
         }
-        if (nominal->torso_body >= 0) {
-          const Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>> R(link.xmat + 9 * nominal->torso_body);
-          const Eigen::Map<const Vector3> omega(link.cvel + 6 * nominal->torso_body);
-          const Vector3 torque = torso_posture_pd(R, omega, nominal->torso_target, nominal->torso_kp, nominal->torso_kd);
-          task_wrench = Eigen::Map<const Vector6>(command.task_wrenches);
-          task_wrench.tail<3>() = torque + task_wrench.tail<3>();
-          nominal->torso_torque = task_wrench.tail<3>();
-          cmd.task_wrenches = task_wrench.data();
-        }
+        if (recover != nullptr)
+          recover->apply(robot, link, command.com_acceleration, command.angular_momentum_rate, cmd, task_wrench);
+        if (full_qp)
+          controller.solve_full_qp(cmd, result);
+        else
+          controller.solve(cmd, result);
+        have_result = true;
+        ++out.solves;
+      };
+      if (link.overlap != nullptr && !reads_data && within_bounds(link.qpos, nq) && within_bounds(link.qvel, nv)) {
+        // The DBFC step on the helper while mj_step1 runs here (overlap.hpp); join() rethrows.
+        link.overlap->begin([](void* step) { (*static_cast<decltype(dbfc_step)*>(step))(); }, &dbfc_step);
+        const auto start = std::chrono::steady_clock::now();
+        link.step1(link.model, link.data);
+        first_half = link.timed ? std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count() : 0.0;
+        link.overlap->join();
+      } else {
+        dbfc_step();
       }
-      if (tracking != nullptr) {
-        if (out.solves >= tracking->rows) throw std::invalid_argument("the tracking nominal has a row per DBFC step: too few");
-        if (live != nullptr) live->row(out.solves, tracking->times[out.solves], *tracking);
-        tracking->apply(out.solves, robot, command.com_acceleration, command.angular_momentum_rate, cmd, buffers);
-      }
-      if (recover != nullptr)
-        recover->apply(robot, link, command.com_acceleration, command.angular_momentum_rate, cmd, task_wrench);
-      if (full_qp)
-        controller.solve_full_qp(cmd, result);
-      else
-        controller.solve(cmd, result);
-      have_result = true;
-      ++out.solves;
     }
     std::copy(result.ctrl.data(), result.ctrl.data() + nu, link.ctrl);
     if (applied != nullptr) std::copy(result.ctrl.data(), result.ctrl.data() + nu, applied + static_cast<size_t>(i) * nu);
-    if (!physics_step(link, feedback, out)) break;
+    if (!physics_step(link, feedback, out, first_half)) break;
     if (recover != nullptr && recover->values.step_trigger > 0.0) {
       out.triggered = true;
       break;

@@ -5,6 +5,7 @@
 #pragma once
 
 #include "controller.hpp"
+#include "overlap.hpp"
 #include "tracking.hpp"
 
 #include <cstdint>
@@ -43,6 +44,10 @@ struct MujocoLink {
   int nv_all = 0;
   bool timed = false;            // add the wall-clock seconds inside mj_step to physics_seconds
   double physics_seconds = 0.0;  // (benchmarks: an env step as a multiple of its own physics)
+  // mj_step1, mj_step2 and the helper that runs a DBFC step while mj_step1 runs on the calling
+  // thread (overlap.hpp); null: none, every physics step is one mj_step after its DBFC step.
+  StepFn step1 = nullptr, step2 = nullptr;
+  PhysicsOverlap* overlap = nullptr;
 };
 
 // The standing law of dbfc_gym.laws.balance.balance_command as the nominal a residual command is
@@ -94,7 +99,8 @@ struct CopFeedback;
 
 // One mj_step (timed into physics_seconds where the link is timed), counted in out.steps; false
 // after a divergence warning (out.diverged), else the COP feedback (if any) updated after it.
-bool physics_step(MujocoLink& link, CopFeedback* feedback, LoopResult& out);
+// first_half >= 0: this step's mj_step1 has run (its seconds, added where timed): mj_step2 only.
+bool physics_step(MujocoLink& link, CopFeedback* feedback, LoopResult& out, double first_half = -1.0);
 
 // n physics steps of (update from MuJoCo's state, solve, write ctrl, mj_step) with one command.
 // A controller step runs at the loop's substeps s = phase, phase + 1, ... where s % every == 0 or
