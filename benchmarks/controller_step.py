@@ -13,7 +13,9 @@ path for a while). On every state the backend computes two scenarios:
 Every stage is timed on every step with time.perf_counter_ns; medians are printed with the ratios
 to mj_step measured in the same loop. Then, on states recorded along the way, the python contact
 QP with clarabel and the joint QP of eq (18) (python daqp and clarabel, native eiquadprog), each in
-its own pass over those states; these ratios use the python pass's mj_step.
+its own pass over those states; these ratios use the python pass's mj_step. Last, mj_step1 (the
+part of a physics step that ``overlap_physics`` runs beside the DBFC step) on those states, as a
+share of the native pass's mj_step.
 """
 
 from __future__ import annotations
@@ -61,7 +63,12 @@ def run(robot_name: str, steps: int) -> dict[str, dict[str, float]]:
     for backend in ("python", "native") if native_available() else ("python",):
         _closed_loop(robot_name, backend, steps, times, recorded)
     py = DBFCController(robot_model(robot_name, "python"), backend="python")
-    _time_alternatives(py, recorded, lambda stage, dt: times["standing"].setdefault(stage, []).append(dt))
+
+    def add(stage: str, dt: int) -> None:
+        times["standing"].setdefault(stage, []).append(dt)
+
+    _time_alternatives(py, recorded, add)
+    _time_first_half(Plant(robot_name), recorded, add)
     return {name: {stage: float(np.median(v)) / 1e3 for stage, v in t.items()} for name, t in times.items()}
 
 
@@ -143,6 +150,19 @@ def _time_alternatives(py: DBFCController, recorded: list, add: Callable[[str, i
             add(name, clock() - t0)
 
 
+def _time_first_half(plant: Plant, recorded: list, add: Callable[[str, int], None]) -> None:
+    """mj_step1 (positions, collision, M, velocities; no ctrl) on the recorded states: the part of a
+    physics step that ``overlap_physics`` runs beside the DBFC step (mj_step2 is left out: its
+    solver would start from another state's warm start here)."""
+    m, d = plant.model, plant.data
+    clock = time.perf_counter_ns
+    for qpos, qvel, *_ in recorded:
+        d.qpos[:], d.qvel[:] = qpos, qvel
+        t0 = clock()
+        mujoco.mj_step1(m, d)
+        add("mj_step1", clock() - t0)
+
+
 def report(robot: str, scenario: str, med: dict[str, float]) -> None:
     mj = med["mj_step (python pass)"]
     python = sum(med[s] for s in PYTHON_STAGES if s != "command")  # the law is the policy's, not the layer's
@@ -160,6 +180,10 @@ def report(robot: str, scenario: str, med: dict[str, float]) -> None:
     print(f"  {'mj_step (python pass)':<33}{mj:>9.1f}")
     if "mj_step (native pass)" in med:
         print(f"  {'mj_step (native pass)':<33}{med['mj_step (native pass)']:>9.1f}")
+    if "mj_step1" in med:
+        share = med["mj_step1"] / med.get("mj_step (native pass)", mj)
+        print(f"  {'mj_step1 (on recorded states)':<33}{med['mj_step1']:>9.1f}   x{share:.2f} of the mj_step beside it "
+              f"(what overlap_physics runs beside the DBFC step)")  # fmt: skip
     for name in ("contact QP (clarabel)", "joint QP (18), python daqp", "joint QP (18), python clarabel",
                  "joint QP (18), native"):  # fmt: skip
         if name in med:

@@ -2,7 +2,7 @@
 // threads.
 //
 // MuJoCo's mj_step is mj_step1 (positions and velocities: kinematics, collision, M and its factor,
-// the bias forces; about two thirds of a standing humanoid's step) then mj_step2 (actuation from
+// the bias forces; about half of a standing humanoid's step) then mj_step2 (actuation from
 // MjData.ctrl, the constraint solve, integration), bit for bit (the Euler and implicit integrators;
 // not RK4). mj_step1 reads qpos and qvel, which it does not write, and not ctrl; a DBFC step that
 // reads nothing of MjData but qpos and qvel can compute the torques meanwhile, which mj_step2 then
