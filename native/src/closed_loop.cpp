@@ -101,9 +101,14 @@ LoopResult run_closed_loop(Controller& controller, const StepCommand& command, M
   WalkerStretch* live = tracking != nullptr ? tracking->live : nullptr;
   if (link.overlap != nullptr && (link.step1 == nullptr || link.step2 == nullptr))
     throw std::invalid_argument("the link's overlap needs mj_step1 and mj_step2");
-  // A DBFC step that reads MjData beyond qpos and qvel (the lift's and torso's bodies, the feet's
-  // loads through mj_rnePostConstraint) runs before its physics step, not beside mj_step1.
-  const bool reads_data = recover != nullptr || (nominal != nullptr && (nominal->lift.body >= 0 || nominal->torso_body >= 0));
+  // The recover nominal reads the feet's loads through mj_rnePostConstraint inside its DBFC step,
+  // which then runs before its physics step, not beside mj_step1 (which writes what it reads).
+  const bool reads_data = recover != nullptr;
+  const bool lifts = nominal != nullptr && nominal->lift.body >= 0;
+  const bool holds_torso = nominal != nullptr && nominal->torso_body >= 0;
+  double lift_height = 0.0, lift_velocity = 0.0;
+  Matrix3 torso_rotation;
+  Vector3 torso_omega;
   if (feedback != nullptr) feedback->validate(link);
   if (recover != nullptr) {
     recover->validate(controller, link);
@@ -121,6 +126,15 @@ LoopResult run_closed_loop(Controller& controller, const StepCommand& command, M
       // MuJoCo resets a diverging state itself, so a non-finite one means its arrays were edited.
       if (!all_finite(link.qpos, nq) || !all_finite(link.qvel, nv))
         throw std::invalid_argument("the MuJoCo state (qpos, qvel) must be finite");
+      // MjData's bodies as the last physics step left them, read before mj_step1 may rewrite them.
+      if (lifts) {
+        lift_height = link.xpos[3 * nominal->lift.body + 2];
+        lift_velocity = link.qvel_all[nominal->lift.velocity_dof];
+      }
+      if (holds_torso) {
+        torso_rotation = Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(link.xmat + 9 * nominal->torso_body);
+        torso_omega = Eigen::Map<const Vector3>(link.cvel + 6 * nominal->torso_body);
+      }
       auto dbfc_step = [&] {
         robot.update_from_mujoco(link.qpos, link.qvel);
         if (nominal != nullptr) {
@@ -135,20 +149,18 @@ LoopResult run_closed_loop(Controller& controller, const StepCommand& command, M
           const Vector3 pd = nominal->com_kp * (target - robot.com()) - nominal->com_kd * robot.com_velocity();
           acceleration = pd + Eigen::Map<const Vector3>(command.com_acceleration);
           rate = -nominal->angular_gain * robot.angular_momentum() + Eigen::Map<const Vector3>(command.angular_momentum_rate);
-          if (nominal->lift.body >= 0) {
+          if (lifts) {
             BalanceNominal::Lift& lift = nominal->lift;
-            const double height = link.xpos[3 * lift.body + 2], velocity = link.qvel_all[lift.velocity_dof];
-            const double law = lift.kp * (lift.target - height) - lift.kd * velocity + lift.mass * lift.gravity;
+            const double law = lift.kp * (lift.target - lift_height) - lift.kd * lift_velocity + lift.mass * lift.gravity;
             lift.force = law + lift.residual;
             const double share = lift.force / command.n_tasks;
             std::fill(lift_wrenches.begin(), lift_wrenches.end(), 0.0);
             for (int t = 0; t < command.n_tasks; ++t) lift_wrenches[6 * t + 2] = share;
             cmd.task_wrenches = lift_wrenches.data();
           }
-          if (nominal->torso_body >= 0) {
-            const Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>> R(link.xmat + 9 * nominal->torso_body);
-            const Eigen::Map<const Vector3> omega(link.cvel + 6 * nominal->torso_body);
-            const Vector3 torque = torso_posture_pd(R, omega, nominal->torso_target, nominal->torso_kp, nominal->torso_kd);
+          if (holds_torso) {
+            const Vector3 torque =
+                torso_posture_pd(torso_rotation, torso_omega, nominal->torso_target, nominal->torso_kp, nominal->torso_kd);
             task_wrench = Eigen::Map<const Vector6>(command.task_wrenches);
             task_wrench.tail<3>() = torque + task_wrench.tail<3>();
             nominal->torso_torque = task_wrench.tail<3>();
