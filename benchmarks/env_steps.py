@@ -19,8 +19,9 @@ mode that stands). For the closed loop: the DBFC layer's time a physics step, as
 mj_step, and the least ``/ torque`` a dbfc step could have with no Python beyond the torque step's,
 (x_torque + L) / x_torque (the layer's share no Python change can take away). On the native
 backend two more rows: ``dbfc, py loop`` (the same mode with its physics steps driven from Python)
-and ``dbfc, overlap`` (``overlap_physics=True``: each DBFC step on a second thread beside its
-physics step's mj_step1; its L is what the loop takes beyond its physics).
+and ``dbfc, overlap``, ``dbfc_residual, overlap`` (``overlap_physics=True``: each DBFC step on a
+second thread beside its physics step's mj_step1; their L is what the loop takes beyond its
+physics).
 
 ``--processes``: steps/s of ``gym.make_vec(..., vectorization_mode="async")`` with that many
 worker processes (dbfc, torque and dbfc overlap, zero actions). ``--memory N``: RSS growth over N dbfc-mode
@@ -51,6 +52,8 @@ PYTHON_LOOP = "dbfc, py loop"
 OVERLAP = "dbfc, overlap"
 """The dbfc mode with each DBFC step on a second thread beside its physics step's mj_step1
 (``overlap_physics=True``; the same trajectory)."""
+RESIDUAL_OVERLAP = "dbfc_residual, overlap"
+"""The dbfc_residual mode with ``overlap_physics=True``."""
 
 _physics = [0.0]
 """Seconds spent in mj_step since the last reset of the counter."""
@@ -124,7 +127,9 @@ def step_costs(
         envs[PYTHON_LOOP] = gym.make(env_id, action_mode="dbfc", **kwargs)
         envs[PYTHON_LOOP].unwrapped.actions.closed_loop = None
         envs[OVERLAP] = gym.make(env_id, action_mode="dbfc", overlap_physics=True, **kwargs)
-    seeds = {mode: ACTION_MODES.index(mode) if mode in ACTION_MODES else 0 for mode in envs}
+        envs[RESIDUAL_OVERLAP] = gym.make(env_id, action_mode="dbfc_residual", overlap_physics=True, **kwargs)
+    # The variants of a mode replay its own actions (seed): the same trajectories.
+    seeds = {mode: ACTION_MODES.index(mode.split(",")[0]) for mode in envs}
     recorded = {mode: recorded_actions(env, steps, seeds[mode], actions) for mode, env in envs.items()}
     links = {mode: getattr(env.unwrapped.actions, "closed_loop", None) for mode, env in envs.items()}
     links = {mode: loop.link for mode, loop in links.items() if loop is not None}
@@ -228,10 +233,10 @@ def main() -> None:
                 costs, layer = step_costs(env_id, robot, backend, args.steps, args.rounds, args.actions, **extra)
                 torque = costs["torque"][1]
                 print(f"\n{name}, {robot}, {backend} backend")
-                print(f"  {'mode':<15}{'µs/step':>9}{'steps/s':>9}{'x mj':>7}{'/ torque':>10}")
+                print(f"  {'mode':<24}{'µs/step':>9}{'steps/s':>9}{'x mj':>7}{'/ torque':>10}")
                 for mode, (seconds, physics) in costs.items():
                     print(
-                        f"  {mode:<15}{seconds * 1e6:>9.0f}{1 / seconds:>9.0f}{physics:>7.2f}{physics / torque:>10.2f}"
+                        f"  {mode:<24}{seconds * 1e6:>9.0f}{1 / seconds:>9.0f}{physics:>7.2f}{physics / torque:>10.2f}"
                     )
                 # What else runs between the mj_steps of the loop, in the layer's figure.
                 extra = {"Walk-v0": " and the walker's stretch", "Lift-v0": " and eq (32)'s update"}.get(name, "")
@@ -239,7 +244,8 @@ def main() -> None:
                 # (torque's x mj + layer) / torque's x mj over the torque step, what Python alone cannot lower.
                 for mode, (seconds, ratio) in layer.items():
                     # Overlapped, the loop's time beyond its physics is what the DBFC step adds to it.
-                    what = f"the DBFC layer{extra}" if mode != OVERLAP else f"the loop beyond its physics{extra}"
+                    overlapped = mode.endswith(", overlap")
+                    what = f"the loop beyond its physics{extra}" if overlapped else f"the DBFC layer{extra}"
                     print(f"  {mode} closed loop: {what} {seconds * 1e6:.1f} µs a physics step, "
                           f"x{ratio:.2f} its mj_step; / torque >= {(torque + ratio) / torque:.2f} with no Python "
                           f"beyond the torque step's")  # fmt: skip
