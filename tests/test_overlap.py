@@ -1,8 +1,8 @@
 """``overlap_physics``: each DBFC step of the compiled closed loop on a helper thread beside its
 physics step's mj_step1 (``native/src/overlap.hpp``), against the closed loop without it: the same
-trajectories bit for bit (seen failing with mj_step1 skipped on odd steps, and with the Lift and
-Posture nominals reading their bodies while mj_step1 runs), the same errors, a helper that
-survives a fork."""
+trajectories bit for bit (seen failing with mj_step1 skipped on odd steps, with the Lift and
+Posture nominals reading their bodies while mj_step1 runs, and crashing with the Recover nominal's
+mj_rnePostConstraint beside it), the same errors, a helper that survives a fork."""
 
 from __future__ import annotations
 
@@ -57,10 +57,10 @@ def _rollout(env_id: str, mode: str, robot: str, overlap: bool, steps: int = 50,
         ("dbfc_gym/Balance-v0", "dbfc_residual", "humanoid", {"dbfc_frequency": 250.0}),  # held steps: mj_step
         ("dbfc_gym/Walk-v0", "dbfc", "humanoid", {}),  # the walker's stretch on the helper, its watch here
         ("dbfc_gym/Walk-v0", "dbfc_residual", "g1", {}),
-        # Nominals on MjData's bodies (the bucket's height, the torso) read them before mj_step1 starts:
+        # Nominals that read MjData beyond qpos and qvel (the bucket's height, the torso, the feet's
+        # loads) read it before mj_step1 starts:
         ("dbfc_gym/Lift-v0", "dbfc_residual", "humanoid", {}),
         ("dbfc_gym/Posture-v0", "dbfc_residual", "humanoid", {}),
-        # Recover-v0's reads the feet's loads inside its DBFC step, which keeps its place before the physics step:
         ("dbfc_gym/Recover-v0", "dbfc_residual", "humanoid", {"random_pushes": False}),
     ],
 )

@@ -135,10 +135,10 @@ class ClosedLoop:
             then runs on a helper thread while the calling thread runs its physics step's
             ``mj_step1`` (positions, contacts, M, velocities: it reads neither the torques nor
             anything the step writes), then ``mj_step2`` with the torques; ``mj_step`` bit for bit
-            (``native/src/overlap.hpp``); a nominal's bodies (the lift's, the torso) are read before
-            ``mj_step1`` starts, and a recover nominal's DBFC step (the feet's loads, through
-            ``mj_rnePostConstraint``) runs before its physics step as without. It takes a second
-            core: one process per core (a vector env) loses by it.
+            (``native/src/overlap.hpp``); what a nominal reads of MjData beyond qpos and qvel (the
+            lift's and torso's bodies, the feet's loads through ``mj_rnePostConstraint``) is read
+            before ``mj_step1`` starts. It takes a second core: one process per core (a vector
+            env) loses by it.
 
     Attributes:
         link: the ``dbfc_native.MujocoLink`` (``link.timed = True`` adds the seconds inside mj_step

@@ -833,7 +833,7 @@ NB_MODULE(_core, m) {
       .def("set_overlap", &PyMujocoLink::set_overlap, "mj_step1_address"_a, "mj_step2_address"_a,
            "Run each DBFC step of Controller.run on a helper thread while this one runs its physics step's\n"
            "mj_step1, then mj_step2 with its torques (mj_step bit for bit with the Euler and implicit\n"
-           "integrators; not RK4); not with a RecoverNominal (it reads the feet's loads). 0, 0 stops it.")
+           "integrators; not RK4). 0, 0 stops it.")
       .def_prop_ro(
           "overlapped", [](const PyMujocoLink& l) { return l.link.overlap != nullptr; },
           "whether DBFC steps run beside mj_step1 (set_overlap)");

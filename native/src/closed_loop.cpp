@@ -101,9 +101,6 @@ LoopResult run_closed_loop(Controller& controller, const StepCommand& command, M
   WalkerStretch* live = tracking != nullptr ? tracking->live : nullptr;
   if (link.overlap != nullptr && (link.step1 == nullptr || link.step2 == nullptr))
     throw std::invalid_argument("the link's overlap needs mj_step1 and mj_step2");
-  // The recover nominal reads the feet's loads through mj_rnePostConstraint inside its DBFC step,
-  // which then runs before its physics step, not beside mj_step1 (which writes what it reads).
-  const bool reads_data = recover != nullptr;
   const bool lifts = nominal != nullptr && nominal->lift.body >= 0;
   const bool holds_torso = nominal != nullptr && nominal->torso_body >= 0;
   double lift_height = 0.0, lift_velocity = 0.0;
@@ -126,7 +123,9 @@ LoopResult run_closed_loop(Controller& controller, const StepCommand& command, M
       // MuJoCo resets a diverging state itself, so a non-finite one means its arrays were edited.
       if (!all_finite(link.qpos, nq) || !all_finite(link.qvel, nv))
         throw std::invalid_argument("the MuJoCo state (qpos, qvel) must be finite");
-      // MjData's bodies as the last physics step left them, read before mj_step1 may rewrite them.
+      // What the DBFC step reads of MjData beyond qpos and qvel, as the last physics step left it,
+      // read before mj_step1 may rewrite it.
+      if (recover != nullptr) recover->read_loads(link);
       if (lifts) {
         lift_height = link.xpos[3 * nominal->lift.body + 2];
         lift_velocity = link.qvel_all[nominal->lift.velocity_dof];
@@ -173,7 +172,7 @@ LoopResult run_closed_loop(Controller& controller, const StepCommand& command, M
           tracking->apply(out.solves, robot, command.com_acceleration, command.angular_momentum_rate, cmd, buffers);
         }
         if (recover != nullptr)
-          recover->apply(robot, link, command.com_acceleration, command.angular_momentum_rate, cmd, task_wrench);
+          recover->apply(robot, command.com_acceleration, command.angular_momentum_rate, cmd, task_wrench);
         if (full_qp)
           controller.solve_full_qp(cmd, result);
         else
@@ -181,7 +180,7 @@ LoopResult run_closed_loop(Controller& controller, const StepCommand& command, M
         have_result = true;
         ++out.solves;
       };
-      if (link.overlap != nullptr && !reads_data && within_bounds(link.qpos, nq) && within_bounds(link.qvel, nv)) {
+      if (link.overlap != nullptr && within_bounds(link.qpos, nq) && within_bounds(link.qvel, nv)) {
         // The DBFC step on the helper while mj_step1 runs here (overlap.hpp); join() rethrows.
         link.overlap->begin([](void* step) { (*static_cast<decltype(dbfc_step)*>(step))(); }, &dbfc_step);
         const auto start = std::chrono::steady_clock::now();

@@ -5,7 +5,7 @@
 // the bias forces; about half of a standing humanoid's step) then mj_step2 (actuation from
 // MjData.ctrl, the constraint solve, integration), bit for bit (the Euler and implicit integrators;
 // not RK4). mj_step1 reads qpos and qvel, which it does not write, and not ctrl; a DBFC step that
-// reads nothing else of MjData while it runs (closed_loop.cpp reads a nominal's bodies before) can
+// reads nothing else of MjData while it runs (closed_loop.cpp reads what a nominal needs before) can
 // compute the torques meanwhile, which mj_step2 then applies: the same numbers as one after the
 // other. The DBFC step runs on the helper thread (its
 // model, matrices and solver stay in that core's cache) and MuJoCo on the calling thread (MjData

@@ -51,8 +51,15 @@ void RecoverNominal::validate(const Controller& controller, const MujocoLink& li
   }
 }
 
-void RecoverNominal::apply(const RobotModel& robot, MujocoLink& link, const double* acceleration, const double* rate,
-                           StepCommand& cmd, Vector6& wrench) {
+void RecoverNominal::read_loads(MujocoLink& link) {
+  if (!residual) return;  // only the law's trigger reads them
+  link.rne_post(link.model, link.data);
+  for (int k = 0; k < 2; ++k)
+    loads_[k] = link.cfrc_ext[6 * foot_bodies[k] + 5] - link.xfrc_applied[6 * foot_bodies[k] + 2];
+}
+
+void RecoverNominal::apply(const RobotModel& robot, const double* acceleration, const double* rate, StepCommand& cmd,
+                           Vector6& wrench) {
   const Eigen::Map<const Vector3> command_acceleration(acceleration), command_rate(rate);
   if (residual) {
     // nominal_values, standing: the law on both soles toward the centre of the feet at com_height.
@@ -68,14 +75,12 @@ void RecoverNominal::apply(const RobotModel& robot, MujocoLink& link, const doub
     const double omega = std::sqrt(gravity / com_height);
     const double xx = robot.com().x() + robot.com_velocity().x() / omega;
     const double xy = robot.com().y() + robot.com_velocity().y() / omega;
-    link.rne_post(link.model, link.data);
     std::vector<int> frames;
     std::vector<std::array<double, 2>> halves;
     const double heights[2] = {robot.frame_position(soles[0]).z(), robot.frame_position(soles[1]).z()};
     const double ground = std::min(heights[0], heights[1]);
     for (int k = 0; k < 2; ++k) {
-      const double load = link.cfrc_ext[6 * foot_bodies[k] + 5] - link.xfrc_applied[6 * foot_bodies[k] + 2];
-      if (load > contact_force || heights[k] - ground <= lifted) {
+      if (loads_[k] > contact_force || heights[k] - ground <= lifted) {
         frames.push_back(soles[k]);
         halves.push_back(half_extents[k]);
       }

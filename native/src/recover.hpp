@@ -42,10 +42,18 @@ struct RecoverNominal {
 
   // Check the frames, bodies and sizes against the controller and the link.
   void validate(const Controller& controller, const MujocoLink& link) const;
+  // The feet's loads F_z [N] (MjData.cfrc_ext after mj_rnePostConstraint, a push on a foot taken
+  // out: Plant.foot_normal_forces) that the residual's trigger reads, at the link's state: read
+  // before the DBFC step, so that it touches nothing of MjData but qpos and qvel (overlap.hpp).
+  void read_loads(MujocoLink& link);
   // Fill command's C̈_des, L̇_des and torso task at the robot's state (acceleration, rate: the
-  // command's), into values and wrench (kept alive by the caller until the solve is done).
-  void apply(const RobotModel& robot, MujocoLink& link, const double* acceleration, const double* rate,
-             StepCommand& cmd, Vector6& wrench);
+  // command's; the loads of read_loads at this state), into values and wrench (kept alive by the
+  // caller until the solve is done).
+  void apply(const RobotModel& robot, const double* acceleration, const double* rate, StepCommand& cmd,
+             Vector6& wrench);
+
+ private:
+  double loads_[2] = {0.0, 0.0};
 };
 
 }  // namespace dbfc
