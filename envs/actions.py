@@ -156,11 +156,13 @@ class DBFCMode(ActionMode):
         address = mujoco_function_address()
         if env.dbfc.backend == "native" and address is not None:
             plant = env.plant
-            halves = (mujoco_function_address("mj_step1"), mujoco_function_address("mj_step2"))
+            halves = None
+            if env.overlap_physics:  # the two halves of mj_step (ClosedLoop's overlap_addresses)
+                halves = (mujoco_function_address("mj_step1"), mujoco_function_address("mj_step2"))
             self.closed_loop = ClosedLoop(
                 env.dbfc, plant.model, plant.data, *env.robot_state(), address, DIVERGENCE_WARNINGS,
                 mujoco_function_address("mj_rnePostConstraint") or 0,
-                mujoco_function_address("mju_transformSpatial") or 0, halves if env.overlap_physics else None,
+                mujoco_function_address("mju_transformSpatial") or 0, halves,
             )  # fmt: skip
         elif env.overlap_physics:
             warnings.warn("overlap_physics runs in the native backend's closed loop: off here", stacklevel=2)

@@ -86,6 +86,12 @@ struct BalanceNominal {
   } lift;
 };
 
+// The floor's F_z [N] on body, from MjData.cfrc_ext as mj_rnePostConstraint last left it, a push on
+// the body taken out (Plant.foot_normal_forces).
+inline double foot_normal_force(const MujocoLink& link, int body) {
+  return link.cfrc_ext[6 * body + 5] - link.xfrc_applied[6 * body + 2];
+}
+
 struct LoopResult {
   int steps = 0;          // physics steps taken
   bool diverged = false;  // stopped after a step that raised a divergence warning

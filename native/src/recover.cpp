@@ -54,8 +54,7 @@ void RecoverNominal::validate(const Controller& controller, const MujocoLink& li
 void RecoverNominal::read_loads(MujocoLink& link) {
   if (!residual) return;  // only the law's trigger reads them
   link.rne_post(link.model, link.data);
-  for (int k = 0; k < 2; ++k)
-    loads_[k] = link.cfrc_ext[6 * foot_bodies[k] + 5] - link.xfrc_applied[6 * foot_bodies[k] + 2];
+  for (int k = 0; k < 2; ++k) loads_[k] = foot_normal_force(link, foot_bodies[k]);
 }
 
 void RecoverNominal::apply(const RobotModel& robot, const double* acceleration, const double* rate, StepCommand& cmd,

@@ -42,9 +42,9 @@ struct RecoverNominal {
 
   // Check the frames, bodies and sizes against the controller and the link.
   void validate(const Controller& controller, const MujocoLink& link) const;
-  // The feet's loads F_z [N] (MjData.cfrc_ext after mj_rnePostConstraint, a push on a foot taken
-  // out: Plant.foot_normal_forces) that the residual's trigger reads, at the link's state: read
-  // before the DBFC step, so that it touches nothing of MjData but qpos and qvel (overlap.hpp).
+  // The feet's loads (foot_normal_force after mj_rnePostConstraint) that the residual's trigger
+  // reads, at the link's state: read before the DBFC step, so that it touches nothing of MjData
+  // but qpos and qvel (overlap.hpp).
   void read_loads(MujocoLink& link);
   // Fill command's C̈_des, L̇_des and torso task at the robot's state (acceleration, rate: the
   // command's; the loads of read_loads at this state), into values and wrench (kept alive by the

@@ -52,8 +52,7 @@ bool WalkerStretch::touchdown_found(double t, MujocoLink& link) const {
       touchdown_.foot_body >= link.nbody)
     throw std::invalid_argument("the touchdown search reads the feet's loads: the link needs mj_rnePostConstraint");
   link.rne_post(link.model, link.data);  // Plant.foot_normal_forces
-  const int b = touchdown_.foot_body;
-  return link.cfrc_ext[6 * b + 5] - link.xfrc_applied[6 * b + 2] > touchdown_.threshold;
+  return foot_normal_force(link, touchdown_.foot_body) > touchdown_.threshold;
 }
 
 bool WalkerStretch::walker_step(double t, double previous, MujocoLink& link, RobotModel& robot) {
